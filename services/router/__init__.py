@@ -1,0 +1,1 @@
+"""The Zenoh router every service connects to (loopback only by default)."""

@@ -1,0 +1,1 @@
+"""Benchmarks run by ``thrustwalk bench`` (one module per subsystem)."""

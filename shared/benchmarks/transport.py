@@ -1,0 +1,103 @@
+"""Round trip of a RobotState between two processes over the Bus, against raw TCP."""
+
+from __future__ import annotations
+
+import argparse
+import socket
+import subprocess
+import sys
+import threading
+import time
+from typing import Any
+
+import msgspec
+
+from shared.benchmarks.sample import sample_state
+from shared.benchmarks.topics import BENCH_PING, BENCH_PONG
+from shared.bus import Bus
+from shared.config.zenoh import ZenohConfig
+from shared.launcher import ProcessGroup, free_port, wait_for_tcp, wait_until
+from shared.messages import RobotState
+from shared.stats import percentiles_us
+
+
+def bus_rtt(n: int) -> list[float]:
+    """RTTs (s) through a private router, peers connected like the services are."""
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    group = ProcessGroup(out=None)
+    try:
+        group.start_service("router", ["--set", f"zenoh.router_endpoint={endpoint}"])
+        wait_for_tcp(endpoint, 30.0)
+        echo = subprocess.Popen(
+            [sys.executable, "-m", "shared.benchmarks.echo", "bus", endpoint], stdin=subprocess.PIPE
+        )
+        try:
+            with Bus.open(ZenohConfig(router_endpoint=endpoint), "bench") as bus:
+                wait_until(lambda: "echo" in bus.alive_services(0.2), 30.0)
+                ping = bus.publisher(BENCH_PING)
+                got = threading.Event()
+                bus.subscribe(BENCH_PONG, lambda _m: got.set())
+                state = sample_state()
+                for _ in range(50):  # until the route is established both ways
+                    got.clear()
+                    ping.put(state)
+                    if got.wait(0.2):
+                        break
+                rtts: list[float] = []
+                for i in range(n + 100):
+                    got.clear()
+                    t0 = time.perf_counter()
+                    ping.put(state)
+                    if not got.wait(2.0):
+                        raise TimeoutError("bus echo lost a message")
+                    if i >= 100:
+                        rtts.append(time.perf_counter() - t0)
+                return rtts
+        finally:
+            assert echo.stdin is not None
+            echo.stdin.close()
+            echo.wait(10)
+    finally:
+        group.stop()
+
+
+def tcp_rtt(n: int) -> list[float]:
+    """RTTs (s) of the same encoded RobotState over a raw TCP socket between two processes."""
+    port = free_port()
+    echo = subprocess.Popen(
+        [sys.executable, "-m", "shared.benchmarks.echo", "tcp", str(port)], stdout=subprocess.PIPE
+    )
+    try:
+        assert echo.stdout is not None
+        echo.stdout.readline()
+        payload = msgspec.json.encode(sample_state())
+        frame = len(payload).to_bytes(4, "little") + payload
+        decode = msgspec.json.Decoder(RobotState).decode
+        with socket.create_connection(("127.0.0.1", port)) as sock:
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            rtts: list[float] = []
+            for i in range(n + 100):
+                t0 = time.perf_counter()
+                sock.sendall(frame)
+                got = b""
+                while len(got) < len(frame):
+                    got += sock.recv(len(frame) - len(got))
+                decode(got[4:])
+                if i >= 100:
+                    rtts.append(time.perf_counter() - t0)
+            return rtts
+    finally:
+        echo.kill()
+        echo.wait(10)
+
+
+def bench_transport(args: argparse.Namespace) -> dict[str, Any]:
+    """``bus_rtt_us`` and ``tcp_rtt_us`` (p50/p99) and their p50 ratio."""
+    bus = percentiles_us(bus_rtt(args.n))
+    tcp = percentiles_us(tcp_rtt(args.n))
+    return {
+        "bus_rtt_us": bus,
+        "tcp_rtt_us": tcp,
+        "bus_over_tcp_p50": round(bus["p50"] / tcp["p50"], 2),
+    }

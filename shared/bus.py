@@ -1,0 +1,291 @@
+"""A typed publish/subscribe/query bus over one Zenoh session.
+
+Every payload is a msgspec JSON message (shared.messages) on a key from shared.topics. The bus
+decodes and validates before a handler sees anything; a payload that fails (bad JSON, wrong type
+or length, NaN/Inf, out of range) is dropped, counted per ``topic:kind`` and logged once per kind.
+A handler that raises is counted the same way: nothing raises into Zenoh's threads.
+
+Callbacks run on Zenoh threads. Handlers registered with the same ``lock`` never run
+concurrently, which is how a service keeps its core single-threaded without a queue hop.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any, Generic, TypeVar
+
+import msgspec
+import zenoh
+
+from shared.config.zenoh import ZenohConfig
+from shared.messages import Msg
+from shared.topics import ROOT, Service, Topic, liveliness_key
+
+M = TypeVar("M", bound=Msg)
+R = TypeVar("R", bound=Msg)
+log = logging.getLogger(__name__)
+
+
+class DropCounter:
+    """Thread-safe counts of dropped inputs, keyed ``"<topic>:<kind>"``; logs each key once."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._counts: dict[str, int] = {}
+
+    def count(self, topic: str, kind: str, detail: str = "") -> None:
+        """Count one drop of ``kind`` on ``topic`` (log the first of each key)."""
+        key = f"{topic}:{kind}"
+        with self._lock:
+            n = self._counts.get(key, 0) + 1
+            self._counts[key] = n
+        if n == 1:
+            log.warning("dropped %s on %s (%s); further ones are only counted", kind, topic, detail)
+
+    def snapshot(self) -> dict[str, int]:
+        """A copy of the counters."""
+        with self._lock:
+            return dict(self._counts)
+
+    def total(self) -> int:
+        """Sum of every counter."""
+        with self._lock:
+            return sum(self._counts.values())
+
+
+def classify_decode_error(err: Exception) -> str:
+    """Map a decode error to a drop kind: ``nonfinite``, ``length``, ``range`` or ``decode``."""
+    text = str(err)
+    if "must be finite" in text or "Number out of range" in text:
+        return "nonfinite"
+    if "length" in text:
+        return "length"
+    if ">" in text or "<" in text:
+        return "range"
+    return "decode"
+
+
+class Publisher(Generic[M]):
+    """A declared Zenoh publisher for one concrete key of a topic."""
+
+    def __init__(self, pub: Any, key: str) -> None:
+        self._pub = pub
+        self.key = key
+        self._encode = msgspec.json.Encoder().encode
+
+    def put(self, msg: M) -> None:
+        """Encode and publish ``msg``."""
+        self._pub.put(self._encode(msg))
+
+
+class Latest(Generic[M]):
+    """Holds the newest message of a subscription, and when it arrived (monotonic seconds)."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._value: M | None = None
+        self._stamp = 0.0
+        self.count = 0
+
+    def set(self, value: M) -> None:
+        """Store ``value`` as the newest."""
+        with self._lock:
+            self._value = value
+            self._stamp = time.monotonic()
+            self.count += 1
+
+    def get(self) -> M | None:
+        """The newest message, or None before the first."""
+        with self._lock:
+            return self._value
+
+    def age_s(self) -> float:
+        """Seconds since the newest message arrived (inf before the first)."""
+        with self._lock:
+            return time.monotonic() - self._stamp if self._value is not None else float("inf")
+
+
+class Bus:
+    """Typed access to one Zenoh session for one robot name."""
+
+    def __init__(self, session: Any, robot: str) -> None:
+        self.session = session
+        self.robot = robot
+        self.drops = DropCounter()
+        self._keep: list[Any] = []  # declared entities, undeclared on close
+        self._closed = False
+
+    @classmethod
+    @contextmanager
+    def open(cls, cfg: ZenohConfig, robot: str) -> Iterator[Bus]:
+        """Open a session from ``cfg`` and yield a Bus; the session is closed on exit."""
+        bus = cls(zenoh.open(cfg.to_zenoh()), robot)
+        try:
+            yield bus
+        finally:
+            bus.close()
+
+    def close(self) -> None:
+        """Undeclare everything and close the session (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        for entity in reversed(self._keep):
+            try:
+                entity.undeclare()
+            except Exception:  # the session may already be going down
+                log.debug("undeclare failed", exc_info=True)
+        self._keep.clear()
+        self.session.close()
+
+    # -- publish ---------------------------------------------------------------------------
+
+    def publisher(self, topic: Topic[M], **fields: str) -> Publisher[M]:
+        """Declare a publisher on ``topic`` (BLOCK congestion control when reliable)."""
+        key = topic.key(self.robot, **fields)
+        cc = zenoh.CongestionControl.BLOCK if topic.reliable else zenoh.CongestionControl.DROP
+        pub = self.session.declare_publisher(key, congestion_control=cc)
+        self._keep.append(pub)
+        return Publisher(pub, key)
+
+    # -- subscribe -------------------------------------------------------------------------
+
+    def _decoder(
+        self, msg_type: type[M], name: str, callback: Callable[[M], None], lock: Any | None
+    ) -> Callable[[Any], None]:
+        decode = msgspec.json.Decoder(msg_type).decode
+
+        def on_sample(sample: Any) -> None:
+            try:
+                msg = decode(sample.payload.to_bytes())
+            except (msgspec.DecodeError, msgspec.ValidationError, ValueError) as err:
+                self.drops.count(name, classify_decode_error(err), str(err))
+                return
+            try:
+                if lock is None:
+                    callback(msg)
+                else:
+                    with lock:
+                        callback(msg)
+            except Exception as err:
+                self.drops.count(name, "handler_error", repr(err))
+                log.exception("handler for %s failed", name)
+
+        return on_sample
+
+    def subscribe(
+        self,
+        topic: Topic[M],
+        callback: Callable[[M], None],
+        *,
+        lock: Any | None = None,
+        key: str | None = None,
+        **fields: str,
+    ) -> None:
+        """Call ``callback`` with each valid message on ``topic`` (or on the explicit ``key``)."""
+        k = key if key is not None else topic.key(self.robot, **fields)
+        handler = self._decoder(topic.msg_type, topic.name, callback, lock)
+        self._keep.append(self.session.declare_subscriber(k, handler))
+
+    def latest(self, topic: Topic[M], **fields: str) -> Latest[M]:
+        """Subscribe and keep only the newest message."""
+        holder: Latest[M] = Latest()
+        self.subscribe(topic, holder.set, **fields)
+        return holder
+
+    def subscribe_raw(self, key_expr: str, callback: Callable[[str, bytes], None]) -> None:
+        """Raw samples (key, payload bytes) on any key expression, e.g. for the recorder."""
+
+        def on_sample(sample: Any) -> None:
+            try:
+                callback(str(sample.key_expr), sample.payload.to_bytes())
+            except Exception as err:
+                self.drops.count("raw", "handler_error", repr(err))
+                log.exception("raw handler failed")
+
+        self._keep.append(self.session.declare_subscriber(key_expr, on_sample))
+
+    def put_raw(self, key: str, payload: bytes) -> None:
+        """Publish raw bytes on ``key`` (replay); BLOCK so nothing is dropped."""
+        self.session.put(key, payload, congestion_control=zenoh.CongestionControl.BLOCK)
+
+    # -- query -----------------------------------------------------------------------------
+
+    def serve(
+        self, service: Service[M, R], handler: Callable[[M], R], *, lock: Any | None = None
+    ) -> None:
+        """Answer queries on ``service`` with ``handler(request)``; bad requests are counted."""
+        key = service.key(self.robot)
+        decode = msgspec.json.Decoder(service.request_type).decode
+        encode = msgspec.json.encode
+        name = service.template.removeprefix(f"{ROOT}/{{robot}}/")
+
+        def on_query(query: Any) -> None:
+            payload = query.payload
+            try:
+                req = decode(payload.to_bytes() if payload is not None else b"")
+            except (msgspec.DecodeError, msgspec.ValidationError, ValueError) as err:
+                self.drops.count(name, classify_decode_error(err), str(err))
+                query.reply_err(f"bad request: {err}".encode())
+                return
+            try:
+                if lock is None:
+                    reply = handler(req)
+                else:
+                    with lock:
+                        reply = handler(req)
+            except Exception as err:
+                self.drops.count(name, "handler_error", repr(err))
+                log.exception("queryable %s failed", name)
+                query.reply_err(f"handler failed: {err!r}".encode())
+                return
+            query.reply(key, encode(reply))
+
+        self._keep.append(self.session.declare_queryable(key, on_query))
+
+    def request(self, service: Service[M, R], req: M, timeout_s: float = 2.0) -> R:
+        """Send ``req`` and return the first valid reply; raise TimeoutError or RuntimeError."""
+        key = service.key(self.robot)
+        replies = self.session.get(key, payload=msgspec.json.encode(req), timeout=timeout_s)
+        decode = msgspec.json.Decoder(service.reply_type).decode
+        errors: list[str] = []
+        for reply in replies:
+            if reply.ok is not None:
+                return decode(reply.ok.payload.to_bytes())
+            if reply.err is not None:
+                errors.append(reply.err.payload.to_bytes().decode(errors="replace"))
+        if errors:
+            raise RuntimeError(f"{key}: {'; '.join(errors)}")
+        raise TimeoutError(f"no answer on {key} within {timeout_s} s (is the plant running?)")
+
+    # -- liveliness ------------------------------------------------------------------------
+
+    def declare_alive(self, service: str) -> None:
+        """Hold a liveliness token for ``service`` until the bus closes."""
+        self._keep.append(
+            self.session.liveliness().declare_token(liveliness_key(self.robot, service))
+        )
+
+    def alive_services(self, timeout_s: float = 1.0) -> set[str]:
+        """Names of the services whose liveliness tokens are currently present."""
+        prefix = liveliness_key(self.robot, "")
+        names: set[str] = set()
+        for reply in self.session.liveliness().get(prefix + "*", timeout=timeout_s):
+            if reply.ok is not None:
+                names.add(str(reply.ok.key_expr).removeprefix(prefix))
+        return names
+
+    def watch_alive(self, callback: Callable[[str, bool], None]) -> None:
+        """Call ``callback(service, alive)`` on every liveliness change (current ones first)."""
+        prefix = liveliness_key(self.robot, "")
+
+        def on_sample(sample: Any) -> None:
+            alive = sample.kind == zenoh.SampleKind.PUT
+            callback(str(sample.key_expr).removeprefix(prefix), alive)
+
+        sub = self.session.liveliness().declare_subscriber(prefix + "*", on_sample, history=True)
+        self._keep.append(sub)

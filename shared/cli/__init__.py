@@ -1,0 +1,1 @@
+"""The ``thrustwalk`` command line."""

@@ -1,0 +1,40 @@
+"""``thrustwalk``: one entry point; each subcommand lives in its own module."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+#: Subcommand name -> module with ``add_arguments(parser)`` and ``run(args) -> int``.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "up": ("shared.cli.up", "start the router and every service of the stack"),
+    "status": ("shared.cli.status", "list services alive or not, with their rates"),
+    "bench": ("shared.cli.bench", "measure transport and control-loop costs"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full parser (imports each subcommand module to add its arguments)."""
+    parser = argparse.ArgumentParser(
+        prog="thrustwalk",
+        description="Thruster-assisted quadruped control stack (Raibert gait + thrust MPC + CRD).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (module, help_text) in COMMANDS.items():
+        mod = importlib.import_module(module)
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        mod.add_arguments(p)
+        p.set_defaults(_module=mod)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse and dispatch."""
+    args = build_parser().parse_args(argv)
+    code: int = args._module.run(args)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

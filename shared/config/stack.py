@@ -1,0 +1,97 @@
+"""The stack config: one frozen struct nesting every service's section (configs/stack.yaml)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+from shared.config.base import Config
+from shared.config.dashboard import DashboardConfig
+from shared.config.loader import load
+from shared.config.recorder import RecorderConfig
+from shared.config.scenario import ScenarioConfig
+from shared.config.services import CrdConfig, GaitConfig, MpcConfig, SimConfig
+from shared.config.zenoh import ZenohConfig
+
+CONFIGS_DIR = Path(__file__).resolve().parents[2] / "configs"
+
+
+class RatesConfig(Config, frozen=True, kw_only=True):
+    """Loop rates. Physics and MPC rates must divide into whole control ticks."""
+
+    physics_hz: int = 1000
+    control_hz: int = 500
+    mpc_hz: int = 100
+
+    def __post_init__(self) -> None:
+        if self.physics_hz % self.control_hz or self.control_hz % self.mpc_hz:
+            raise ValueError(
+                "rates: physics_hz must be a multiple of control_hz, and control_hz of mpc_hz"
+            )
+
+    @property
+    def physics_per_control(self) -> int:
+        """Physics steps per control tick."""
+        return self.physics_hz // self.control_hz
+
+    @property
+    def control_per_mpc(self) -> int:
+        """Control ticks per MPC solve."""
+        return self.control_hz // self.mpc_hz
+
+    @property
+    def control_dt_s(self) -> float:
+        """Control period."""
+        return 1.0 / self.control_hz
+
+
+class LockstepConfig(Config, frozen=True, kw_only=True):
+    """The plant's clock: lockstep (wait for due commands) or realtime (wall clock)."""
+
+    enabled: bool = True
+    reply_timeout_s: float = 10.0
+    startup_timeout_s: float = 60.0
+    resend_after_s: float = 0.5  # republish state(k) while waiting, covers discovery races
+
+
+class StackConfig(Config, frozen=True, kw_only=True):
+    """Everything one stack (one robot name) needs; every process loads the same one."""
+
+    robot: str = "husky"
+    plant: Literal["sim", "hardware"] = "sim"
+    services: tuple[str, ...] = ("gait", "mpc")  # started after the plant, in this order
+    rates: RatesConfig = RatesConfig()
+    lockstep: LockstepConfig = LockstepConfig()
+    zenoh: ZenohConfig = ZenohConfig()
+    robot_model: str = "robot/husky_beta.yaml"  # relative to configs_dir
+    sim: SimConfig = SimConfig()
+    gait: GaitConfig = GaitConfig()
+    mpc: MpcConfig = MpcConfig()
+    crd: CrdConfig = CrdConfig()
+    recorder: RecorderConfig = RecorderConfig()
+    dashboard: DashboardConfig = DashboardConfig()
+    scenario: ScenarioConfig = ScenarioConfig()
+    configs_dir: str = str(CONFIGS_DIR)
+
+    @property
+    def processes(self) -> tuple[str, ...]:
+        """Every process of the stack besides the router: the plant first, then ``services``."""
+        return (self.plant, *self.services)
+
+    def path(self, relative: str) -> Path:
+        """A path relative to the configs directory."""
+        return Path(self.configs_dir) / relative
+
+
+def load_stack(
+    overrides: list[str] | tuple[str, ...] = (),
+    *,
+    configs_dir: Path = CONFIGS_DIR,
+    stack_file: str = "stack.yaml",
+    scenario: str | None = None,
+) -> StackConfig:
+    """Load ``configs_dir/stack_file`` with its includes, a scenario by name, and overrides."""
+    extra: dict[str, Any] = {"configs_dir": str(configs_dir)}
+    if scenario is not None:
+        extra["scenario"] = f"scenarios/{scenario}.yaml"
+    return load(StackConfig, configs_dir, stack_file, overrides, extra)
