@@ -6,11 +6,14 @@ from pathlib import Path
 from typing import Any, Literal
 
 from shared.config.base import Config
+from shared.config.crd import CrdConfig
 from shared.config.dashboard import DashboardConfig
+from shared.config.gait import GaitConfig
 from shared.config.loader import load
+from shared.config.mpc import MpcConfig
 from shared.config.recorder import RecorderConfig
 from shared.config.scenario import ScenarioConfig
-from shared.config.services import CrdConfig, GaitConfig, MpcConfig, SimConfig
+from shared.config.sim import SimConfig
 from shared.config.zenoh import ZenohConfig
 
 CONFIGS_DIR = Path(__file__).resolve().parents[2] / "configs"
