@@ -60,7 +60,8 @@ class DropCounter:
 def classify_decode_error(err: Exception) -> str:
     """Map a decode error to a drop kind: ``nonfinite``, ``length``, ``range`` or ``decode``."""
     text = str(err)
-    if "must be finite" in text or "Number out of range" in text:
+    # msgspec encodes NaN as null and parses 1e999 as out of range: both are non-finite floats.
+    if "must be finite" in text or "Number out of range" in text or "got `null`" in text:
         return "nonfinite"
     if "length" in text:
         return "length"
