@@ -14,7 +14,7 @@ import msgspec
 
 from shared.bus import Bus
 from shared.config.zenoh import ZenohConfig
-from shared.messages import Msg, ResetReply, ResetRequest
+from shared.messages import Msg, ResetReply
 from shared.topics import ALL_TOPICS, RESET
 
 _print_lock = threading.Lock()

@@ -17,7 +17,7 @@ import pytest
 from shared.bus import Bus
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import wait_until
-from shared.messages import ResetRequest
+from shared.messages import JointCommand, ResetRequest
 from shared.topics import ALL_TOPICS, CMD_JOINTS, RESET, STATE
 from tests.samples import samples
 
@@ -79,7 +79,8 @@ def bus(zenoh_cfg: ZenohConfig) -> Iterator[Bus]:
 def _wait_route(bus: Bus, peer: Peer) -> None:
     """Publish joints until the peer sees one (subscriptions propagate asynchronously)."""
     pub = bus.publisher(CMD_JOINTS)
-    msg = samples()[CMD_JOINTS.msg_type]
+    msg = samples()[JointCommand]
+    assert isinstance(msg, JointCommand)
     for _ in range(100):
         pub.put(msg)
         try:
@@ -130,7 +131,7 @@ def test_query_is_answered(bus: Bus, peer: Peer) -> None:
 
 def test_sigkilled_process_is_seen_gone_through_liveliness(bus: Bus, peer: Peer) -> None:
     alive: dict[str, bool] = {}
-    bus.watch_alive(lambda name, up: alive.__setitem__(name, up))
+    bus.watch_alive(alive.__setitem__)
     assert wait_until(lambda: alive.get("peer") is True, 10.0)
     peer.proc.send_signal(signal.SIGKILL)
     peer.proc.wait(5)
