@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 from pathlib import Path
 
 from shared.config import CONFIGS_DIR, StackConfig, load_stack
@@ -37,10 +38,22 @@ def config_args(args: argparse.Namespace) -> list[str]:
     return out
 
 
+#: Overrides from the environment, ``;``-separated, applied before ``--set`` (containers use it).
+ENV_OVERRIDES = "THRUSTWALK_SET"
+
+
+def env_overrides() -> list[str]:
+    """The ``THRUSTWALK_SET`` overrides (empty when unset)."""
+    return [s.strip() for s in os.environ.get(ENV_OVERRIDES, "").split(";") if s.strip()]
+
+
 def load_from_args(args: argparse.Namespace) -> StackConfig:
-    """Load the stack config the arguments name."""
+    """Load the stack config the arguments (and ``THRUSTWALK_SET``) name."""
     return load_stack(
-        args.overrides, configs_dir=args.configs, stack_file=args.stack, scenario=args.scenario
+        [*env_overrides(), *args.overrides],
+        configs_dir=args.configs,
+        stack_file=args.stack,
+        scenario=args.scenario,
     )
 
 

@@ -11,6 +11,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "up": ("shared.cli.up", "start the router and every service of the stack"),
     "status": ("shared.cli.status", "list services alive or not, with their rates"),
     "bench": ("shared.cli.bench", "measure transport and control-loop costs"),
+    "run": ("shared.cli.run", "run one headless lockstep episode of the real stack"),
+    "service": ("shared.cli.service", "run one process of the stack in the foreground"),
 }
 
 

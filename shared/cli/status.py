@@ -20,6 +20,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_config_args(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--window", type=float, default=1.5, help="seconds to listen for Health")
+    parser.add_argument(
+        "--only", default=None, metavar="SERVICE", help="check one service (exit 0 iff alive)"
+    )
 
 
 def collect(bus: Bus, expected: tuple[str, ...], window_s: float) -> dict[str, dict[str, object]]:
@@ -53,9 +56,11 @@ def collect(bus: Bus, expected: tuple[str, ...], window_s: float) -> dict[str, d
 def run(args: argparse.Namespace) -> int:
     """Print the table (or JSON); exit 1 when an expected service is not alive."""
     cfg = load_from_args(args)
-    expected = ("router", *cfg.processes)
+    expected = (args.only,) if args.only else ("router", *cfg.processes)
     with Bus.open(msgspec.structs.replace(cfg.zenoh, mode="client"), cfg.robot) as bus:
         table = collect(bus, expected, args.window)
+    if args.only:
+        table = {args.only: table[args.only]}
     if args.json:
         print(json.dumps({"robot": cfg.robot, "services": table}, indent=2))
     else:

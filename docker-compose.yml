@@ -1,0 +1,52 @@
+# The stack in containers: the router plus one container per process of configs/stack.yaml
+# (the plant, then `services`). One image, the same configs mounted read-only. Containers are
+# Zenoh clients of the router over the compose network; only the dashboard is published, and
+# only on the host's loopback. tests/unit/test_compose.py keeps this file in step with the stack.
+x-service: &service
+  image: thrustwalk:latest
+  build: .
+  entrypoint: ["thrustwalk", "service"]
+  depends_on: [router]
+  volumes:
+    - ./configs:/app/configs:ro
+  restart: unless-stopped
+  environment:
+    THRUSTWALK_SET: "lockstep.enabled=false;zenoh.router_endpoint=tcp/router:7447;zenoh.mode=client"
+
+x-health: &health
+  interval: 10s
+  timeout: 8s
+  retries: 3
+  start_period: 30s
+
+services:
+  router:
+    <<: *service
+    depends_on: []
+    command: [router]
+    environment:
+      THRUSTWALK_SET: "zenoh.router_endpoint=tcp/0.0.0.0:7447"
+    healthcheck:
+      <<: *health
+      test: ["CMD", "thrustwalk", "status", "--only", "router", "--set", "zenoh.router_endpoint=tcp/127.0.0.1:7447"]
+
+  sim:
+    <<: *service
+    command: [sim]
+    healthcheck:
+      <<: *health
+      test: ["CMD", "thrustwalk", "status", "--only", "sim"]
+
+  gait:
+    <<: *service
+    command: [gait]
+    healthcheck:
+      <<: *health
+      test: ["CMD", "thrustwalk", "status", "--only", "gait"]
+
+  mpc:
+    <<: *service
+    command: [mpc]
+    healthcheck:
+      <<: *health
+      test: ["CMD", "thrustwalk", "status", "--only", "mpc"]
