@@ -20,7 +20,11 @@ def test_compose_config_is_valid() -> None:
     if exe is None:
         pytest.fail("docker-compose is missing: ./dev test installs Debian's docker-compose")
     out = subprocess.run(
-        [exe, "-f", str(COMPOSE), "config", "-q"], capture_output=True, text=True, cwd=ROOT
+        [exe, "-f", str(COMPOSE), "config", "-q"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        check=False,
     )
     assert out.returncode == 0, out.stderr
 
