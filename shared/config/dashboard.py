@@ -1,13 +1,36 @@
-"""The web dashboard (web/)."""
+"""The web dashboard (web/) and its optional rerun bridge (web/rerun_bridge.py)."""
 
 from __future__ import annotations
 
+from typing import Annotated
+
+import msgspec
+
 from shared.config.base import Config
+
+Hz = Annotated[float, msgspec.Meta(gt=0.0, le=240.0)]
+Port = Annotated[int, msgspec.Meta(ge=1, le=65535)]
 
 
 class DashboardConfig(Config, frozen=True, kw_only=True):
-    """Where the dashboard listens and how fast it redraws (never faster than it can drop)."""
+    """Where the dashboard listens and how fast it redraws (never faster than it can drop).
+
+    The 3D scene redraws at ``render_hz`` and the charts at ``chart_hz`` (changeable in the page
+    up to ``render_hz``), both from the newest values only. ``history_s`` bounds the chart
+    ring buffers and the largest time window. The rerun bridge serves gRPC on ``rerun_grpc_port``
+    and its web viewer on ``rerun_web_port``, both on ``host``.
+    """
 
     host: str = "127.0.0.1"
-    port: int = 8080
-    render_hz: float = 20.0
+    port: Port = 8080
+    render_hz: Hz = 20.0
+    chart_hz: Hz = 5.0
+    window_s: Annotated[float, msgspec.Meta(gt=0.0)] = 10.0
+    history_s: Annotated[float, msgspec.Meta(gt=0.0, le=600.0)] = 60.0
+    chart_decimation: Annotated[int, msgspec.Meta(ge=1)] = 5  # keep every Nth state for charts
+    thrust_arrow_m_per_n: Annotated[float, msgspec.Meta(gt=0.0)] = 0.02
+    push_arrow_m_per_n: Annotated[float, msgspec.Meta(gt=0.0)] = 0.02
+    nice: Annotated[int, msgspec.Meta(ge=0, le=19)] = 5  # lower CPU priority than control
+    rerun_grpc_port: Port = 9876
+    rerun_web_port: Port = 9090
+    rerun_hz: Hz = 50.0

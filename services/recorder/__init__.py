@@ -1,0 +1,1 @@
+"""The MCAP recorder: everything on ``thrustwalk/**`` into Foxglove-ready MCAP files."""

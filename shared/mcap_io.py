@@ -1,0 +1,325 @@
+"""The one module that writes and reads thrustwalk MCAP recordings.
+
+A recording is an MCAP file with one channel per concrete Zenoh key (``thrustwalk/husky/state``),
+message encoding ``json`` (the bus payload, verbatim) and, for every key that
+:func:`shared.topics.topic_for_key` knows, a ``jsonschema`` schema generated from the message
+type with ``msgspec.json.schema``, so Foxglove opens a file as is. Chunks are zstd-compressed
+and closed at least every ``flush_s`` seconds, so a writer killed with SIGKILL loses at most the
+chunk in progress; :func:`recover` rewrites such a footer-less file into a clean, indexed one.
+
+Readers stream the file in write order (= receive order) with mcap's ``NonSeekingReader``,
+which also reads truncated files up to the last complete record.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any, TypeVar
+
+import msgspec
+from mcap.exceptions import EndOfFile, McapError
+from mcap.reader import NonSeekingReader
+from mcap.writer import CompressionType, Writer
+
+from shared.messages import Msg
+from shared.topics import Topic, topic_for_key
+
+M = TypeVar("M", bound=Msg)
+
+MESSAGE_ENCODING = "json"
+SCHEMA_ENCODING = "jsonschema"
+SCHEMA_PREFIX = "thrustwalk."
+LIBRARY = "thrustwalk"
+
+
+class TruncatedRecordingError(McapError):
+    """A recording ends without its footer (its writer was killed): run ``thrustwalk recover``."""
+
+
+def _inline_root(schema: dict[str, Any]) -> dict[str, Any]:
+    """Replace msgspec's top-level ``$ref`` by the definition it names (simpler for viewers)."""
+    ref = schema.get("$ref")
+    defs: dict[str, Any] = dict(schema.get("$defs", {}))
+    if not isinstance(ref, str) or not ref.startswith("#/$defs/"):
+        return schema
+    root = dict(defs.pop(ref.removeprefix("#/$defs/")))
+    if defs:
+        root["$defs"] = defs
+    return root
+
+
+def schema_for(msg_type: type[Msg]) -> bytes:
+    """The JSON schema of ``msg_type`` as registered in a recording."""
+    return json.dumps(_inline_root(msgspec.json.schema(msg_type)), sort_keys=True).encode()
+
+
+class McapFileWriter:
+    """One MCAP file: a channel per key, schemas from the topic table, zstd chunks.
+
+    Not thread-safe: one thread (the recorder's writer thread) owns it.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        *,
+        chunk_size_bytes: int = 1 << 20,
+        metadata: dict[str, dict[str, str]] | None = None,
+    ) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = path
+        self._stream: IO[bytes] = path.open("wb")
+        self._writer = Writer(
+            self._stream, chunk_size=chunk_size_bytes, compression=CompressionType.ZSTD
+        )
+        self._writer.start(profile="", library=LIBRARY)
+        self._channels: dict[str, int] = {}
+        self._schemas: dict[str, int] = {}
+        self.counts: dict[str, int] = {}
+        self.messages = 0
+        self.flushed_messages = 0  # messages in chunks handed to the OS
+        self.first_log_time_ns: int | None = None
+        for name, data in (metadata or {}).items():
+            self._writer.add_metadata(name, data)
+
+    def _schema_id(self, name: str, encoding: str, data: bytes) -> int:
+        if name not in self._schemas:
+            self._schemas[name] = self._writer.register_schema(name, encoding, data)
+        return self._schemas[name]
+
+    def _channel_id(self, key: str) -> int:
+        topic = topic_for_key(key)
+        schema_id = 0  # no schema: a key outside the topic table is still kept, verbatim
+        if topic is not None:
+            msg_type = topic.msg_type
+            name = SCHEMA_PREFIX + msg_type.__name__
+            schema_id = self._schema_id(name, SCHEMA_ENCODING, schema_for(msg_type))
+        return self.add_channel(key, schema_id)
+
+    def add_channel(self, key: str, schema_id: int) -> int:
+        """Register the channel for ``key`` (normally implicit in :meth:`write`)."""
+        cid = self._writer.register_channel(key, MESSAGE_ENCODING, schema_id)
+        self._channels[key] = cid
+        return cid
+
+    def add_schema(self, name: str, encoding: str, data: bytes) -> int:
+        """Register a schema by name (for :func:`recover`, which copies the original ones)."""
+        return self._schema_id(name, encoding, data)
+
+    def write(self, key: str, log_time_ns: int, payload: bytes) -> None:
+        """Append one message; log time and publish time are both ``log_time_ns``."""
+        cid = self._channels.get(key)
+        if cid is None:
+            cid = self._channel_id(key)
+        self._writer.add_message(cid, log_time_ns, payload, log_time_ns, self.counts.get(key, 0))
+        self.counts[key] = self.counts.get(key, 0) + 1
+        self.messages += 1
+        if self.first_log_time_ns is None:
+            self.first_log_time_ns = log_time_ns
+
+    def flush(self) -> None:
+        """Close the chunk in progress and hand it to the OS (what a SIGKILL cannot take)."""
+        self._writer.flush()  # type: ignore[no-untyped-call]
+        self.flushed_messages = self.messages
+
+    @property
+    def bytes_written(self) -> int:
+        """Bytes in the file so far (completed chunks)."""
+        return self._stream.tell()
+
+    def close(self) -> None:
+        """Write the summary and footer, and close the file."""
+        self._writer.finish()  # type: ignore[no-untyped-call]
+        self._stream.close()
+        self.flushed_messages = self.messages
+
+
+class RotatingWriter:
+    """Writes a sequence of MCAP files, starting a new one past ``rotate_bytes`` or ``rotate_s``.
+
+    ``path_for(index)`` names file ``index`` (0, 1, ...). A chunk is closed every ``flush_s``
+    seconds of ``clock`` time, so at most that much is lost to a SIGKILL. 0 disables a limit.
+    Not thread-safe: one thread owns it.
+    """
+
+    def __init__(
+        self,
+        path_for: Callable[[int], Path],
+        *,
+        chunk_size_bytes: int = 1 << 20,
+        flush_s: float = 1.0,
+        rotate_bytes: int = 0,
+        rotate_s: float = 0.0,
+        metadata: dict[str, dict[str, str]] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.path_for = path_for
+        self.chunk_size_bytes = chunk_size_bytes
+        self.flush_s = flush_s
+        self.rotate_bytes = rotate_bytes
+        self.rotate_s = rotate_s
+        self.metadata = metadata or {}
+        self.clock = clock
+        self.paths: list[Path] = []
+        self.messages = 0
+        self._file: McapFileWriter | None = None
+        self._flushed_before = 0
+        self._opened_at = 0.0
+        self._flushed_at = 0.0
+
+    def _open(self) -> McapFileWriter:
+        path = self.path_for(len(self.paths))
+        self._file = McapFileWriter(
+            path, chunk_size_bytes=self.chunk_size_bytes, metadata=self.metadata
+        )
+        self.paths.append(path)
+        self._opened_at = self._flushed_at = self.clock()
+        return self._file
+
+    def write(self, key: str, log_time_ns: int, payload: bytes) -> None:
+        """Append one message, rotating first if the current file is full."""
+        f = self._file if self._file is not None else self._open()
+        f.write(key, log_time_ns, payload)
+        self.messages += 1
+        self.tick()
+
+    def tick(self) -> None:
+        """Apply the flush and rotation policies (also call it when idle)."""
+        f = self._file
+        if f is None:
+            return
+        now = self.clock()
+        if (self.rotate_bytes and f.bytes_written >= self.rotate_bytes) or (
+            self.rotate_s and now - self._opened_at >= self.rotate_s
+        ):
+            self._close_file()
+        elif self.flush_s and now - self._flushed_at >= self.flush_s:
+            f.flush()
+            self._flushed_at = now
+
+    @property
+    def flushed_messages(self) -> int:
+        """Messages in complete chunks on disk, over all files."""
+        return self._flushed_before + (self._file.flushed_messages if self._file else 0)
+
+    def _close_file(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._flushed_before += self._file.messages
+            self._file = None
+
+    def close(self) -> None:
+        """Finish the current file (a writer that never wrote leaves no file)."""
+        self._close_file()
+
+
+# -- reading --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RawRecord:
+    """One recorded message: the schema and channel it belongs to, and its payload."""
+
+    key: str
+    log_time_ns: int
+    payload: bytes
+    schema_name: str
+    schema_encoding: str
+    schema_data: bytes
+
+
+def iter_records(path: Path, *, allow_truncated: bool = False) -> Iterator[RawRecord]:
+    """Every message of ``path`` in file (= receive) order, with its schema.
+
+    A file whose writer was killed ends without a footer: with ``allow_truncated`` its complete
+    chunks are read and the rest ignored; otherwise :class:`TruncatedRecordingError` is raised
+    once the complete part has been read.
+    """
+    with path.open("rb") as stream:
+        reader = NonSeekingReader(stream)
+        it = reader.iter_messages(log_time_order=False)
+        while True:
+            try:
+                schema, channel, message = next(it)
+            except StopIteration:
+                return
+            except (EndOfFile, McapError, struct.error) as err:  # cut mid-record
+                if allow_truncated:
+                    return
+                raise TruncatedRecordingError(
+                    f"{path}: ends without a footer ({type(err).__name__}); "
+                    f"`thrustwalk recover {path}` rewrites the complete chunks"
+                ) from err
+            yield RawRecord(
+                key=channel.topic,
+                log_time_ns=message.log_time,
+                payload=message.data,
+                schema_name=schema.name if schema else "",
+                schema_encoding=schema.encoding if schema else "",
+                schema_data=schema.data if schema else b"",
+            )
+
+
+def iter_messages(
+    path: Path, *, keys: Iterable[str] | None = None, allow_truncated: bool = False
+) -> Iterator[tuple[str, int, bytes]]:
+    """``(key, log_time_ns, payload)`` for every message (optionally only ``keys``)."""
+    wanted = set(keys) if keys is not None else None
+    for rec in iter_records(path, allow_truncated=allow_truncated):
+        if wanted is None or rec.key in wanted:
+            yield rec.key, rec.log_time_ns, rec.payload
+
+
+def iter_typed(
+    path: Path, topic: Topic[M], *, robot: str | None = None, allow_truncated: bool = False
+) -> Iterator[tuple[int, M]]:
+    """``(log_time_ns, message)`` for every message of ``topic`` (one robot, or any)."""
+    decode = msgspec.json.Decoder(topic.msg_type).decode
+    for key, t_ns, payload in iter_messages(path, allow_truncated=allow_truncated):
+        found = topic_for_key(key)
+        if found is None or found.template != topic.template:
+            continue
+        if robot is not None and key.split("/")[1] != robot:
+            continue
+        yield t_ns, decode(payload)
+
+
+@dataclass(frozen=True)
+class RecoverResult:
+    """What :func:`recover` kept: messages and per-key counts, and whether input was truncated."""
+
+    messages: int
+    counts: dict[str, int]
+    truncated: bool
+
+
+def recover(src: Path, dst: Path, *, chunk_size_bytes: int = 1 << 20) -> RecoverResult:
+    """Rewrite every complete chunk of ``src`` (e.g. SIGKILLed) into a clean, indexed ``dst``.
+
+    Keys, schemas (copied, not regenerated), log times and payloads are kept as they were.
+    """
+    if src.resolve() == dst.resolve():
+        raise ValueError("recover writes a new file: --out must differ from the input")
+    out = McapFileWriter(dst, chunk_size_bytes=chunk_size_bytes)
+    truncated = False
+    records = iter_records(src)
+    try:
+        for rec in records:
+            if rec.key not in out.counts:
+                sid = (
+                    out.add_schema(rec.schema_name, rec.schema_encoding, rec.schema_data)
+                    if rec.schema_name
+                    else 0
+                )
+                out.add_channel(rec.key, sid)
+            out.write(rec.key, rec.log_time_ns, rec.payload)
+    except TruncatedRecordingError:
+        truncated = True
+    finally:
+        out.close()
+    return RecoverResult(messages=out.messages, counts=dict(out.counts), truncated=truncated)
