@@ -13,6 +13,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("shared.cli.bench", "measure transport and control-loop costs"),
     "run": ("shared.cli.run", "run one headless lockstep episode of the real stack"),
     "service": ("shared.cli.service", "run one process of the stack in the foreground"),
+    "replay": ("shared.cli.replay", "republish an MCAP recording on the bus with its timing"),
+    "recover": ("shared.cli.recover", "rewrite a clean MCAP from one whose writer was killed"),
+    "push": ("shared.cli.push", "push the robot (same as the dashboard's Push button)"),
 }
 
 
