@@ -10,6 +10,7 @@ import argparse
 import uuid
 
 import msgspec
+import zenoh
 
 from shared.bus import Bus
 from shared.cli.common import add_config_args, load_from_args
@@ -62,12 +63,15 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, msgspec.ValidationError) as err:
         print(f"push: invalid push: {err}")
         return 1
-    with Bus.open(msgspec.structs.replace(cfg.zenoh, mode="client"), robot) as bus:
-        try:
+    try:
+        with Bus.open(msgspec.structs.replace(cfg.zenoh, mode="client"), robot) as bus:
             ack = bus.request(PUSH_REQUEST, push, timeout_s=args.timeout)
-        except (TimeoutError, RuntimeError) as err:
-            print(f"push: {err}")
-            return 1
+    except (TimeoutError, RuntimeError) as err:
+        print(f"push: {err}")
+        return 1
+    except zenoh.ZError as err:
+        print(f"push: cannot reach the Zenoh router at {cfg.zenoh.router_endpoint}: {err}")
+        return 1
     fx, fy, fz = push.force_world_n
     what = f"({fx:g}, {fy:g}, {fz:g}) N for {push.duration_s:g} s on {robot}"
     if ack.accepted:

@@ -15,6 +15,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import msgspec
+import zenoh
 
 from shared.bus import Bus
 from shared.cli.common import add_config_args, load_from_args
@@ -81,6 +82,21 @@ def pace(offset_s: float, start: float) -> None:
         time.sleep(left)
 
 
+def play(bus: Bus, args: argparse.Namespace) -> tuple[int, float, float]:
+    """Publish the file's messages on their schedule: (sent, elapsed s, worst lateness s)."""
+    sent, lag_max = 0, 0.0
+    start = time.perf_counter()
+    messages = iter_messages(args.file, allow_truncated=args.truncated)
+    for offset, key, payload in schedule(messages, args.speed):
+        if excluded(key, args.exclude):
+            continue
+        pace(offset, start)
+        lag_max = max(lag_max, time.perf_counter() - start - offset)
+        bus.put_raw(rename_robot(key, args.robot), payload)
+        sent += 1
+    return sent, time.perf_counter() - start, lag_max
+
+
 def run(args: argparse.Namespace) -> int:
     """Replay the file; print how many messages went out and how long it took."""
     if args.speed <= 0:
@@ -91,22 +107,17 @@ def run(args: argparse.Namespace) -> int:
         return 1
     cfg = load_from_args(args)
     robot = args.robot or cfg.robot
-    with Bus.open(msgspec.structs.replace(cfg.zenoh, mode="client"), robot) as bus:
-        if args.wait_for and not wait_until(
-            lambda: set(args.wait_for) <= bus.alive_services(timeout_s=0.5), args.wait_timeout
-        ):
-            print(f"replay: not alive after {args.wait_timeout} s: {', '.join(args.wait_for)}")
-            return 1
-        sent, lag_max = 0, 0.0
-        start = time.perf_counter()
-        messages = iter_messages(args.file, allow_truncated=args.truncated)
-        for offset, key, payload in schedule(messages, args.speed):
-            if excluded(key, args.exclude):
-                continue
-            pace(offset, start)
-            lag_max = max(lag_max, time.perf_counter() - start - offset)
-            bus.put_raw(rename_robot(key, args.robot), payload)
-            sent += 1
-        elapsed = time.perf_counter() - start
+    try:
+        with Bus.open(msgspec.structs.replace(cfg.zenoh, mode="client"), robot) as bus:
+            wanted = set(args.wait_for)
+            if wanted and not wait_until(
+                lambda: wanted <= bus.alive_services(timeout_s=0.5), args.wait_timeout
+            ):
+                print(f"replay: not alive after {args.wait_timeout} s: {', '.join(sorted(wanted))}")
+                return 1
+            sent, elapsed, lag_max = play(bus, args)
+    except zenoh.ZError as err:
+        print(f"replay: cannot reach the Zenoh router at {cfg.zenoh.router_endpoint}: {err}")
+        return 1
     print(f"replayed {sent} messages in {elapsed:.2f} s (max lag {lag_max * 1e3:.1f} ms)")
     return 0
