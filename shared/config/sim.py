@@ -1,11 +1,93 @@
-"""The PyBullet plant (services/sim). Owned by the simulator issue."""
+"""The PyBullet plant (services/sim): physics, domain randomisation, push limits, safety.
+
+``sim.domain`` holds RANGES ``[lo, hi]``; every reset draws one value from each with the
+episode seed (``sim.seed`` or the seed of a reset request), so data collection can randomise
+the plant and the transfer experiment (E5) can move it away from the nominal robot. A range
+with ``lo == hi`` is a fixed value. The defaults are the nominal robot.
+"""
 
 from __future__ import annotations
 
+from typing import Annotated
+
+import msgspec
+
 from shared.config.base import Config
+
+Positive = Annotated[float, msgspec.Meta(gt=0.0)]
+NonNegative = Annotated[float, msgspec.Meta(ge=0.0)]
+Range = tuple[float, float]
+TickRange = tuple[int, int]
+
+
+def _check_range(name: str, rng: Range | TickRange, low: float | None = None) -> None:
+    lo, hi = rng
+    if lo > hi:
+        raise ValueError(f"{name}: lower bound {lo} above upper bound {hi}")
+    if low is not None and lo < low:
+        raise ValueError(f"{name}: {lo} below the allowed minimum {low}")
+
+
+class DomainConfig(Config, frozen=True, kw_only=True):
+    """Per-episode plant variations, each a ``[lo, hi]`` range sampled from the seed.
+
+    * ``mass_scale``: every link's mass AND inertia scaled (uniform density change).
+    * ``friction``: foot friction coefficient; null means ``robot.contact.foot_friction``.
+    * ``servo_kp_scale``: scales every servo's proportional gain.
+    * ``thrust_scale``: actual thrust / nominal ``c_f v^2`` (a mis-identified c_f).
+    * ``latency_ticks``: command delay in control ticks, for joint AND thrust commands
+      (REFERENCE.md: 0-8 ms actuation delay = 0-4 ticks at 500 Hz).
+    * ``init_xy_offset_m``: ``[[x_lo, x_hi], [y_lo, y_hi]]`` initial base position offset.
+    """
+
+    mass_scale: Range = (1.0, 1.0)
+    friction: Range | None = None
+    servo_kp_scale: Range = (1.0, 1.0)
+    thrust_scale: Range = (1.0, 1.0)
+    latency_ticks: TickRange = (0, 0)
+    init_xy_offset_m: tuple[Range, Range] = ((0.0, 0.0), (0.0, 0.0))
+
+    def __post_init__(self) -> None:
+        _check_range("mass_scale", self.mass_scale, 0.1)
+        if self.friction is not None:
+            _check_range("friction", self.friction, 0.0)
+        _check_range("servo_kp_scale", self.servo_kp_scale, 0.0)
+        _check_range("thrust_scale", self.thrust_scale, 0.0)
+        _check_range("latency_ticks", self.latency_ticks, 0)
+        _check_range("init_xy_offset_m[x]", self.init_xy_offset_m[0])
+        _check_range("init_xy_offset_m[y]", self.init_xy_offset_m[1])
+
+
+class PushLimits(Config, frozen=True, kw_only=True):
+    """What a push on the base may be; anything outside is refused with the reason, never clipped.
+
+    60 N is 4x the paper's 15 N test push (~0.9 g on 6.7 kg); 2 s is 4x its duration.
+    """
+
+    max_force_n: Positive = 60.0
+    max_duration_s: Positive = 2.0
+    max_lead_s: Positive = 60.0  # how far in the future a push may be scheduled
+
+
+class SafetyConfig(Config, frozen=True, kw_only=True):
+    """What the plant does when commands stop: hold the pose, and zero the thrust.
+
+    Timeouts are in sim time (ticks), so lockstep runs stay deterministic.
+    """
+
+    joint_cmd_timeout_s: Positive = 0.1  # then hold the last target (stand pose if none yet)
+    thrust_cmd_timeout_s: Positive = 0.1  # then thrust target 0
 
 
 class SimConfig(Config, frozen=True, kw_only=True):
-    """Settings of the sim service."""
+    """Settings of the sim service (configs/sim/default.yaml)."""
 
-    seed: int = 0
+    seed: Annotated[int, msgspec.Meta(ge=0)] = 0
+    settle_s: NonNegative = 0.5  # pre-roll with the stand pose before tick 0 (not published)
+    gravity_m_s2: NonNegative = 9.81
+    solver_iterations: Annotated[int, msgspec.Meta(ge=1)] = 50
+    ground_friction: Positive = 1.0  # PyBullet multiplies the two bodies' coefficients
+    realtime_max_lag_ticks: Annotated[int, msgspec.Meta(ge=1)] = 25  # then skip ahead, count
+    domain: DomainConfig = DomainConfig()
+    push: PushLimits = PushLimits()
+    safety: SafetyConfig = SafetyConfig()

@@ -1,0 +1,108 @@
+"""External pushes on the base: validated against ``sim.push`` limits, then applied step by step.
+
+A push is a constant world-frame force at the base's centre of mass (the base link origin) for
+the physics steps ``[start, start + duration)``. Times are converted to whole physics steps once,
+on acceptance, so application is exact and deterministic. A push outside the limits, in the
+past, too far ahead, or overlapping an accepted one is REFUSED with the reason (never clipped):
+the caller asked for a specific disturbance and must know it did not happen.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from shared.config.scenario import PushSpec
+from shared.config.sim import PushLimits
+from shared.messages import Push, PushAck
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ScheduledPush:
+    """An accepted push, in physics steps: active for ``start_step <= step < end_step``."""
+
+    push_id: str
+    force_world_n: tuple[float, float, float]
+    start_step: int
+    end_step: int
+
+
+class PushSchedule:
+    """Accepted pushes of the current episode; answers the force acting at a physics step."""
+
+    def __init__(self, limits: PushLimits, physics_hz: int) -> None:
+        """Empty schedule with ``limits``, for a plant stepping at ``physics_hz``."""
+        self.limits = limits
+        self.physics_hz = physics_hz
+        self.pushes: list[ScheduledPush] = []
+        self._counter = 0
+
+    def clear(self) -> None:
+        """Forget every push (episode reset)."""
+        self.pushes.clear()
+
+    def request(self, push: Push, now_step: int) -> PushAck:
+        """Validate ``push`` at physics step ``now_step``; schedule it or say why not."""
+        self._counter += 1
+        push_id = push.push_id or f"push-{self._counter}"
+        now_s = now_step / self.physics_hz
+        start_s = now_s if push.start_s is None else push.start_s
+        reason = self._refusal(push, start_s, now_s)
+        start_step = round(start_s * self.physics_hz)
+        end_step = start_step + max(1, round(push.duration_s * self.physics_hz))
+        if not reason:
+            clash = next(
+                (p for p in self.pushes if start_step < p.end_step and p.start_step < end_step),
+                None,
+            )
+            if clash is not None:
+                reason = f"overlaps accepted push {clash.push_id!r}; pushes do not stack"
+        if reason:
+            return PushAck(push_id=push_id, accepted=False, reason=reason, start_s=start_s)
+        self.pushes.append(ScheduledPush(push_id, push.force_world_n, start_step, end_step))
+        return PushAck(push_id=push_id, accepted=True, start_s=start_step / self.physics_hz)
+
+    def _refusal(self, push: Push, start_s: float, now_s: float) -> str:
+        force = math.sqrt(sum(f * f for f in push.force_world_n))
+        lim = self.limits
+        if force > lim.max_force_n:
+            return f"force {force:.3g} N is above the limit {lim.max_force_n:g} N (sim.push)"
+        if push.duration_s > lim.max_duration_s:
+            return (
+                f"duration {push.duration_s:.3g} s is above the limit "
+                f"{lim.max_duration_s:g} s (sim.push)"
+            )
+        if start_s < now_s - 0.5 / self.physics_hz:
+            return f"start {start_s:.4f} s is in the past (sim time is {now_s:.4f} s)"
+        if start_s > now_s + lim.max_lead_s:
+            return f"start {start_s:.4f} s is more than {lim.max_lead_s:g} s ahead of {now_s:.4f} s"
+        return ""
+
+    def schedule_scenario(self, specs: tuple[PushSpec, ...]) -> None:
+        """Accept a scenario's pushes at step 0; raise ValueError naming the first refused one."""
+        for i, spec in enumerate(specs):
+            push = Push(
+                force_world_n=spec.force_n,
+                duration_s=spec.duration_s,
+                start_s=spec.start_s,
+                push_id=f"scenario-{i}",
+            )
+            ack = self.request(push, 0)
+            if not ack.accepted:
+                raise ValueError(f"scenario.pushes[{i}] refused: {ack.reason}")
+
+    def force_at(self, step: int) -> FloatArray:
+        """(3,) world-frame push force acting during physics step ``step`` (zero when none)."""
+        for p in self.pushes:
+            if p.start_step <= step < p.end_step:
+                return np.array(p.force_world_n, dtype=np.float64)
+        return np.zeros(3)
+
+    def drop_finished(self, step: int) -> None:
+        """Forget pushes that ended before ``step`` (keeps the lookups short)."""
+        self.pushes = [p for p in self.pushes if p.end_step > step]

@@ -1,0 +1,265 @@
+"""The sim service shell: bus in, Plant in the middle, RobotState out, on one of two clocks.
+
+* Lockstep (``lockstep.enabled``): wait until every configured service is alive (so the
+  controllers AND observers such as the recorder see tick 0), then per tick: publish state(k),
+  wait for the commands ``shared.ticks.schedule`` says are due at k (resending state(k) every
+  ``resend_after_s`` in case a subscription was not matched yet; ``LockstepTimeoutError``
+  after ``reply_timeout_s``), apply, step. After ``scenario.duration_s`` of sim time and the
+  final state, ``run`` returns (exit code 0).
+* Realtime: step on the wall clock at the control rate with the latest commands; late ticks
+  are caught up (counted as ``overruns``) and beyond ``sim.realtime_max_lag_ticks`` skipped.
+
+Handlers run under ``ctx.lock``; the loop holds it only while stepping, never while waiting.
+Health's timing statistics are the per-tick step cost (commands are too cheap to matter), so
+``loop_hz`` is the tick rate.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from typing import Literal
+
+from services.sim.inbox import CommandInbox, Selection, Verdict
+from services.sim.plant import Plant
+from shared.messages import (
+    EStop,
+    JointCommand,
+    Push,
+    PushAck,
+    ResetReply,
+    ResetRequest,
+    RobotState,
+    ThrustCommand,
+)
+from shared.robot import RobotModel
+from shared.runtime import ServiceBase, ServiceContext
+from shared.ticks import LockstepTimeoutError, TickBarrier, schedule
+from shared.topics import CMD_JOINTS, CMD_THRUST, CONTROL_ESTOP, PUSH, PUSH_REQUEST, RESET, STATE
+
+log = logging.getLogger(__name__)
+_POLL_S = 0.02  # barrier wait slice: how fast a reset or a stop is noticed while waiting
+_LINGER_S = 0.3  # after the final state, before the session closes (let it leave)
+
+
+class StartupTimeoutError(RuntimeError):
+    """Lockstep could not start: services it needs are not alive."""
+
+
+class SimService(ServiceBase):
+    """The PyBullet plant on the bus (see the module docstring)."""
+
+    def __init__(self, ctx: ServiceContext) -> None:
+        """Build the plant and the inbox; subscribe and serve (before the liveliness token)."""
+        super().__init__(ctx)
+        cfg = ctx.cfg
+        self.plant = Plant(cfg)
+        model = RobotModel.load(self.plant.urdf)
+        self.inbox = CommandInbox(
+            joint_lower_rad=model.joint_lower_rad,
+            joint_upper_rad=model.joint_upper_rad,
+            stand_rad=self.plant.stand_rad,
+            thruster=self.plant.params.thruster,
+            safety=cfg.sim.safety,
+            control_hz=cfg.rates.control_hz,
+            drops=ctx.bus.drops,
+            lockstep=cfg.lockstep.enabled,
+        )
+        self.due = schedule(cfg.rates, cfg.services) if cfg.lockstep.enabled else ()
+        self.barrier = TickBarrier(self.due)
+        self._pub = ctx.bus.publisher(STATE)
+        self._generation = 0  # bumped by every reset
+        self._selection: Selection | None = None
+        self._ticks_stepped = 0
+        self._rtf_mark = (time.monotonic(), 0)
+        self.counters = {"overruns": 0, "skipped_ticks": 0, "resends": 0}
+        bus, lock = ctx.bus, ctx.lock
+        bus.subscribe(CMD_JOINTS, self._on_joints, lock=lock)
+        bus.subscribe(CMD_THRUST, self._on_thrust, lock=lock)
+        bus.subscribe(PUSH, self._on_push, lock=lock)
+        bus.subscribe(CONTROL_ESTOP, self._on_estop, lock=lock)
+        bus.serve(PUSH_REQUEST, self._on_push_request, lock=lock)
+        bus.serve(RESET, self._on_reset, lock=lock)
+
+    # ------------------------------------------------------------------------------ handlers
+
+    def _on_joints(self, cmd: JointCommand) -> None:
+        if self.inbox.on_joints(cmd, self.plant.tick) is not Verdict.IGNORED:
+            self.barrier.arrived(CMD_JOINTS.name, cmd.tick)
+
+    def _on_thrust(self, cmd: ThrustCommand) -> None:
+        if self.inbox.on_thrust(cmd, self.plant.tick) is not Verdict.IGNORED:
+            self.barrier.arrived(CMD_THRUST.name, cmd.tick)
+
+    def _on_estop(self, msg: EStop) -> None:
+        self.inbox.on_estop(msg)
+        log.warning("e-stop %s (%s)", "ENGAGED" if msg.engaged else "released", msg.reason)
+
+    def _on_push_request(self, push: Push) -> PushAck:
+        ack = self.plant.request_push(push)
+        if not ack.accepted:
+            self.ctx.bus.drops.count(PUSH.name, "refused", ack.reason)
+        return ack
+
+    def _on_push(self, push: Push) -> None:
+        ack = self._on_push_request(push)
+        if ack.accepted:
+            log.info("push %s accepted from t=%.3f s", ack.push_id, ack.start_s)
+
+    def _on_reset(self, req: ResetRequest) -> ResetReply:
+        try:
+            self.plant.reset(req.seed, req.base_xy_offset_m)
+        except ValueError as err:
+            return ResetReply(ok=False, reason=str(err))
+        self.inbox.reset()
+        self.barrier.reset()
+        self._generation += 1
+        log.info("reset: seed %d, xy offset %s", req.seed, req.base_xy_offset_m)
+        return ResetReply(ok=True, tick=0)
+
+    # ------------------------------------------------------------------------------ loop
+
+    def run(self) -> None:
+        """Run the plant on the configured clock until the episode ends or stop is set."""
+        if self.ctx.cfg.lockstep.enabled:
+            self._run_lockstep()
+        else:
+            self._run_realtime()
+
+    def _step(self) -> RobotState:
+        """Apply the selected commands and advance one tick (call with ``ctx.lock`` held)."""
+        t0 = time.perf_counter()
+        sel = self.inbox.select(self.plant.tick)
+        self._selection = sel
+        state = self.plant.step(
+            sel.joint_target_rad,
+            sel.prop_speed_rad_s,
+            ages=(sel.joint_age_ticks, sel.thrust_age_ticks),
+            estop=sel.estop,
+        )
+        self._ticks_stepped += 1
+        self.ctx.stats.record(time.perf_counter() - t0)
+        return state
+
+    def _await_services(self) -> None:
+        """Block until every scheduled and configured service holds its liveliness token."""
+        cfg, stop = self.ctx.cfg, self.ctx.stop
+        need = {d.service for d in self.due} | set(cfg.services)
+        if not need:
+            return
+        alive: set[str] = set()
+        cond = threading.Condition()
+
+        def on_alive(name: str, up: bool) -> None:
+            with cond:
+                (alive.add if up else alive.discard)(name)
+                cond.notify_all()
+
+        self.ctx.bus.watch_alive(on_alive)
+        deadline = time.monotonic() + cfg.lockstep.startup_timeout_s
+        with cond:
+            while not need <= alive and not stop.is_set():
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    missing = ", ".join(sorted(need - alive))
+                    raise StartupTimeoutError(
+                        f"lockstep: {missing} not alive after "
+                        f"{cfg.lockstep.startup_timeout_s} s (lockstep.startup_timeout_s)"
+                    )
+                cond.wait(min(left, 0.1))
+        log.info("lockstep: %s alive, starting", ", ".join(sorted(need)))
+
+    def _run_lockstep(self) -> None:
+        cfg = self.ctx.cfg
+        end_tick = round(cfg.scenario.duration_s * cfg.rates.control_hz)
+        self._await_services()
+        while not self.ctx.stop.is_set():
+            with self.ctx.lock:
+                state, generation = self.plant.state, self._generation
+            self._pub.put(state)
+            if state.tick >= end_tick:
+                log.info("episode done: %d ticks, %.3f s of sim time", state.tick, state.t_s)
+                time.sleep(_LINGER_S)
+                return
+            if not self._await_tick(state, generation):
+                continue  # reset (restart from state 0) or stop
+            with self.ctx.lock:
+                if generation == self._generation:
+                    self._step()
+
+    def _await_tick(self, state: RobotState, generation: int) -> bool:
+        """Wait for the commands due at ``state.tick``; False if a reset or stop came first."""
+        ls = self.ctx.cfg.lockstep
+        start = last = time.monotonic()
+        while True:
+            missing = self.barrier.wait(state.tick, _POLL_S)
+            if not missing:
+                return True
+            if self.ctx.stop.is_set() or generation != self._generation:
+                return False
+            now = time.monotonic()
+            if now - start > ls.reply_timeout_s:
+                raise LockstepTimeoutError(state.tick, missing, ls.reply_timeout_s)
+            if now - last >= ls.resend_after_s:
+                self._pub.put(state)
+                self.counters["resends"] += 1
+                last = now
+
+    def _run_realtime(self) -> None:
+        cfg, stop = self.ctx.cfg, self.ctx.stop
+        dt_s = cfg.rates.control_dt_s
+        max_lag = cfg.sim.realtime_max_lag_ticks
+        with self.ctx.lock:
+            state, generation = self.plant.state, self._generation
+        anchor_wall, anchor_tick = time.monotonic(), state.tick
+        self._pub.put(state)
+        while not stop.is_set():
+            deadline = anchor_wall + (state.tick + 1 - anchor_tick) * dt_s
+            late_s = time.monotonic() - deadline
+            if late_s < 0:
+                if stop.wait(-late_s):
+                    break
+            elif late_s > dt_s:
+                self.counters["overruns"] += 1
+                if late_s > max_lag * dt_s:  # give up catching up: slip the clock
+                    self.counters["skipped_ticks"] += int(late_s / dt_s)
+                    anchor_wall, anchor_tick = time.monotonic(), state.tick
+            with self.ctx.lock:
+                if generation != self._generation:  # reset: tick 0, new clock anchor
+                    state, generation = self.plant.state, self._generation
+                    anchor_wall, anchor_tick = time.monotonic(), state.tick
+                else:
+                    state = self._step()
+            self._pub.put(state)
+
+    # ------------------------------------------------------------------------------ health
+
+    def health_extra(self) -> dict[str, float]:
+        """rtf (sim s per wall s since the last report), tick, loop counters, domain draw."""
+        now, ticks = time.monotonic(), self._ticks_stepped
+        mark_t, mark_ticks = self._rtf_mark
+        self._rtf_mark = (now, ticks)
+        rtf = (ticks - mark_ticks) * self.ctx.cfg.rates.control_dt_s / max(now - mark_t, 1e-9)
+        return {
+            "rtf": round(rtf, 3),
+            "tick": float(self.plant.tick),
+            **{k: float(v) for k, v in self.counters.items()},
+            "body_ground_contacts": float(self.plant.other_contacts),
+            **self.plant.domain.as_gauges(),
+        }
+
+    def health_status(self) -> tuple[Literal["ok", "degraded", "fault"], str]:
+        """Degraded while the e-stop is engaged or commands have timed out."""
+        sel = self._selection
+        if self.inbox.estop:
+            return "degraded", f"e-stop: {self.inbox.estop_reason}"
+        if sel is not None and sel.joint_timed_out:
+            return "degraded", f"joint commands {sel.joint_age_ticks} ticks old: holding the pose"
+        if sel is not None and sel.thrust_timed_out:
+            return "degraded", "thrust commands timed out: thrust 0"
+        return "ok", ""
+
+    def close(self) -> None:
+        """Disconnect PyBullet."""
+        self.plant.close()
