@@ -12,4 +12,5 @@ lockstep:
   reply_timeout_s: 10.0
 zenoh:
   router_endpoint: tcp/127.0.0.1:7447
+sim: sim/default.yaml
 scenario: scenarios/stand.yaml
