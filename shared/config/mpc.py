@@ -1,13 +1,85 @@
-"""The thrust MPC (services/mpc). Owned by the MPC issue."""
+"""The thrust MPC (services/mpc): horizon, weights, model options, solver, CRD freshness.
+
+Defaults are the values of ``configs/mpc/default.yaml`` (which documents how they were chosen).
+Weights define the cost J = ½ Σ_k (‖θ_k - θ_r‖²_Qθ + ‖ω_k‖²_Qω) + ½ Σ_k (‖f_k - f_b‖²_R + ‖f_k - f_{k-1}‖²_S)
+over k = 1..H (states) and k = 0..H-1 (thrusts), θ = (roll, pitch, yaw) [rad], ω body rates
+[rad/s], f thrust commands [N], f_b the thrust bias.
+"""
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
+
+import msgspec
 
 from shared.config.base import Config
+
+NonNeg = Annotated[float, msgspec.Meta(ge=0.0)]
+Axis3 = tuple[NonNeg, NonNeg, NonNeg]
+
+
+class MpcWeights(Config, frozen=True, kw_only=True):
+    """Diagonal cost weights (see the module docstring for the cost they enter)."""
+
+    angle: Axis3 = (2000.0, 20.0, 0.0)  # Qθ per (roll, pitch, yaw) [1/rad²]
+    rate: Axis3 = (20.0, 0.2, 0.2)  # Qω per body axis (x, y, z) [1/(rad/s)²]
+    thrust: NonNeg = 1e-3  # R [1/N²]
+    thrust_rate: NonNeg = 1e-3  # S on successive commands (f_{-1} = last command) [1/N²]
+    thrust_bias_n: NonNeg = 0.0  # R penalises ‖f - bias‖ (idle thrust keeping rotors spinning)
+    terminal_scale: NonNeg = 1.0  # multiplies Qθ, Qω at the last step k = H
+
+
+class MpcModelOptions(Config, frozen=True, kw_only=True):
+    """Which effects the prediction model includes beyond the paper's r_i × f_i ê_i."""
+
+    rotor_drag: bool = True  # κ_i f_i ê_i reaction torque (shared.thrust_model)
+    motor_lag: bool = True  # first-order thrust lag with the robot's time_constant_s
+    euler_rate_map: bool = True  # θ̇ = T(θ_0) ω (exact at k = 0); False: θ̇ = ω
+
+
+class MpcSolverConfig(Config, frozen=True, kw_only=True):
+    """QP backend and its settings (chosen by measurement, see configs/mpc/default.yaml)."""
+
+    backend: Literal["osqp", "proxsuite"] = "osqp"
+    eps_abs: Annotated[float, msgspec.Meta(gt=0.0)] = 1e-5
+    eps_rel: Annotated[float, msgspec.Meta(ge=0.0)] = 1e-5
+    max_iter: Annotated[int, msgspec.Meta(gt=0)] = 200
+    check_termination: Annotated[int, msgspec.Meta(gt=0)] = 5  # OSQP only
+    rho: Annotated[float, msgspec.Meta(gt=0.0)] = 0.1  # OSQP only
+    adaptive_rho: bool = True  # OSQP only
+    # Rebuild the Hessian only when the kinematics moved it by more than this relative amount
+    # (max-abs change of I⁻¹ B_τ and T over its max-abs value); 0 rebuilds it on every solve.
+    hessian_refresh_rel: NonNeg = 0.0
+
+
+class MpcCrdConfig(Config, frozen=True, kw_only=True):
+    """How the crd mode uses CrdPrediction."""
+
+    max_age_ticks: Annotated[int, msgspec.Meta(ge=0)] = 10  # realtime: older ⇒ nominal fallback
+    lockstep_wait_s: Annotated[float, msgspec.Meta(gt=0.0)] = 2.0  # wall-clock give-up, lockstep
+    residual_limit_rad_s2: Annotated[float, msgspec.Meta(gt=0.0)] = 200.0  # larger ⇒ ignored
 
 
 class MpcConfig(Config, frozen=True, kw_only=True):
     """Settings of the mpc service."""
 
     mode: Literal["none", "nominal", "crd"] = "nominal"
+    horizon_steps: Annotated[int, msgspec.Meta(ge=1, le=100)] = 20
+    dt_s: Annotated[float, msgspec.Meta(gt=0.0)] = 0.01  # prediction step (= MPC period)
+    # Move blocking: the command is held over blocks of these many steps (sum = horizon_steps);
+    # None = a free command every step (4·H variables).
+    input_blocks: tuple[int, ...] | None = None
+    thrust_limit_n: Annotated[float, msgspec.Meta(gt=0.0)] | None = None  # None: robot f_max
+    weights: MpcWeights = MpcWeights()
+    model: MpcModelOptions = MpcModelOptions()
+    solver: MpcSolverConfig = MpcSolverConfig()
+    crd: MpcCrdConfig = MpcCrdConfig()
+
+    def __post_init__(self) -> None:
+        if self.input_blocks is not None and (
+            sum(self.input_blocks) != self.horizon_steps or min(self.input_blocks) < 1
+        ):
+            raise ValueError(
+                f"input_blocks {self.input_blocks} must be positive and sum to horizon_steps "
+                f"= {self.horizon_steps}"
+            )

@@ -1,0 +1,228 @@
+"""The condensed MPC problem for x = (θ, ω) ∈ R⁶, built from structure instead of dense products.
+
+Conventions
+-----------
+* θ = (roll, pitch, yaw) [rad], Z-Y-X Euler angles of the base relative to the world
+  (``shared.messages``); ω = (ω_x, ω_y, ω_z) [rad/s] the BODY-frame angular velocity (what
+  ``RobotState.base_ang_vel_rad_s`` carries and what I ω̇ = τ is written in).
+* θ̇ = T(θ) ω with T the Z-Y-X Euler-rate map. The model freezes it at the current attitude,
+  T₀ = T(θ₀) (``euler_rate_map: true``) or uses T = I (the small-angle form θ̇ ≈ ω).
+* Inputs: f̄_k ∈ R⁴ is the mean thrust [N] over step k, u_k ∈ R⁴ the thrust COMMAND held over
+  step k (the decision variable). Without motor lag f̄_k = u_k; with a first-order lag of time
+  constant τ, f_{k+1} = α f_k + (1-α) u_k and f̄_k = β f_k + (1-β) u_k (α = e^{-Δt/τ},
+  β = (τ/Δt)(1-α), exact for a piecewise-constant command), f_0 = the applied thrust measured now.
+
+Prediction (the paper's Euler discretisation A_d = I + A_c Δt, B_d = B_c Δt, plus the residual as
+an affine term, DESIGN.md):
+
+    θ_{k+1} = θ_k + Δt T₀ ω_k
+    ω_{k+1} = ω_k + Δt (M f̄_k + a)          M = I⁻¹ B_τ (shared.thrust_model), a = ω̇_res
+
+so with g_j = M f̄_j + a:  ω_k = ω₀ + Δt Σ_{j<k} g_j  and  θ_k = θ₀ + kΔt T₀ω₀ + Δt² T₀ Σ_{j≤k-2}(k-1-j) g_j.
+Stacking rows k = 1..H gives Ω = Ω_free + K_ω U Mᵀ and Θ = Θ_free + K_θ U (T₀M)ᵀ with constant
+H×H matrices K_ω, K_θ (U is H×4, row k = u_k). Because Q = diag(Qθ, Qω) is block diagonal,
+
+    P = G_θ ⊗ (T₀M)ᵀQθ(T₀M) + G_ω ⊗ MᵀQωM + I_H ⊗ R + DᵀD ⊗ S,   G = Kᵀ W K   (W: step weights)
+
+where only the two 4×4 blocks depend on the kinematics. With move blocking (U = E V, E a 0/1
+H×n_b matrix holding each command over a block of steps) every K gains a factor E on the right
+and I_H, DᵀD become EᵀE, (DE)ᵀ(DE): the structure is the same with n_b ≤ H blocks. ``services.mpc.condense`` builds the same
+problem the textbook way (A_qp, B_qp) and the tests check both agree. The cost is
+J(V) = ½ vec(V)ᵀ P vec(V) + qᵀ vec(V) + const, vec row-major (index 4b + i). The thrust
+penalty may be taken about a bias, ½‖u_k - f_b‖²_R (``weights.thrust_bias_n``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from shared.config.mpc import MpcWeights
+from shared.layout import N_PROPS
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+_PITCH_LIMIT_RAD = 1.4  # T(θ) is singular at ±90° pitch; clamp its argument
+
+
+def euler_rate_matrix(rpy_rad: FloatArray) -> FloatArray:
+    """(3, 3) T with (roll, pitch, yaw)˙ = T ω_body, for Z-Y-X Euler angles."""
+    phi = float(rpy_rad[0])
+    theta = min(max(float(rpy_rad[1]), -_PITCH_LIMIT_RAD), _PITCH_LIMIT_RAD)
+    sp, cp = math.sin(phi), math.cos(phi)
+    tt, ct = math.tan(theta), math.cos(theta)
+    return np.array([[1.0, sp * tt, cp * tt], [0.0, cp, -sp], [0.0, sp / ct, cp / ct]])
+
+
+def lag_coefficients(dt_s: float, time_constant_s: float | None) -> tuple[float, float]:
+    """(α, β) of the thrust lag over one step; (0, 0) means no lag (f̄_k = u_k)."""
+    if time_constant_s is None or time_constant_s <= 0.0:
+        return 0.0, 0.0
+    alpha = math.exp(-dt_s / time_constant_s)
+    return alpha, (time_constant_s / dt_s) * (1.0 - alpha)
+
+
+@dataclass(frozen=True, slots=True)
+class PredictionInputs:
+    """Everything one solve depends on besides the constant horizon; base frame, SI units.
+
+    Attributes:
+        acc_per_thrust: (3, 4) M = I⁻¹ B_τ [rad/s² per N].
+        euler_rate: (3, 3) T₀ (identity for the small-angle model).
+        theta0_rad: (3,) current roll, pitch, yaw.
+        omega0_rad_s: (3,) current body rates.
+        thrust0_n: (4,) thrust applied now (start of the lag); ignored without lag.
+        residual_rad_s2: (3,) ω̇_res held over the horizon (zeros: nominal).
+        thrust_prev_n: (4,) the last command, for the thrust-rate term.
+        theta_ref_rad: (3,) reference attitude (roll 0, pitch 0, yaw held).
+    """
+
+    acc_per_thrust: FloatArray
+    euler_rate: FloatArray
+    theta0_rad: FloatArray
+    omega0_rad_s: FloatArray
+    thrust0_n: FloatArray
+    residual_rad_s2: FloatArray
+    thrust_prev_n: FloatArray
+    theta_ref_rad: FloatArray
+
+
+class CondensedModel:
+    """Constant horizon matrices, and P, q and predictions for given inputs (no allocation games)."""
+
+    def __init__(
+        self,
+        steps: int,
+        dt_s: float,
+        weights: MpcWeights,
+        lag_time_constant_s: float | None = None,
+        input_blocks: tuple[int, ...] | None = None,
+    ) -> None:
+        """H = ``steps`` of ``dt_s``; ``lag_time_constant_s`` None: thrust follows commands at once.
+
+        ``input_blocks`` (move blocking): lengths in steps of the intervals over which the command
+        is held, summing to H; None = a free command every step.
+        """
+        h, dt = steps, dt_s
+        blocks = input_blocks if input_blocks is not None else (1,) * h
+        if sum(blocks) != h or min(blocks) < 1:
+            raise ValueError(f"input_blocks {blocks} must be positive and sum to {h}")
+        self.steps, self.dt_s = h, dt
+        self.n_blocks, self.n_vars = len(blocks), N_PROPS * len(blocks)
+        #: (H, n_blocks) 0/1: u_k = Σ_b E[k, b] v_b (the decision variable is V, n_blocks × 4).
+        self.expand = np.repeat(np.eye(len(blocks)), blocks, axis=0)
+        self.bias_n = float(weights.thrust_bias_n)
+        self.q_theta = np.diag(np.asarray(weights.angle, dtype=np.float64))
+        self.q_omega = np.diag(np.asarray(weights.rate, dtype=np.float64))
+        self.r, self.s = float(weights.thrust), float(weights.thrust_rate)
+        k = np.arange(1, h + 1)[:, None]  # state index k = 1..H (rows)
+        j = np.arange(h)[None, :]  # input index j = 0..H-1 (columns)
+        l_omega = np.where(j <= k - 1, dt, 0.0)
+        l_theta = np.where(j <= k - 2, dt * dt * (k - 1 - j), 0.0)
+        alpha, beta = lag_coefficients(dt, lag_time_constant_s)
+        self.alpha, self.beta = alpha, beta
+        jj = np.arange(h)
+        diff = jj[:, None] - jj[None, :]  # k - j for the filter rows k = 0..H-1
+        lam = np.where(diff > 0, beta * (1.0 - alpha) * alpha ** np.maximum(diff - 1, 0), 0.0)
+        lam += np.eye(h) * (1.0 - beta)
+        lam0 = beta * alpha**jj  # weight of f_0 in f̄_k
+        self.lam, self.lam0 = lam, lam0
+        e = self.expand
+        self.k_theta, self.k_omega = l_theta @ lam @ e, l_omega @ lam @ e
+        w = np.ones(h)
+        w[-1] = weights.terminal_scale
+        self.step_weight = w
+        self.g_theta = self.k_theta.T @ (w[:, None] * self.k_theta)
+        self.g_omega = self.k_omega.T @ (w[:, None] * self.k_omega)
+        d = (np.eye(h) - np.eye(h, k=-1)) @ e
+        self.g_rate = d.T @ d
+        self.g_thrust = e.T @ e
+        self.block_len = e.sum(axis=0)
+        self.k_dt = k[:, 0] * dt
+        self.free_theta_f0, self.free_theta_a = l_theta @ lam0, l_theta.sum(axis=1)
+        self.free_omega_f0, self.free_omega_a = l_omega @ lam0, l_omega.sum(axis=1)
+        self._build_pattern()
+
+    # ---------------------------------------------------------------- Hessian
+
+    def _build_pattern(self) -> None:
+        """Upper-triangular CSC pattern of the dense n×n Hessian, and block index maps."""
+        n, m = self.n_vars, N_PROPS
+        cols = np.repeat(np.arange(n), np.arange(1, n + 1))
+        rows = np.concatenate([np.arange(c + 1) for c in range(n)])
+        self.csc_indices: IntArray = rows.astype(np.intp)
+        self.csc_indptr: IntArray = np.concatenate([[0], np.cumsum(np.arange(1, n + 1))]).astype(
+            np.intp
+        )
+        gidx = (rows // m) * self.n_blocks + cols // m
+        self._widx = ((rows % m) * m + cols % m).astype(np.intp)
+        self._g_theta_x = self.g_theta.ravel()[gidx]
+        self._g_omega_x = self.g_omega.ravel()[gidx]
+        const = self.r * self.g_thrust + self.s * self.g_rate
+        self._const_x = const.ravel()[gidx] * (rows % m == cols % m)
+        self._const_dense = np.kron(const, np.eye(m))
+
+    def blocks(
+        self, acc_per_thrust: FloatArray, euler_rate: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """The kinematics-dependent 4×4 blocks (W_θ, W_ω) = ((T₀M)ᵀQθ(T₀M), MᵀQωM)."""
+        tm = euler_rate @ acc_per_thrust
+        return tm.T @ self.q_theta @ tm, acc_per_thrust.T @ self.q_omega @ acc_per_thrust
+
+    def hessian_upper_values(self, w_theta: FloatArray, w_omega: FloatArray) -> FloatArray:
+        """P's upper triangle in the order of (``csc_indices``, ``csc_indptr``) (OSQP's ``Px``)."""
+        wi = self._widx
+        return np.asarray(
+            self._g_theta_x * w_theta.ravel()[wi]
+            + self._g_omega_x * w_omega.ravel()[wi]
+            + self._const_x
+        )
+
+    def hessian_dense(self, w_theta: FloatArray, w_omega: FloatArray) -> FloatArray:
+        """P as a dense symmetric n×n array."""
+        n = self.n_vars
+        p = (self.g_theta[:, None, :, None] * w_theta[None, :, None, :]).reshape(n, n)
+        p += (self.g_omega[:, None, :, None] * w_omega[None, :, None, :]).reshape(n, n)
+        return np.asarray(p + self._const_dense)
+
+    # ---------------------------------------------------------------- gradient, prediction
+
+    def free_response(self, x: PredictionInputs) -> tuple[FloatArray, FloatArray]:
+        """(Θ_free, Ω_free), each H×3: the prediction for U = 0 (rows k = 1..H)."""
+        m, t = x.acc_per_thrust, x.euler_rate
+        acc_f0 = m @ x.thrust0_n
+        omega = (
+            x.omega0_rad_s[None, :]
+            + np.outer(self.free_omega_f0, acc_f0)
+            + np.outer(self.free_omega_a, x.residual_rad_s2)
+        )
+        theta = (
+            x.theta0_rad[None, :]
+            + np.outer(self.k_dt, t @ x.omega0_rad_s)
+            + np.outer(self.free_theta_f0, t @ acc_f0)
+            + np.outer(self.free_theta_a, t @ x.residual_rad_s2)
+        )
+        return theta, omega
+
+    def gradient(self, x: PredictionInputs) -> FloatArray:
+        """q (n,) of J = ½UᵀPU + qᵀU for inputs ``x`` (references: θ_ref, ω = 0)."""
+        theta, omega = self.free_response(x)
+        w = self.step_weight[:, None]
+        tm = x.euler_rate @ x.acc_per_thrust
+        e_theta = (theta - x.theta_ref_rad[None, :]) * w
+        q = self.k_theta.T @ (e_theta @ self.q_theta @ tm)
+        q += self.k_omega.T @ ((omega * w) @ self.q_omega @ x.acc_per_thrust)
+        q[0] -= self.s * x.thrust_prev_n
+        if self.bias_n:
+            q -= (self.r * self.bias_n) * self.block_len[:, None]
+        return np.asarray(q.ravel())
+
+    def predict(self, x: PredictionInputs, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(Θ, Ω), each H×3, for the decision variable ``v`` (n,) or (n_blocks, 4)."""
+        um = np.reshape(v, (self.n_blocks, N_PROPS))
+        theta, omega = self.free_response(x)
+        tm = x.euler_rate @ x.acc_per_thrust
+        return theta + self.k_theta @ um @ tm.T, omega + self.k_omega @ um @ x.acc_per_thrust.T
