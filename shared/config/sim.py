@@ -83,7 +83,7 @@ class SimConfig(Config, frozen=True, kw_only=True):
     """Settings of the sim service (configs/sim/default.yaml)."""
 
     seed: Annotated[int, msgspec.Meta(ge=0)] = 0
-    settle_s: NonNegative = 0.5  # pre-roll with the stand pose before tick 0 (not published)
+    settle_s: NonNegative = 1.5  # pre-roll with the stand pose before tick 0 (not published)
     gravity_m_s2: NonNegative = 9.81
     solver_iterations: Annotated[int, msgspec.Meta(ge=1)] = 50
     ground_friction: Positive = 1.0  # PyBullet multiplies the two bodies' coefficients
