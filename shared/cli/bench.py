@@ -16,6 +16,7 @@ from shared.benchmarks.transport import bench_transport
 #: name -> function(args) returning its JSON entries. Later issues add theirs.
 BENCHES: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
     "transport": bench_transport,
+    "sim": lambda a: __import__("shared.benchmarks.sim", fromlist=["*"]).bench_sim(a),
 }
 
 
