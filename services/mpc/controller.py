@@ -7,12 +7,14 @@ angles (``RobotThrustModel``) and the residual ω̇_res [rad/s², body], solves 
 [rad/s]. References: roll = pitch = 0, yaw held at its current value, ω = 0.
 
 The Hessian is rebuilt when M or T₀ changed by more than ``solver.hessian_refresh_rel`` (0: on
-any change); between rebuilds the last M, T₀ are used for q too, so the QP stays consistent.
+any change; M relative to its largest entry, T₀ through roll and pitch in rad); between
+rebuilds the last M, T₀ are used for q too, so the QP solved is always self-consistent.
 A failed or non-finite solve returns zero thrust with ``ok=False`` and resets the warm start.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -54,7 +56,6 @@ class MpcOutput:
     iterations: int
     solve_us: float  # the QP backend call (update + solve)
     step_us: float  # the whole step: building q (and P) + solve
-    pred_theta_rad: FloatArray  # (H, 3) predicted roll, pitch, yaw at k = 1..H
     hessian_rebuilt: bool
 
 
@@ -75,29 +76,41 @@ class ThrustMpc:
         self.c_f = c_f
         lag = lag_time_constant_s if cfg.model.motor_lag else None
         self.model = CondensedModel(cfg.horizon_steps, cfg.dt_s, cfg.weights, lag, cfg.input_blocks)
-        self._m = np.array(initial_acc_per_thrust, dtype=np.float64)
-        self._t = np.eye(3)
+        self._terms = self.model.terms(
+            np.array(initial_acc_per_thrust, dtype=np.float64), np.eye(3)
+        )
+        self._rp = (0.0, 0.0)  # roll, pitch at which T₀ was last adopted
         self.backend = make_backend(
-            self.model, self.f_max_n, cfg.solver, self.model.blocks(self._m, self._t)
+            self.model,
+            self.f_max_n,
+            cfg.solver,
+            (self._terms.w_theta, self._terms.w_omega),
         )
         self.last_command = np.zeros(N_PROPS)
+        self.last_inputs: PredictionInputs | None = None  # of the last successful solve
+        self.last_solution = np.zeros(self.model.n_vars)
 
     def reset(self) -> None:
         """Forget the last command and the warm start (plant reset, mode change, e-stop)."""
         self.last_command = np.zeros(N_PROPS)
+        self.last_inputs = None
         self.backend.reset_warm_start()
 
-    def _refresh(self, m: FloatArray, t: FloatArray) -> bool:
-        """Adopt (M, T₀) and queue a new P if they moved beyond the tolerance."""
+    def _refresh(self, m: FloatArray, rpy: FloatArray) -> bool:
+        """Adopt (M, T₀(rpy)) and queue a new P if they moved beyond the tolerance."""
         tol = self.cfg.solver.hessian_refresh_rel
-        dm = float(np.abs(m - self._m).max())
-        dtm = float(np.abs(t - self._t).max())
-        if dm == 0.0 and dtm == 0.0:
+        roll, pitch = float(rpy[0]), float(rpy[1])
+        euler = self.cfg.model.euler_rate_map
+        d_angle = max(abs(roll - self._rp[0]), abs(pitch - self._rp[1])) if euler else 0.0
+        d_m = float(np.abs(m - self._terms.m).max())
+        if d_m == 0.0 and d_angle == 0.0:
             return False
-        if tol > 0.0 and dm <= tol * float(np.abs(m).max()) and dtm <= tol:
+        if tol > 0.0 and d_m <= tol * float(np.abs(m).max()) and d_angle <= tol:
             return False
-        self._m, self._t = m.copy(), t.copy()
-        self.backend.set_hessian(*self.model.blocks(self._m, self._t))
+        t = euler_rate_matrix(rpy) if euler else np.eye(3)
+        self._terms = self.model.terms(m.copy(), t)
+        self._rp = (roll, pitch)
+        self.backend.set_hessian(self._terms.w_theta, self._terms.w_omega)
         return True
 
     def solve(
@@ -110,29 +123,31 @@ class ThrustMpc:
     ) -> MpcOutput:
         """One MPC step; never raises on bad numbers (returns zero thrust, ``ok=False``)."""
         t0 = time.perf_counter()
-        h = self.cfg.horizon_steps
-        arrays = (rpy_rad, omega_rad_s, thrust_applied_n, acc_per_thrust, residual_rad_s2)
-        if not all(np.isfinite(a).all() for a in arrays):
-            return self._failed("nan_input", 0, 0.0, t0, h)
         rpy = np.asarray(rpy_rad, dtype=np.float64)
-        t = euler_rate_matrix(rpy) if self.cfg.model.euler_rate_map else np.eye(3)
-        rebuilt = self._refresh(np.asarray(acc_per_thrust, dtype=np.float64), t)
+        m = np.asarray(acc_per_thrust, dtype=np.float64)
+        if not math.isfinite(float(m.sum()) + float(rpy.sum())):  # never let NaN reach P
+            return self._failed("nan_input", 0, 0.0, t0)
+        rebuilt = self._refresh(m, rpy)
+        k = self._terms
         x = PredictionInputs(
-            acc_per_thrust=self._m,
-            euler_rate=self._t,
+            acc_per_thrust=k.m,
+            euler_rate=k.t,
             theta0_rad=rpy,
             omega0_rad_s=np.asarray(omega_rad_s, dtype=np.float64),
-            thrust0_n=np.clip(np.asarray(thrust_applied_n, dtype=np.float64), 0.0, None),
+            thrust0_n=np.asarray(thrust_applied_n, dtype=np.float64),
             residual_rad_s2=np.asarray(residual_rad_s2, dtype=np.float64),
             thrust_prev_n=self.last_command,
             theta_ref_rad=np.array([0.0, 0.0, rpy[2]]),
         )
-        res = self.backend.solve(self.model.gradient(x))
+        q = self.model.gradient(x, k)
+        if not math.isfinite(float(q.sum())):  # NaN/Inf in ω₀, f₀ or the residual ends up in q
+            return self._failed("nan_input", 0, 0.0, t0)
+        res = self.backend.solve(q)
         if not res.ok:
-            return self._failed(res.status, res.iterations, res.solve_s, t0, h)
+            return self._failed(res.status, res.iterations, res.solve_s, t0)
         command = res.u[:N_PROPS].copy()
         self.last_command = command
-        theta, _ = self.model.predict(x, res.u)
+        self.last_inputs, self.last_solution = x, res.u
         return MpcOutput(
             thrust_n=command,
             speed_rad_s=np.sqrt(command / self.c_f),
@@ -141,11 +156,16 @@ class ThrustMpc:
             iterations=res.iterations,
             solve_us=res.solve_s * 1e6,
             step_us=(time.perf_counter() - t0) * 1e6,
-            pred_theta_rad=theta,
             hessian_rebuilt=rebuilt,
         )
 
-    def _failed(self, status: str, iters: int, solve_s: float, t0: float, h: int) -> MpcOutput:
+    def predicted_attitude(self) -> FloatArray:
+        """(H, 3) roll, pitch, yaw at k = 1..H of the last successful solve (zeros if none)."""
+        if self.last_inputs is None:
+            return np.zeros((self.model.steps, 3))
+        return self.model.predict(self.last_inputs, self.last_solution)[0]
+
+    def _failed(self, status: str, iters: int, solve_s: float, t0: float) -> MpcOutput:
         self.reset()
         zero = np.zeros(N_PROPS)
         return MpcOutput(
@@ -156,6 +176,5 @@ class ThrustMpc:
             iterations=iters,
             solve_us=solve_s * 1e6,
             step_us=(time.perf_counter() - t0) * 1e6,
-            pred_theta_rad=np.zeros((h, 3)),
             hessian_rebuilt=False,
         )

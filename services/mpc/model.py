@@ -90,6 +90,19 @@ class PredictionInputs:
     theta_ref_rad: FloatArray
 
 
+@dataclass(frozen=True, slots=True)
+class KinematicTerms:
+    """Products of M (3×4) and T₀ (3×3) the QP needs: T₀M, QθT₀M, QωM and the Hessian blocks."""
+
+    m: FloatArray
+    t: FloatArray
+    tm: FloatArray
+    q_tm: FloatArray
+    q_m: FloatArray
+    w_theta: FloatArray  # (T₀M)ᵀQθ(T₀M)
+    w_omega: FloatArray  # MᵀQωM
+
+
 class CondensedModel:
     """Constant horizon matrices, and P, q and predictions for given inputs (no allocation games)."""
 
@@ -141,9 +154,14 @@ class CondensedModel:
         self.g_rate = d.T @ d
         self.g_thrust = e.T @ e
         self.block_len = e.sum(axis=0)
-        self.k_dt = k[:, 0] * dt
-        self.free_theta_f0, self.free_theta_a = l_theta @ lam0, l_theta.sum(axis=1)
-        self.free_omega_f0, self.free_omega_a = l_omega @ lam0, l_omega.sum(axis=1)
+        # Free response as constant H×4 / H×3 maps of the stacked initial terms (see ``_z``):
+        # Θ_free = C_θ [θ₀; T₀ω₀; T₀Mf₀; T₀a],  Ω_free = C_ω [ω₀; Mf₀; a].
+        ones = np.ones(h)
+        self.c_theta = np.column_stack([ones, k[:, 0] * dt, l_theta @ lam0, l_theta.sum(axis=1)])
+        self.c_omega = np.column_stack([ones, l_omega @ lam0, l_omega.sum(axis=1)])
+        self._a_theta = self.k_theta.T @ (w[:, None] * self.c_theta)  # q = A_θ Z_θ QθT₀M + ...
+        self._a_omega = self.k_omega.T @ (w[:, None] * self.c_omega)
+        self._q_bias = np.outer(-self.r * self.bias_n * self.block_len, np.ones(N_PROPS))
         self._build_pattern()
 
     # ---------------------------------------------------------------- Hessian
@@ -165,12 +183,21 @@ class CondensedModel:
         self._const_x = const.ravel()[gidx] * (rows % m == cols % m)
         self._const_dense = np.kron(const, np.eye(m))
 
+    def terms(self, acc_per_thrust: FloatArray, euler_rate: FloatArray) -> KinematicTerms:
+        """Everything that depends on (M, T₀) only: recomputed when the kinematics change."""
+        m, t = acc_per_thrust, euler_rate
+        tm = t @ m
+        q_tm, q_m = self.q_theta @ tm, self.q_omega @ m
+        return KinematicTerms(
+            m=m, t=t, tm=tm, q_tm=q_tm, q_m=q_m, w_theta=tm.T @ q_tm, w_omega=m.T @ q_m
+        )
+
     def blocks(
         self, acc_per_thrust: FloatArray, euler_rate: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         """The kinematics-dependent 4×4 blocks (W_θ, W_ω) = ((T₀M)ᵀQθ(T₀M), MᵀQωM)."""
-        tm = euler_rate @ acc_per_thrust
-        return tm.T @ self.q_theta @ tm, acc_per_thrust.T @ self.q_omega @ acc_per_thrust
+        k = self.terms(acc_per_thrust, euler_rate)
+        return k.w_theta, k.w_omega
 
     def hessian_upper_values(self, w_theta: FloatArray, w_omega: FloatArray) -> FloatArray:
         """P's upper triangle in the order of (``csc_indices``, ``csc_indptr``) (OSQP's ``Px``)."""
@@ -190,39 +217,36 @@ class CondensedModel:
 
     # ---------------------------------------------------------------- gradient, prediction
 
-    def free_response(self, x: PredictionInputs) -> tuple[FloatArray, FloatArray]:
-        """(Θ_free, Ω_free), each H×3: the prediction for U = 0 (rows k = 1..H)."""
-        m, t = x.acc_per_thrust, x.euler_rate
-        acc_f0 = m @ x.thrust0_n
-        omega = (
-            x.omega0_rad_s[None, :]
-            + np.outer(self.free_omega_f0, acc_f0)
-            + np.outer(self.free_omega_a, x.residual_rad_s2)
-        )
-        theta = (
-            x.theta0_rad[None, :]
-            + np.outer(self.k_dt, t @ x.omega0_rad_s)
-            + np.outer(self.free_theta_f0, t @ acc_f0)
-            + np.outer(self.free_theta_a, t @ x.residual_rad_s2)
-        )
-        return theta, omega
+    @staticmethod
+    def _z(k: KinematicTerms, x: PredictionInputs) -> tuple[FloatArray, FloatArray]:
+        """Z_θ (4×3, first row θ₀ - θ_ref) and Z_ω (3×3): the stacked initial terms."""
+        z_omega = np.array([x.omega0_rad_s, k.m @ x.thrust0_n, x.residual_rad_s2])
+        z_theta = np.empty((4, 3))
+        z_theta[0] = x.theta0_rad - x.theta_ref_rad
+        z_theta[1:] = z_omega @ k.t.T
+        return z_theta, z_omega
 
-    def gradient(self, x: PredictionInputs) -> FloatArray:
-        """q (n,) of J = ½UᵀPU + qᵀU for inputs ``x`` (references: θ_ref, ω = 0)."""
-        theta, omega = self.free_response(x)
-        w = self.step_weight[:, None]
-        tm = x.euler_rate @ x.acc_per_thrust
-        e_theta = (theta - x.theta_ref_rad[None, :]) * w
-        q = self.k_theta.T @ (e_theta @ self.q_theta @ tm)
-        q += self.k_omega.T @ ((omega * w) @ self.q_omega @ x.acc_per_thrust)
+    def gradient(self, x: PredictionInputs, k: KinematicTerms | None = None) -> FloatArray:
+        """q (n,) of J = ½VᵀPV + qᵀV for inputs ``x`` (references: θ_ref, ω = 0).
+
+        ``k`` must be ``terms(x.acc_per_thrust, x.euler_rate)`` if given (computed otherwise).
+        """
+        k = k if k is not None else self.terms(x.acc_per_thrust, x.euler_rate)
+        z_theta, z_omega = self._z(k, x)
+        q: FloatArray = (
+            self._a_theta @ (z_theta @ k.q_tm) + self._a_omega @ (z_omega @ k.q_m) + self._q_bias
+        )
         q[0] -= self.s * x.thrust_prev_n
-        if self.bias_n:
-            q -= (self.r * self.bias_n) * self.block_len[:, None]
-        return np.asarray(q.ravel())
+        return q.ravel()
+
+    def free_response(self, x: PredictionInputs) -> tuple[FloatArray, FloatArray]:
+        """(Θ_free, Ω_free), each H×3: the prediction for V = 0 (rows k = 1..H)."""
+        z_theta, z_omega = self._z(self.terms(x.acc_per_thrust, x.euler_rate), x)
+        return self.c_theta @ z_theta + x.theta_ref_rad, self.c_omega @ z_omega
 
     def predict(self, x: PredictionInputs, v: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(Θ, Ω), each H×3, for the decision variable ``v`` (n,) or (n_blocks, 4)."""
-        um = np.reshape(v, (self.n_blocks, N_PROPS))
+        vm = np.reshape(v, (self.n_blocks, N_PROPS))
         theta, omega = self.free_response(x)
         tm = x.euler_rate @ x.acc_per_thrust
-        return theta + self.k_theta @ um @ tm.T, omega + self.k_omega @ um @ x.acc_per_thrust.T
+        return theta + self.k_theta @ vm @ tm.T, omega + self.k_omega @ vm @ x.acc_per_thrust.T

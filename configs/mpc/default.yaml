@@ -1,0 +1,31 @@
+# Thrust MPC (shared.config.mpc.MpcConfig; services/mpc). Values chosen by measurement: see the
+# comments and `thrustwalk bench --only mpc`.
+mode: nominal              # none | nominal | crd (thrustwalk run --controller overrides it)
+horizon_steps: 20          # H: 20 x 10 ms = 0.2 s, 4 motor time constants
+dt_s: 0.01                 # = the MPC period (rates.mpc_hz 100): each command is held one step
+input_blocks: [1, 1, 2, 4, 6, 6]   # move blocking: 6 free commands over the 20 steps (24 vars)
+thrust_limit_n: null       # null: the robot's f_max_n (29.4 N)
+weights:                   # J = 1/2 sum(|th-th_ref|^2_Qth + |w|^2_Qw) + 1/2 sum(|f-f_b|^2_R + |df|^2_S)
+  angle: [2000.0, 20.0, 0.0]   # roll, pitch, yaw [1/rad^2]; the props barely act on pitch
+  rate: [20.0, 0.2, 0.2]       # body x, y, z [1/(rad/s)^2]
+  thrust: 0.001                # R [1/N^2]
+  thrust_rate: 0.001           # S [1/N^2]
+  thrust_bias_n: 0.0
+  terminal_scale: 1.0
+model:
+  rotor_drag: true         # include kappa_i f_i e_i (pitch torque) in M
+  motor_lag: true          # thrust follows the command with the robot's time_constant_s
+  euler_rate_map: true     # theta_dot = T(theta_0) omega_body
+solver:
+  backend: osqp
+  eps_abs: 1.0e-6
+  eps_rel: 1.0e-6
+  max_iter: 400
+  check_termination: 5
+  rho: 0.1
+  adaptive_rho: true
+  hessian_refresh_rel: 0.0
+crd:
+  max_age_ticks: 10        # realtime: a prediction older than 10 control ticks (20 ms) -> nominal
+  lockstep_wait_s: 2.0     # lockstep: wall-clock wait for crd(k) before answering nominal
+  residual_limit_rad_s2: 200.0

@@ -1,0 +1,110 @@
+"""The mpc service shell: RobotState / CrdPrediction / mode / e-stop in, thrust + diagnostics out.
+
+All logic lives in ``services.mpc.loop.MpcLoop`` (pure); this shell builds it from the stack
+config, registers the handlers under ``ctx.lock`` (so the core runs single-threaded), times them
+with ``ctx.handling()``, and publishes each reply: the ThrustCommand first (the plant waits for
+it in lockstep), then the MpcDiagnostics. ``run`` polls every 20 ms for lockstep states whose
+CRD prediction never came (``MpcLoop.expire``).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from services.mpc.controller import RobotThrustModel, ThrustMpc
+from services.mpc.loop import MpcLoop, Reply
+from shared.config.robot import load_robot_params
+from shared.messages import CrdPrediction, EStop, ModeCommand, RobotState
+from shared.robot import RobotModel
+from shared.runtime import ServiceBase, ServiceContext
+from shared.topics import (
+    CMD_THRUST,
+    CONTROL_ESTOP,
+    CONTROL_MODE,
+    CRD_PREDICTION,
+    MPC_DIAGNOSTICS,
+    STATE,
+)
+
+_EXPIRE_POLL_S = 0.02
+
+
+def build_loop(ctx: ServiceContext) -> MpcLoop:
+    """The pure core for ``ctx.cfg``: robot model, thrust model, MPC set up at the stand pose."""
+    cfg = ctx.cfg
+    params = load_robot_params(cfg.path(cfg.robot_model))
+    robot = RobotModel.load(params.urdf_path(Path(cfg.configs_dir)))
+    thrust_model = RobotThrustModel(robot, params.thruster, cfg.mpc.model.rotor_drag)
+    stand = np.asarray(params.stand.joint_angles_rad, dtype=np.float64)
+    th = params.thruster
+    mpc = ThrustMpc(
+        cfg.mpc,
+        th.f_max_n,
+        th.c_f_n_s2_per_rad2,
+        th.time_constant_s,
+        thrust_model.acc_per_thrust(stand),
+    )
+    return MpcLoop(cfg, thrust_model, mpc)
+
+
+class MpcService(ServiceBase):
+    """Thrust MPC on the bus (see the module docstring)."""
+
+    def __init__(self, ctx: ServiceContext) -> None:
+        """Build the core, declare publishers, subscribe."""
+        super().__init__(ctx)
+        self.loop = build_loop(ctx)
+        bus, lock = ctx.bus, ctx.lock
+        self._thrust = bus.publisher(CMD_THRUST)
+        self._diag = bus.publisher(MPC_DIAGNOSTICS)
+        bus.subscribe(STATE, self._on_state, lock=lock)
+        bus.subscribe(CRD_PREDICTION, self._on_crd, lock=lock)
+        bus.subscribe(CONTROL_MODE, self._on_mode, lock=lock)
+        bus.subscribe(CONTROL_ESTOP, self._on_estop, lock=lock)
+
+    def _publish(self, replies: list[Reply]) -> None:
+        for reply in replies:
+            self._thrust.put(reply.thrust)
+        for reply in replies:
+            self._diag.put(reply.diagnostics)
+
+    def _on_state(self, state: RobotState) -> None:
+        with self.ctx.handling():
+            self._publish(self.loop.on_state(state, time.monotonic()))
+
+    def _on_crd(self, pred: CrdPrediction) -> None:
+        with self.ctx.handling():
+            self._publish(self.loop.on_crd(pred))
+
+    def _on_mode(self, msg: ModeCommand) -> None:
+        self._publish(self.loop.on_mode(msg.mode))
+
+    def _on_estop(self, msg: EStop) -> None:
+        self._publish(self.loop.on_estop(msg.engaged))
+
+    def run(self) -> None:
+        """Wait for stop; meanwhile answer lockstep states whose prediction never came."""
+        while not self.ctx.stop.wait(_EXPIRE_POLL_S):
+            if self.loop.pending:
+                with self.ctx.lock:
+                    self._publish(self.loop.expire(time.monotonic()))
+
+    def health_extra(self) -> dict[str, float]:
+        """solve_us p50/p99, crd age, solve/failure/fallback counters."""
+        with self.ctx.lock:
+            return self.loop.health()
+
+    def health_status(self) -> tuple[Literal["ok", "degraded", "fault"], str]:
+        """Degraded while the e-stop holds or the last solve failed."""
+        with self.ctx.lock:
+            last = self.loop.last_reply
+            if self.loop.estop:
+                return "degraded", "e-stop: thrust 0"
+            status = last.diagnostics.status if last is not None else "skipped"
+        if status in ("skipped", "estop") or status.startswith("solved"):
+            return "ok", ""
+        return "degraded", f"last solve: {status}"

@@ -1,0 +1,157 @@
+"""``mpc_solve_us``: the thrust MPC in a closed loop, timed, and checked against an exact solve.
+
+The loop: :class:`services.mpc.plant.AttitudePlant` (free-body attitude, rotor-speed lag) with the
+robot's real M = I⁻¹ B_τ, recomputed every step from joint angles that swing like a 1.5 Hz gait,
+so the Hessian changes on every solve as it does in the service. A roll disturbance (a steady
+-10 rad/s² plus a 12 rad/s² sine, and smaller pitch/yaw terms) keeps one side's props at zero
+and drives the other side's into f_max at times, so both bounds become active. The MPC is told
+80 % of the disturbance as its residual (a CRD that is roughly right).
+
+Every solve is compared with a reference for the SAME problem, built independently the textbook
+way (``services.mpc.condense``) and solved to machine precision (OSQP at 1e-10, then the active
+set is fixed and the reduced KKT system solved exactly). Reported per horizon: p50/p99 of the
+backend call (update + solve), of the whole MPC step (q, P and solve), iterations, how often a
+bound was active, and the max |f - f_ref| over every thrust of every solve, relative to f_max.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import osqp
+import scipy.sparse as sp
+
+from services.mpc.condense import DenseQp, condense
+from services.mpc.controller import RobotThrustModel, ThrustMpc
+from services.mpc.plant import AttitudePlant
+from shared.config import load_stack
+from shared.config.mpc import MpcConfig
+from shared.config.robot import load_robot_params
+from shared.robot import RobotModel
+from shared.stats import percentiles_us
+
+FloatArray = npt.NDArray[np.float64]
+WARMUP = 20
+
+
+def exact_box_qp(qp: DenseQp, upper: float) -> FloatArray:
+    """min ½vᵀPv + qᵀv on [0, upper]ⁿ to machine precision (OSQP 1e-10, then exact active set)."""
+    n = qp.q.size
+    solver = osqp.OSQP()
+    p = sp.csc_matrix(np.triu(qp.p))
+    solver.setup(
+        P=p, q=qp.q, A=sp.identity(n, format="csc"), l=np.zeros(n), u=np.full(n, upper),
+        verbose=False, polishing=False, eps_abs=1e-10, eps_rel=1e-10, max_iter=200_000,
+        check_termination=1,
+    )  # fmt: skip
+    v = np.clip(solver.solve(raise_error=False).x, 0.0, upper)
+    for _ in range(5):  # fix the active set, solve the free variables exactly, repeat if needed
+        grad = qp.p @ v + qp.q
+        at_lo = (v <= 1e-7 * upper) & (grad >= 0.0)
+        at_hi = (v >= upper * (1 - 1e-7)) & (grad <= 0.0)
+        free = ~(at_lo | at_hi)
+        fixed = np.where(at_hi, upper, 0.0)
+        rhs = -(qp.q[free] + qp.p[np.ix_(free, ~free)] @ fixed[~free])
+        cand = fixed.copy()
+        cand[free] = np.linalg.solve(qp.p[np.ix_(free, free)], rhs)
+        if np.all(cand >= -1e-12) and np.all(cand <= upper * (1 + 1e-12)):
+            return np.asarray(np.clip(cand, 0.0, upper))
+        v = np.clip(cand, 0.0, upper)
+    return np.asarray(v)
+
+
+def _gait_joints(q_stand: FloatArray, t_s: float) -> FloatArray:
+    """Stand angles plus a 1.5 Hz swing of every joint, trot-like phases per leg."""
+    q = q_stand.copy()
+    phase = 2.0 * math.pi * 1.5 * t_s + np.array([0.0, math.pi, math.pi, 0.0])
+    q[0::3] += 0.08 * np.sin(phase)
+    q[1::3] += 0.25 * np.sin(phase)
+    q[2::3] += 0.35 * np.sin(phase + 0.5)
+    return q
+
+
+def closed_loop(mpc_cfg: MpcConfig, steps: int, reference: bool = True) -> dict[str, Any]:
+    """Run the loop for ``steps`` MPC periods; timings, iterations, activity and max error."""
+    stack = load_stack()
+    params = load_robot_params(stack.path(stack.robot_model))
+    th = params.thruster
+    robot = RobotModel.load(params.urdf_path(stack.path("")))
+    thrust_model = RobotThrustModel(robot, th, mpc_cfg.model.rotor_drag)
+    q_stand = np.asarray(params.stand.joint_angles_rad, dtype=np.float64)
+    m0 = thrust_model.acc_per_thrust(q_stand)
+    mpc = ThrustMpc(mpc_cfg, th.f_max_n, th.c_f_n_s2_per_rad2, th.time_constant_s, m0)
+    plant = AttitudePlant(m0, th.c_f_n_s2_per_rad2, th.time_constant_s)
+    dt = mpc_cfg.dt_s
+    solve_s, step_s, iters, errors, active, failures = [], [], [], [], [], 0
+    for k in range(steps):
+        t = k * dt
+        m = thrust_model.acc_per_thrust(_gait_joints(q_stand, t))
+        plant.m = m
+        dist = np.array(
+            [-10.0 + 12.0 * math.sin(2 * math.pi * 1.3 * t), 3.0 * math.sin(5 * t), 2.0]
+        )
+        out = mpc.solve(plant.theta, plant.omega, plant.thrust_n, m, 0.8 * dist)
+        plant.step(out.thrust_n, dt, dist)
+        if not out.ok:
+            failures += 1
+            continue
+        if k < WARMUP:
+            continue
+        solve_s.append(out.solve_us * 1e-6)
+        step_s.append(out.step_us * 1e-6)
+        iters.append(out.iterations)
+        v = mpc.last_solution
+        active.append(bool(np.any(v <= 1e-6) or np.any(v >= mpc.f_max_n - 1e-6)))
+        if reference and mpc.last_inputs is not None:
+            v_ref = exact_box_qp(condense(mpc.model, mpc.last_inputs), mpc.f_max_n)
+            errors.append(float(np.abs(v - v_ref).max()))
+    return {
+        "solve_us": percentiles_us(solve_s),
+        "step_us": percentiles_us(step_s),
+        "iterations_p50": float(np.median(iters)) if iters else 0.0,
+        "iterations_max": int(max(iters, default=0)),
+        "bound_active_fraction": round(float(np.mean(active)), 3) if active else 0.0,
+        "max_error_rel_fmax": float(max(errors, default=0.0)) / mpc.f_max_n,
+        "failures": failures,
+        "final_roll_rad": round(float(plant.theta[0]), 5),
+    }
+
+
+def bench_mpc(args: argparse.Namespace) -> dict[str, Any]:
+    """``mpc_solve_us`` (and step, iterations, error) for H=10 and H=20, configured settings."""
+    stack = load_stack()
+    base = stack.mpc
+    out: dict[str, Any] = {}
+    steps = max(200, min(int(args.n), 3000))
+    for h in (10, 20):
+        blocks = _scaled_blocks(base.input_blocks, base.horizon_steps, h)
+        cfg = MpcConfig(
+            mode=base.mode, horizon_steps=h, dt_s=base.dt_s, input_blocks=blocks,
+            thrust_limit_n=base.thrust_limit_n, weights=base.weights, model=base.model,
+            solver=base.solver, crd=base.crd,
+        )  # fmt: skip
+        res = closed_loop(cfg, steps)
+        out[f"mpc_solve_us_h{h}"] = res.pop("solve_us")
+        out[f"mpc_step_us_h{h}"] = res.pop("step_us")
+        out[f"mpc_h{h}"] = {"backend": cfg.solver.backend, "blocks": list(blocks or []), **res}
+    return out
+
+
+def _scaled_blocks(
+    blocks: tuple[int, ...] | None, h_cfg: int, h: int
+) -> tuple[int, ...] | None:
+    """The configured move blocks for ``h_cfg`` steps, truncated or extended to ``h`` steps."""
+    if blocks is None:
+        return None
+    out: list[int] = []
+    for b in blocks:
+        if sum(out) + b > h:
+            break
+        out.append(b)
+    if sum(out) < h:
+        out.append(h - sum(out))
+    return tuple(out) if h != h_cfg else blocks
