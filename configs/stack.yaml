@@ -12,5 +12,7 @@ lockstep:
   reply_timeout_s: 10.0
 zenoh:
   router_endpoint: tcp/127.0.0.1:7447
+gait: gaits/service.yaml
+mpc: mpc/default.yaml
 sim: sim/default.yaml
 scenario: scenarios/stand.yaml
