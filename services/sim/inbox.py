@@ -8,7 +8,9 @@ drop counters (so Health shows them) under ``cmd/joints`` / ``cmd/thrust``:
   speed above ``v_max``;
 * ``inconsistent``: ``thrust_n`` and ``prop_speed_rad_s`` disagree (``f != c_f v²``);
 * ``future_tick``: a tick the plant has not published yet (e.g. a reply from before a reset);
-* ``stale``: older than the command already held (or, in lockstep, than the current tick).
+* ``stale``: older than the command already held (or, in lockstep, than the current tick);
+* ``not_due``: lockstep, a scheduled command for a tick the schedule does not wait for (it would
+  race the plant and break determinism).
 
 A refused command still ANSWERS its tick (the sender did reply, so lockstep goes on), but the
 plant keeps what it had. ``select`` gives the targets for one tick with the fallbacks: no joint
@@ -33,6 +35,7 @@ from shared.topics import CMD_JOINTS, CMD_THRUST
 
 FloatArray = npt.NDArray[np.float64]
 _LIMIT_TOL = 1e-9
+_SOLVER_TOL = 1e-3  # a QP solution may overshoot f_max by its tolerance: taken, then clamped
 
 
 class Verdict(Enum):
@@ -70,8 +73,13 @@ class CommandInbox:
         control_hz: int,
         drops: DropCounter,
         lockstep: bool,
+        every_ticks: dict[str, int] | None = None,
     ) -> None:
-        """Limits from the URDF and thruster params; timeouts converted to ticks."""
+        """Limits from the URDF and thruster params; timeouts converted to ticks.
+
+        ``every_ticks`` (lockstep): topic name -> period of the scheduled commands on it; a
+        command for a tick that is not due is ignored, since it would race the plant.
+        """
         self._lower, self._upper = joint_lower_rad, joint_upper_rad
         self._stand = np.array(stand_rad, dtype=np.float64)
         self._thr = thruster
@@ -79,6 +87,7 @@ class CommandInbox:
         self._thrust_timeout = max(1, round(safety.thrust_cmd_timeout_s * control_hz))
         self._drops = drops
         self._lockstep = lockstep
+        self._every = dict(every_ticks or {}) if lockstep else {}
         self.estop_reason = ""
         self.reset()
 
@@ -103,6 +112,10 @@ class CommandInbox:
         if tick < held or (self._lockstep and tick < now):
             self._drops.count(topic, "stale", f"tick {tick} (holding {held}, now {now})")
             return False
+        every = self._every.get(topic, 1)
+        if tick % every:
+            self._drops.count(topic, "not_due", f"tick {tick}, scheduled every {every}")
+            return False
         return True
 
     def on_joints(self, cmd: JointCommand, now_tick: int) -> Verdict:
@@ -126,7 +139,9 @@ class CommandInbox:
         thr = self._thr
         f = np.asarray(cmd.thrust_n, dtype=np.float64)
         v = np.asarray(cmd.prop_speed_rad_s, dtype=np.float64)
-        if (f > thr.f_max_n * (1 + 1e-6)).any() or (v > thr.v_max_rad_s * (1 + 1e-6)).any():
+        if (f > thr.f_max_n * (1 + _SOLVER_TOL)).any() or (
+            v > thr.v_max_rad_s * (1 + _SOLVER_TOL)
+        ).any():
             self._drops.count(CMD_THRUST.name, "out_of_range", f"thrust {f} N, speed {v} rad/s")
             return Verdict.REFUSED
         mismatch = np.abs(thr.c_f_n_s2_per_rad2 * v * v - f)

@@ -29,7 +29,14 @@ import pybullet as p
 
 from services.sim.domain import DomainSample, sample_domain
 from services.sim.pushes import PushSchedule
-from services.sim.readout import ContactReader, base_state, joint_state, link_frames, rpy_zyx
+from services.sim.readout import (
+    ContactReader,
+    base_state,
+    joint_state,
+    link_positions,
+    link_y_axes,
+    rpy_zyx,
+)
 from services.sim.servo import DelayLine, ServoBank
 from services.sim.thruster import ThrusterBank
 from services.sim.world import World, build_world
@@ -40,6 +47,7 @@ from shared.messages import Push, PushAck, RobotState
 from shared.robot import PROP_AXIS_LOCAL
 
 FloatArray = npt.NDArray[np.float64]
+assert PROP_AXIS_LOCAL == 1, "readout.link_y_axes assumes the prop axis is local +y"
 
 
 def _t(a: FloatArray) -> tuple[float, ...]:
@@ -191,8 +199,7 @@ class Plant:
     def _apply_thrust(self) -> None:
         """Thrust along each hub's current axis, and the rotor drag torque, in the world frame."""
         w, cid = self.world, self.client
-        pos, rots = link_frames(w, w.prop_links)
-        axes = np.array([r[:, PROP_AXIS_LOCAL] for r in rots])
+        pos, axes = link_y_axes(w, w.prop_links)  # the prop axis is local +y (shared.robot)
         thrust = self.thrusters.thrust_n()
         drag = self.thrusters.drag_torque_nm(axes, thrust)
         for i, link in enumerate(w.prop_links):
@@ -214,7 +221,7 @@ class Plant:
         pos, quat, rot, lin, omega = base_state(w)
         self._omega_body = omega
         q, qd = joint_state(w)
-        feet_w, _ = link_frames(w, w.foot_links)
+        feet_w = link_positions(w, w.foot_links)
         feet_b = (feet_w - pos) @ rot  # rows: R^T (p - p_base)
         ang_acc = (omega - omega_start) * self.control_hz
         return RobotState(

@@ -97,11 +97,29 @@ def joint_state(world: World) -> tuple[FloatArray, FloatArray]:
     return q, qd
 
 
-def link_frames(world: World, links: tuple[int, ...]) -> tuple[FloatArray, list[FloatArray]]:
-    """World positions (n, 3) and rotations (body -> world) of the link FRAMES (not CoMs)."""
+def link_positions(world: World, links: tuple[int, ...]) -> FloatArray:
+    """(n, 3) world positions of the link FRAMES (not their CoMs)."""
+    states = p.getLinkStates(
+        world.robot, list(links), computeForwardKinematics=1, physicsClientId=world.client
+    )
+    return np.array([s[4] for s in states], dtype=np.float64)
+
+
+def link_y_axes(world: World, links: tuple[int, ...]) -> tuple[FloatArray, FloatArray]:
+    """(n, 3) world positions of the link frames and (n, 3) their local +y axes in W.
+
+    The +y column of the rotation of (x, y, z, w) is (2(xy - wz), 1 - 2(x² + z²), 2(yz + wx)),
+    written out because this runs every physics step while a prop turns.
+    """
     states = p.getLinkStates(
         world.robot, list(links), computeForwardKinematics=1, physicsClientId=world.client
     )
     pos = np.array([s[4] for s in states], dtype=np.float64)
-    rots = [rotation_matrix(s[5]) for s in states]
-    return pos, rots
+    axes = np.array(
+        [
+            (2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x))
+            for x, y, z, w in (s[5] for s in states)
+        ],
+        dtype=np.float64,
+    )
+    return pos, axes

@@ -55,6 +55,7 @@ class SimService(ServiceBase):
         super().__init__(ctx)
         cfg = ctx.cfg
         self.plant = Plant(cfg)
+        self.due = schedule(cfg.rates, cfg.services) if cfg.lockstep.enabled else ()
         model = RobotModel.load(self.plant.urdf)
         self.inbox = CommandInbox(
             joint_lower_rad=model.joint_lower_rad,
@@ -65,8 +66,8 @@ class SimService(ServiceBase):
             control_hz=cfg.rates.control_hz,
             drops=ctx.bus.drops,
             lockstep=cfg.lockstep.enabled,
+            every_ticks={d.topic: d.every_ticks for d in self.due},
         )
-        self.due = schedule(cfg.rates, cfg.services) if cfg.lockstep.enabled else ()
         self.barrier = TickBarrier(self.due)
         self._pub = ctx.bus.publisher(STATE)
         self._generation = 0  # bumped by every reset

@@ -4,12 +4,15 @@ Computed by the plant at PHYSICS rate and applied as joint torques (PyBullet TOR
 
     tau = kp (q_target - q) - kd qdot
 
-then limited by a DC-motor torque-speed envelope: the torque available IN the direction of
-motion falls linearly from the stall torque (9.9 N·m hips, 10.6 N·m knees) to zero at the speed
-limit (3 rad/s); opposing (braking) torque keeps the full stall torque. That is how a real
-servo is speed limited (IsaacLab's DCMotor uses the same curve), and, unlike clipping the
-velocity, it keeps the dynamics smooth. Coulomb joint friction is NOT here: PyBullet's implicit
-velocity motor models it (see ``services.sim.world``), which stays stable at stick.
+then limited by the servo's torque limit (9.9 N·m hips, 10.6 N·m knees) and its speed limit
+(3 rad/s): the torque available IN the direction of motion is the full limit up to
+``1 - SPEED_RAMP`` of the speed limit and falls linearly to zero at it; opposing (braking) torque
+keeps the full limit. So the servo cannot drive a joint faster than its limit, without the
+chatter of a hard cut, and the PD law holds exactly below 90 % of the limit (which the gait's
+feed-forward relies on). A DC-motor line from stall to no-load speed would be the alternative;
+it needs a no-load speed the robot params do not give, and at 3 rad/s it would leave no torque.
+Coulomb joint friction is NOT here: PyBullet's implicit velocity motor models it (see
+``services.sim.world``), which stays stable at stick.
 
 Pure numpy; no PyBullet.
 """
@@ -22,6 +25,8 @@ import numpy.typing as npt
 from shared.config.robot import ServoParams
 
 FloatArray = npt.NDArray[np.float64]
+#: Fraction of the speed limit over which the torque along the motion ramps down to zero.
+SPEED_RAMP = 0.1
 
 
 class ServoBank:
@@ -44,7 +49,8 @@ class ServoBank:
     def limit(self, tau_nm: FloatArray, vel_rad_s: FloatArray) -> FloatArray:
         """Clip ``tau_nm`` to the envelope at joint speeds ``vel_rad_s``."""
         lim = self.torque_limit_nm
-        available = lim * np.clip(1.0 - np.abs(vel_rad_s) / self.speed_limit_rad_s, 0.0, 1.0)
+        margin = (1.0 - np.abs(vel_rad_s) / self.speed_limit_rad_s) / SPEED_RAMP
+        available = lim * np.clip(margin, 0.0, 1.0)
         moving_up = vel_rad_s >= 0.0
         upper = np.where(moving_up, available, lim)
         lower = np.where(moving_up, -lim, -available)

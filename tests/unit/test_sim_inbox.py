@@ -27,7 +27,9 @@ def model(params: RobotParams) -> RobotModel:
     return RobotModel.load(params.urdf_path(CONFIGS))
 
 
-def _inbox(params: RobotParams, model: RobotModel, *, lockstep: bool) -> CommandInbox:
+def _inbox(
+    params: RobotParams, model: RobotModel, *, lockstep: bool, every: int = 1
+) -> CommandInbox:
     return CommandInbox(
         joint_lower_rad=model.joint_lower_rad,
         joint_upper_rad=model.joint_upper_rad,
@@ -37,6 +39,7 @@ def _inbox(params: RobotParams, model: RobotModel, *, lockstep: bool) -> Command
         control_hz=500,
         drops=DropCounter(),
         lockstep=lockstep,
+        every_ticks={"cmd/thrust": every},
     )
 
 
@@ -137,3 +140,12 @@ def test_estop_zeroes_thrust_holds_the_pose_and_releases(
     sel = inbox.select(3)
     assert not sel.estop
     np.testing.assert_allclose(sel.joint_target_rad, params.stand.joint_angles_rad)
+
+
+def test_lockstep_ignores_scheduled_commands_for_ticks_not_due(
+    params: RobotParams, model: RobotModel
+) -> None:
+    inbox = _inbox(params, model, lockstep=True, every=5)
+    assert inbox.on_thrust(_thrust(params, 3, 1.0), 3) is Verdict.IGNORED
+    assert inbox.on_thrust(_thrust(params, 5, 1.0), 5) is Verdict.ACCEPTED
+    assert inbox._drops.snapshot() == {"cmd/thrust:not_due": 1}

@@ -40,10 +40,14 @@ def test_servo_speed_envelope_cuts_torque_along_the_motion_only(params: RobotPar
     bank = ServoBank(params.servo)
     limit = np.array(params.servo.torque_limits_nm())
     v_max = params.servo.speed_limit_rad_s
-    half = bank.limit(np.full(12, 100.0), np.full(12, 0.5 * v_max))
-    np.testing.assert_allclose(half, 0.5 * limit)
+    below = bank.limit(np.full(12, 100.0), np.full(12, 0.9 * v_max))
+    np.testing.assert_allclose(below, limit)  # full torque up to 90 % of the speed limit
+    ramp = bank.limit(np.full(12, 100.0), np.full(12, 0.95 * v_max))
+    np.testing.assert_allclose(ramp, 0.5 * limit)
     at_limit = bank.limit(np.full(12, 100.0), np.full(12, v_max))
     np.testing.assert_allclose(at_limit, 0.0)
+    backwards = bank.limit(np.full(12, -100.0), np.full(12, -1.2 * v_max))
+    np.testing.assert_allclose(backwards, 0.0)
     braking = bank.limit(np.full(12, -100.0), np.full(12, 2 * v_max))
     np.testing.assert_allclose(braking, -limit)
 
