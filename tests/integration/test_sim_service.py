@@ -212,3 +212,21 @@ def test_realtime_keeps_up_with_the_wall_clock(router_endpoint: str, bus: Bus) -
         (t0, k0), (t1, k1) = ticks[0], ticks[-1]
     rate_hz = (k1 - k0) / (t1 - t0)
     assert 0.8 * 500 < rate_hz < 1.05 * 500  # the control rate, give or take a loaded CPU
+
+
+def test_lockstep_reset_restarts_the_episode_at_tick_0(router_endpoint: str, bus: Bus) -> None:
+    ticks: list[int] = []
+    bus.subscribe(STATE, lambda s: ticks.append(s.tick))
+    sim = Sim(router_endpoint, bus.robot, "services=[probe]", "scenario.duration_s=2.0")
+    try:
+        assert wait_until(lambda: "sim" in bus.alive_services(0.3), 60.0), sim.log()
+        bus.declare_alive("probe")
+        assert wait_until(lambda: bool(ticks) and ticks[-1] >= 100, 30.0), sim.log()
+        reply = bus.request(RESET, ResetRequest(seed=5), 10.0)
+        assert reply.ok and reply.tick == 0
+        assert sim.wait() == 0, sim.log()
+    finally:
+        sim.stop()
+    restart = ticks.index(0, 1)
+    assert ticks[restart - 1] >= 100
+    assert ticks[restart:] == list(range(1001))  # a full episode after the reset
