@@ -40,23 +40,46 @@ def drag_coefficients_m(thruster: ThrusterParams) -> FloatArray:
     return -spin * thruster.c_tau_m
 
 
-def torque_per_thrust(kin: Kinematics, drag_m: FloatArray | None = None) -> FloatArray:
-    """(3, 4) B_τ [N·m/N]: column i is the body torque about the CoM per newton of thrust i.
+def torque_per_thrust(
+    kin: Kinematics, drag_m: FloatArray | None = None, about_m: FloatArray | None = None
+) -> FloatArray:
+    """(3, 4) B_τ [N·m/N]: column i is the body torque per newton of thrust i.
 
-    Column i = (r_i × ê_i) + κ_i ê_i with r_i = props_m[i] - com_m (base frame). At the stand
-    pose the props hang below the CoM, so the left props (FL, RL; ê = +y) give positive roll
-    torque (left side up) and the right props negative.
+    Column i = (r_i × ê_i) + κ_i ê_i with r_i = props_m[i] - o, o the CoM (the paper) or the
+    point ``about_m`` (base frame). At the stand pose the props hang below the CoM, so about
+    the CoM the left props (FL, RL; ê = +y) give positive roll torque (left side up) and the
+    right props negative. About a point on the ground under the feet the props are ABOVE it
+    and the signs flip (see ``ang_acc_per_thrust``).
     """
-    r = kin.props_m - kin.com_m
-    b = np.cross(r, kin.prop_axes).T
+    origin = kin.com_m if about_m is None else about_m
+    b = np.cross(kin.props_m - origin, kin.prop_axes).T
     if drag_m is not None:
         b = b + kin.prop_axes.T * drag_m
     return np.ascontiguousarray(b)
 
 
-def ang_acc_per_thrust(kin: Kinematics, drag_m: FloatArray | None = None) -> FloatArray:
-    """(3, 4) M = I⁻¹ B_τ [rad/s² per N]: body angular acceleration per newton of each thrust."""
-    return np.asarray(np.linalg.solve(kin.inertia_kg_m2, torque_per_thrust(kin, drag_m)))
+def inertia_about(kin: Kinematics, mass_kg: float, point_m: FloatArray) -> FloatArray:
+    """(3, 3) whole-body inertia about ``point_m`` (parallel axes from the CoM) [kg·m²]."""
+    d = kin.com_m - point_m
+    return np.asarray(kin.inertia_kg_m2 + mass_kg * (float(d @ d) * np.eye(3) - np.outer(d, d)))
+
+
+def ang_acc_per_thrust(
+    kin: Kinematics,
+    drag_m: FloatArray | None = None,
+    pivot_m: FloatArray | None = None,
+    mass_kg: float = 0.0,
+) -> FloatArray:
+    """(3, 4) M = I⁻¹ B_τ [rad/s² per N]: body angular acceleration per newton of each thrust.
+
+    ``pivot_m`` None: the paper's free body, torque and inertia about the CoM. Otherwise the
+    body is taken as pinned at ``pivot_m`` (e.g. the feet's ground contact, where friction holds
+    the thrust's lateral force): torque about the pivot and inertia about it, ``mass_kg`` the
+    whole-body mass. A real pinned body rotates about the pivot, not the CoM; for a small
+    rotation the body's attitude change is the same either way, so x = (θ, ω) is unchanged.
+    """
+    inertia = kin.inertia_kg_m2 if pivot_m is None else inertia_about(kin, mass_kg, pivot_m)
+    return np.asarray(np.linalg.solve(inertia, torque_per_thrust(kin, drag_m, pivot_m)))
 
 
 def nominal_ang_acc(

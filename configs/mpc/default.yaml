@@ -16,6 +16,13 @@ model:
   rotor_drag: true         # include kappa_i f_i e_i (pitch torque) in M
   motor_lag: true          # thrust follows the command with the robot's time_constant_s
   euler_rate_map: true     # theta_dot = T(theta_0) omega_body
+  # Torques about the ground contact under the feet in contact ("support"), not the CoM ("com",
+  # the paper's free body). On its feet the robot cannot rotate about its CoM: friction holds
+  # the thrust's lateral force at the ground, 0.4 m below the CoM, and about that line a left
+  # prop (0.33 m above the ground, pushing +y) tips the robot LEFT, the opposite of the free-body
+  # sign. Measured (stand, 15 N push along +y for 0.5 s at 1 s, 3 s): no thrust falls at 1.82 s,
+  # "com" falls sooner (1.47 s, firing the left props), "support" stays up (max roll 1.4 deg).
+  moment_reference: support
 solver:
   backend: osqp
   eps_abs: 1.0e-6
@@ -29,3 +36,4 @@ crd:
   max_age_ticks: 10        # realtime: a prediction older than 10 control ticks (20 ms) -> nominal
   lockstep_wait_s: 2.0     # lockstep: wall-clock wait for crd(k) before answering nominal
   residual_limit_rad_s2: 200.0
+  moment_reference: com    # the model the CRD residual is trained against (shared.thrust_model)

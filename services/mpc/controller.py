@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -33,16 +34,40 @@ FloatArray = npt.NDArray[np.float64]
 
 
 class RobotThrustModel:
-    """M = I⁻¹ B_τ (3, 4) [rad/s² per N] from joint angles, via Pinocchio and shared.thrust_model."""
+    """M = I⁻¹ B_τ (3, 4) [rad/s² per N] from joint angles, via Pinocchio and shared.thrust_model.
 
-    def __init__(self, robot: RobotModel, thruster: ThrusterParams, rotor_drag: bool) -> None:
+    ``moment_reference`` "com" is the paper's free body; "support" pins the body at the mean
+    ground contact point of the feet in contact (foot centre minus the foot radius along base
+    -z), with the inertia about that point; with no foot in contact it is the CoM again.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        thruster: ThrusterParams,
+        rotor_drag: bool,
+        moment_reference: Literal["com", "support"] = "com",
+        foot_radius_m: float = 0.0,
+    ) -> None:
         """Drag torque included when ``rotor_drag``."""
         self.robot = robot
         self.drag_m = drag_coefficients_m(thruster) if rotor_drag else None
+        self.support = moment_reference == "support"
+        self.foot_radius_m = foot_radius_m
+        self.mass_kg = robot.total_mass_kg
 
-    def acc_per_thrust(self, q12: FloatArray) -> FloatArray:
-        """M for joint angles ``q12`` (layout order) [rad]."""
-        return ang_acc_per_thrust(self.robot.kinematics(q12), self.drag_m)
+    def acc_per_thrust(
+        self, q12: FloatArray, contact: tuple[bool, ...] | None = None
+    ) -> FloatArray:
+        """M for joint angles ``q12`` (layout order) [rad]; ``contact`` per leg (None: all down)."""
+        kin = self.robot.kinematics(q12)
+        if not self.support:
+            return ang_acc_per_thrust(kin, self.drag_m)
+        down = np.ones(N_PROPS, dtype=bool) if contact is None else np.asarray(contact, dtype=bool)
+        if not down.any():
+            return ang_acc_per_thrust(kin, self.drag_m)
+        pivot = kin.feet_m[down].mean(axis=0) - np.array([0.0, 0.0, self.foot_radius_m])
+        return ang_acc_per_thrust(kin, self.drag_m, pivot, self.mass_kg)
 
 
 @dataclass(frozen=True, slots=True)

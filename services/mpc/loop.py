@@ -52,12 +52,17 @@ class Reply:
 class MpcLoop:
     """Message-level behaviour of the mpc service (see the module docstring)."""
 
-    def __init__(self, cfg: StackConfig, thrust_model: RobotThrustModel, mpc: ThrustMpc) -> None:
-        """``mpc`` and ``thrust_model`` built for ``cfg`` (see ``services.mpc.service``)."""
+    def __init__(
+        self,
+        cfg: StackConfig,
+        thrust_models: dict[ControllerMode, RobotThrustModel],
+        mpc: ThrustMpc,
+    ) -> None:
+        """``mpc`` and the thrust model per mode used ("nominal", "crd") built for ``cfg``."""
         self.cfg = cfg
         self.every = cfg.rates.control_per_mpc
         self.lockstep = cfg.lockstep.enabled
-        self.thrust_model = thrust_model
+        self.thrust_models = thrust_models
         self.mpc = mpc
         self.mode: ControllerMode = cfg.mpc.mode
         self.estop = False
@@ -192,18 +197,21 @@ class MpcLoop:
             self.last_residual_age = age
             if fallback:
                 self.counts["fallbacks"] += 1
+            used: ControllerMode = "crd" if residual is not None else "nominal"
+            model = self.thrust_models[used]
             out = self.mpc.solve(
                 np.asarray(state.base_rpy_rad, dtype=np.float64),
                 np.asarray(state.base_ang_vel_rad_s, dtype=np.float64),
                 np.asarray(state.thrust_n, dtype=np.float64),
-                self.thrust_model.acc_per_thrust(np.asarray(state.joint_pos_rad, dtype=np.float64)),
+                model.acc_per_thrust(
+                    np.asarray(state.joint_pos_rad, dtype=np.float64), state.foot_contact
+                ),
                 residual if residual is not None else np.zeros(3),
             )
             self.counts["solves"] += 1
             self.solve_us.append(out.solve_us)
             if not out.ok:
                 self.counts["failures"] += 1
-            used: ControllerMode = "crd" if residual is not None else "nominal"
             reply = self._reply(
                 state,
                 status=out.status,

@@ -18,7 +18,7 @@ import numpy as np
 from services.mpc.controller import RobotThrustModel, ThrustMpc
 from services.mpc.loop import MpcLoop, Reply
 from shared.config.robot import load_robot_params
-from shared.messages import CrdPrediction, EStop, ModeCommand, RobotState
+from shared.messages import ControllerMode, CrdPrediction, EStop, ModeCommand, RobotState
 from shared.robot import RobotModel
 from shared.runtime import ServiceBase, ServiceContext
 from shared.topics import (
@@ -34,21 +34,30 @@ _EXPIRE_POLL_S = 0.02
 
 
 def build_loop(ctx: ServiceContext) -> MpcLoop:
-    """The pure core for ``ctx.cfg``: robot model, thrust model, MPC set up at the stand pose."""
+    """The pure core for ``ctx.cfg``: robot model, thrust models, MPC set up at the stand pose."""
     cfg = ctx.cfg
     params = load_robot_params(cfg.path(cfg.robot_model))
     robot = RobotModel.load(params.urdf_path(Path(cfg.configs_dir)))
-    thrust_model = RobotThrustModel(robot, params.thruster, cfg.mpc.model.rotor_drag)
-    stand = np.asarray(params.stand.joint_angles_rad, dtype=np.float64)
     th = params.thruster
+
+    def thrust_model(reference: Literal["com", "support"]) -> RobotThrustModel:
+        return RobotThrustModel(
+            robot, th, cfg.mpc.model.rotor_drag, reference, params.contact.foot_radius_m
+        )
+
+    models: dict[ControllerMode, RobotThrustModel] = {
+        "nominal": thrust_model(cfg.mpc.model.moment_reference),
+        "crd": thrust_model(cfg.mpc.crd.moment_reference),
+    }
+    stand = np.asarray(params.stand.joint_angles_rad, dtype=np.float64)
     mpc = ThrustMpc(
         cfg.mpc,
         th.f_max_n,
         th.c_f_n_s2_per_rad2,
         th.time_constant_s,
-        thrust_model.acc_per_thrust(stand),
+        models["nominal"].acc_per_thrust(stand),
     )
-    return MpcLoop(cfg, thrust_model, mpc)
+    return MpcLoop(cfg, models, mpc)
 
 
 class MpcService(ServiceBase):

@@ -35,6 +35,10 @@ class MpcModelOptions(Config, frozen=True, kw_only=True):
     rotor_drag: bool = True  # κ_i f_i ê_i reaction torque (shared.thrust_model)
     motor_lag: bool = True  # first-order thrust lag with the robot's time_constant_s
     euler_rate_map: bool = True  # θ̇ = T(θ_0) ω (exact at k = 0); False: θ̇ = ω
+    # Where torques are taken: "com" (the paper: a free body) or "support" (pinned at the ground
+    # under the feet in contact, where friction holds the thrust's lateral force; the CoM when
+    # no foot touches). See configs/mpc/default.yaml for why it matters.
+    moment_reference: Literal["com", "support"] = "support"
 
 
 class MpcSolverConfig(Config, frozen=True, kw_only=True):
@@ -58,6 +62,9 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     max_age_ticks: Annotated[int, msgspec.Meta(ge=0)] = 10  # realtime: older ⇒ nominal fallback
     lockstep_wait_s: Annotated[float, msgspec.Meta(gt=0.0)] = 2.0  # wall-clock give-up, lockstep
     residual_limit_rad_s2: Annotated[float, msgspec.Meta(gt=0.0)] = 200.0  # larger ⇒ ignored
+    # The nominal model the residual was trained against (ω̇_true - ω̇_nominal): the CRD dataset
+    # uses shared.thrust_model about the CoM, so crd mode must too (no double counting).
+    moment_reference: Literal["com", "support"] = "com"
 
 
 class MpcConfig(Config, frozen=True, kw_only=True):
