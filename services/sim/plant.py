@@ -79,6 +79,7 @@ class Plant:
     def reset(self, seed: int, xy_offset_m: tuple[float, float] = (0.0, 0.0)) -> RobotState:
         """Rebuild the world for ``seed`` (domain draw + ``xy_offset_m``), settle, go to tick 0."""
         prm = self.params
+        self.tick = 0
         dom = sample_domain(self.cfg.sim.domain, prm, seed, xy_offset_m)
         self.domain: DomainSample = dom
         x, y = dom.init_xy_offset_m

@@ -48,6 +48,8 @@ class ThrusterBank:
 
     def step(self) -> None:
         """Advance the rotor speeds by one physics step of the lag."""
+        if not (self.speed_cmd_rad_s.any() or self.speed_rad_s.any()):
+            return  # idle: nothing to integrate (the common case while standing)
         v = self.speed_rad_s + (self.speed_cmd_rad_s - self.speed_rad_s) * self._alpha
         v[(self.speed_cmd_rad_s == 0.0) & (v < _STOPPED_RAD_S)] = 0.0  # a spun-down rotor stops
         self.speed_rad_s = v
