@@ -23,7 +23,7 @@ def router_config(cfg: StackConfig) -> Any:
     conf = zenoh.Config.from_file(str(cfg.path(cfg.zenoh.router_config)))
     conf.insert_json5("mode", '"router"')
     conf.insert_json5("listen/endpoints", json.dumps([cfg.zenoh.router_endpoint]))
-    conf.insert_json5("scouting/multicast/enabled", "false")
+    cfg.zenoh.apply_transport(conf)
     return conf
 
 

@@ -14,7 +14,7 @@ import msgspec
 
 from shared.benchmarks.sample import sample_state
 from shared.benchmarks.topics import BENCH_PING, BENCH_PONG
-from shared.bus import Bus
+from shared.bus import Bus, Publisher
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import ProcessGroup, free_port, wait_for_tcp, wait_until
 from shared.messages import RobotState
@@ -36,30 +36,48 @@ def bus_rtt(n: int) -> list[float]:
             with Bus.open(ZenohConfig(router_endpoint=endpoint), "bench") as bus:
                 wait_until(lambda: "echo" in bus.alive_services(0.2), 30.0)
                 ping = bus.publisher(BENCH_PING)
-                got = threading.Event()
-                bus.subscribe(BENCH_PONG, lambda _m: got.set())
-                state = sample_state()
-                for _ in range(50):  # until the route is established both ways
-                    got.clear()
-                    ping.put(state)
-                    if got.wait(0.2):
-                        break
-                rtts: list[float] = []
-                for i in range(n + 100):
-                    got.clear()
-                    t0 = time.perf_counter()
-                    ping.put(state)
-                    if not got.wait(2.0):
-                        raise TimeoutError("bus echo lost a message")
-                    if i >= 100:
-                        rtts.append(time.perf_counter() - t0)
-                return rtts
+                return _callback_chain(bus, ping, sample_state(), n)
         finally:
             assert echo.stdin is not None
             echo.stdin.close()
             echo.wait(10)
     finally:
         group.stop()
+
+
+def _callback_chain(
+    bus: Bus, ping: Publisher[RobotState], state: RobotState, n: int
+) -> list[float]:
+    """Send the next ping from inside the pong callback, so no thread hand-off is timed.
+
+    Pings repeat every 0.2 s until the first pong (routes are declared asynchronously); the
+    first 100 round trips are warm-up.
+    """
+    warmup = 100
+    rtts: list[float] = []
+    first, done = threading.Event(), threading.Event()
+    sent_at = [0.0]
+
+    def on_pong(_msg: RobotState) -> None:
+        now = time.perf_counter()
+        if not first.is_set():
+            first.set()
+        else:
+            rtts.append(now - sent_at[0])
+        if len(rtts) >= n + warmup:
+            done.set()
+            return
+        sent_at[0] = time.perf_counter()
+        ping.put(state)
+
+    bus.subscribe(BENCH_PONG, on_pong)
+    for _ in range(150):
+        ping.put(state)
+        if first.wait(0.2):
+            break
+    if not done.wait(120.0):
+        raise TimeoutError(f"bus echo stalled after {len(rtts)} round trips")
+    return rtts[warmup:]
 
 
 def tcp_rtt(n: int) -> list[float]:

@@ -22,6 +22,16 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
     mode: Literal["peer", "client"] = "peer"
     listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
     router_config: str = "zenoh/router.json5"  # relative to the configs directory
+    # Zenoh's low-latency unicast transport (no batching thread, QoS off): ~4x lower round trip
+    # here (65 vs 270 us p50). Every process of one network must agree, the router included.
+    lowlatency: bool = True
+
+    def apply_transport(self, conf: Any) -> None:
+        """Set the transport options every process (router included) must share."""
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        if self.lowlatency:
+            conf.insert_json5("transport/unicast/lowlatency", "true")
+            conf.insert_json5("transport/unicast/qos/enabled", "false")
 
     def to_zenoh(self) -> Any:
         """A ``zenoh.Config`` for a service process."""
@@ -30,5 +40,5 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
         conf.insert_json5("connect/endpoints", json.dumps([self.router_endpoint]))
         if self.mode == "peer":
             conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
-        conf.insert_json5("scouting/multicast/enabled", "false")
+        self.apply_transport(conf)
         return conf
