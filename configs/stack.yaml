@@ -14,5 +14,6 @@ zenoh:
   router_endpoint: tcp/127.0.0.1:7447
 gait: gaits/service.yaml
 mpc: mpc/default.yaml
+crd: crd/default.yaml
 sim: sim/default.yaml
 scenario: scenarios/stand.yaml

@@ -16,6 +16,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "replay": ("shared.cli.replay", "republish an MCAP recording on the bus with its timing"),
     "recover": ("shared.cli.recover", "rewrite a clean MCAP from one whose writer was killed"),
     "push": ("shared.cli.push", "push the robot (same as the dashboard's Push button)"),
+    "collect": ("shared.cli.collect", "record randomized lockstep episodes for CRD training"),
+    "train": ("shared.cli.train", "train the CRD network on recorded episodes"),
+    "eval": ("shared.cli.eval", "evaluations (offline: E1 ω̇ RMSE nominal vs CRD)"),
 }
 
 

@@ -1,11 +1,93 @@
-"""The CRD inference service (services/crd). Owned by the CRD issue."""
+"""Contact Residual Dynamics: the crd service, its network, training and data collection.
+
+Values are those of ``configs/crd/default.yaml`` (which says why). ``crd.checkpoint`` is what the
+service loads; ``crd.net``, ``crd.train``, ``crd.data`` and ``crd.collect`` are read by
+``thrustwalk train`` / ``collect`` / ``eval offline`` and can be overridden with ``--set``
+like any field (``--set crd.train.alpha=0.2``).
+"""
 
 from __future__ import annotations
 
+from typing import Annotated, Literal
+
+import msgspec
+
 from shared.config.base import Config
+
+Positive = Annotated[float, msgspec.Meta(gt=0.0)]
+NonNegative = Annotated[float, msgspec.Meta(ge=0.0)]
+Fraction = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
+Range = tuple[float, float]
+Sharing = Literal["mirror", "separate", "shared"]
+
+
+class CrdNetConfig(Config, frozen=True, kw_only=True):
+    """The per-leg subnetwork: 21 -> hidden... (ReLU) -> force (3) + contact (1, sigmoid).
+
+    ``sharing``: ``shared`` = one subnet for all four legs, the right legs' features mirrored
+    into their left twins' frame (default; models/README.md says why); ``mirror`` = one subnet
+    for the front pair and one for the rear pair, right legs mirrored; ``separate`` = four
+    independent subnets.
+    """
+
+    hidden: tuple[int, ...] = (64, 128, 512, 64)
+    sharing: Sharing = "shared"
+
+
+class CrdTrainConfig(Config, frozen=True, kw_only=True):
+    """Optimisation: L = (1 - alpha) L_GRF + alpha L_contact, Adam, early stopping on val."""
+
+    seed: Annotated[int, msgspec.Meta(ge=0)] = 0
+    alpha: Fraction = 0.1
+    lr: Positive = 1e-3
+    lr_min: NonNegative = 1e-5  # cosine decay from lr to lr_min over max_epochs
+    weight_decay: NonNegative = 0.0
+    batch_size: Annotated[int, msgspec.Meta(ge=1)] = 512
+    max_epochs: Annotated[int, msgspec.Meta(ge=1)] = 60
+    patience: Annotated[int, msgspec.Meta(ge=1)] = 10  # epochs without val improvement
+    grad_clip: Positive = 10.0
+    split: tuple[Fraction, Fraction, Fraction] = (0.7, 0.15, 0.15)  # train/val/test episodes
+    split_seed: Annotated[int, msgspec.Meta(ge=0)] = 0
+    threads: Annotated[int, msgspec.Meta(ge=1)] = 2  # torch CPU threads
+
+
+class CrdDataConfig(Config, frozen=True, kw_only=True):
+    """How recordings become samples (see services/crd/dataset.py for the alignment)."""
+
+    nominal_rotor_drag: bool = True  # ω̇_nominal includes the rotor drag torque (as the MPC)
+    fall_tilt_rad: Positive = 0.8  # samples after |roll| or |pitch| first exceed this are dropped
+    stride_ticks: Annotated[int, msgspec.Meta(ge=1)] = 1  # keep every n-th control tick
+
+
+class CrdCollectConfig(Config, frozen=True, kw_only=True):
+    """The paper's randomisation for data collection (thrustwalk collect), per episode.
+
+    Each episode draws (services/crd/collect_plan.py): a gait from ``gaits`` (alternating), an
+    initial base offset uniform in ``init_x_m`` x ``init_y_m``, a forward speed command, and
+    ``n_pushes`` pushes along x or y (random sign and axis) with start, duration and magnitude
+    uniform in their ranges, and a thrust-excitation seed.
+    """
+
+    duration_s: Positive = 8.0
+    gaits: tuple[str, ...] = ("trot", "cat")
+    controller: Literal["none", "nominal"] = "nominal"
+    init_x_m: Range = (-0.05, 0.05)
+    init_y_m: Range = (-0.05, 0.05)
+    cmd_vx_m_s: Range = (0.0, 0.2)  # forward speed command
+    n_pushes: tuple[int, int] = (0, 2)  # inclusive range
+    push_start_s: Range = (1.0, 6.5)
+    push_duration_s: Range = (0.1, 0.6)
+    push_force_n: Range = (3.0, 15.0)
+    excitation_std_n: NonNegative = 4.0  # random thrust added to the MPC's, when supported
+    excitation_hold_s: Positive = 0.05  # the excitation is piecewise constant over this
+    extra_overrides: tuple[str, ...] = ()  # more --set KEY=VALUE for every episode
 
 
 class CrdConfig(Config, frozen=True, kw_only=True):
-    """Settings of the crd service."""
+    """Settings of the crd service and of the CRD tools."""
 
-    checkpoint: str = "models/crd_default.pt"  # relative to the repo root
+    checkpoint: str = "models/crd_default.npz"  # relative to the repo root (or absolute)
+    net: CrdNetConfig = CrdNetConfig()
+    train: CrdTrainConfig = CrdTrainConfig()
+    data: CrdDataConfig = CrdDataConfig()
+    collect: CrdCollectConfig = CrdCollectConfig()

@@ -1,0 +1,38 @@
+# Contact Residual Dynamics (shared.config.crd.CrdConfig): the crd service, the network, its
+# training, the dataset alignment and data collection. Override any field with --set, e.g.
+#   thrustwalk train --data data/crd/train --out m.npz --set crd.train.alpha=0.2
+checkpoint: models/crd_default.npz   # relative to the repo root; made by collect + train
+net:
+  hidden: [64, 128, 512, 64]   # the paper's per-leg subnet, 21 -> ... -> force 3 + contact 1
+  sharing: shared              # one subnet for all legs, right legs mirrored (models/README.md)
+train:
+  seed: 0
+  alpha: 0.1             # L = (1 - alpha) L_GRF + alpha BCE; L_GRF is ~3 for a zero predictor
+  lr: 1.0e-3             # Adam, cosine decay to lr_min over max_epochs
+  lr_min: 1.0e-5
+  weight_decay: 0.0
+  batch_size: 512
+  max_epochs: 60
+  patience: 10           # early stopping on the validation loss
+  grad_clip: 10.0
+  split: [0.7, 0.15, 0.15]   # train / val / test, by episode, stratified by gait
+  split_seed: 0
+  threads: 2
+data:
+  nominal_rotor_drag: true   # same nominal model as the MPC (mpc.model.rotor_drag)
+  fall_tilt_rad: 0.8         # drop the rest of an episode once |roll| or |pitch| exceeds this
+  stride_ticks: 1            # every control tick is a sample
+collect:
+  duration_s: 8.0
+  gaits: [trot, cat]
+  controller: nominal
+  init_x_m: [-0.05, 0.05]    # paper: uniform x/y offsets of the default position
+  init_y_m: [-0.05, 0.05]
+  cmd_vx_m_s: [0.0, 0.2]
+  n_pushes: [0, 2]           # paper: forces along x and y, random start, duration, magnitude
+  push_start_s: [1.0, 6.5]
+  push_duration_s: [0.1, 0.6]
+  push_force_n: [3.0, 15.0]
+  excitation_std_n: 4.0      # random thrust on top of the MPC's (needs mpc.excitation)
+  excitation_hold_s: 0.05
+  extra_overrides: []

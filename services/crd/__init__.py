@@ -1,0 +1,1 @@
+"""Contact Residual Dynamics: per-leg network, physics-informed loss, dataset, training, service."""

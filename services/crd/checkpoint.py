@@ -1,0 +1,151 @@
+"""The CRD checkpoint file: weights as plain arrays + JSON metadata, in one ``.npz`` (no torch).
+
+Why not ``torch.save``: the crd service must not need torch (startup time, 300 MB per process)
+and must not unpickle; ``np.load(allow_pickle=False)`` reads only arrays. The metadata is a
+UTF-8 JSON document stored as a uint8 array under ``__meta__``.
+
+Arrays (S = subnets, see services/crd/layout.py): ``trunk.{k}.weight`` (S, in, out),
+``trunk.{k}.bias`` (S, 1, out), ``force_head.*`` (out 3), ``contact_head.*`` (out 1),
+``feat_mean`` / ``feat_std`` (S, 21), ``force_scale`` ().
+
+Metadata keys that loading checks: ``format``, ``format_version``, ``feature_layout_version``,
+``net`` (``hidden``, ``sharing``). The rest (model_id, training config, data hash and split,
+target scale, metrics, commands) is the model's provenance.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from services.crd.layout import sharing_layout
+from shared.features import FEATURE_LAYOUT_VERSION, N_FEATURES
+
+FORMAT = "thrustwalk-crd"
+FORMAT_VERSION = 1
+META_KEY = "__meta__"
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint is missing, unreadable or incompatible; the message says what to do."""
+
+
+@dataclass
+class Checkpoint:
+    """Arrays by name and the metadata document."""
+
+    arrays: dict[str, npt.NDArray[np.float32]]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def model_id(self) -> str:
+        """A short name for logs and CrdPrediction.model_id."""
+        return str(self.meta.get("model_id", "unnamed"))
+
+    @property
+    def hidden(self) -> tuple[int, ...]:
+        """Hidden layer widths."""
+        return tuple(int(h) for h in self.meta["net"]["hidden"])
+
+    @property
+    def sharing(self) -> Any:
+        """The sharing mode string."""
+        return self.meta["net"]["sharing"]
+
+
+def save_checkpoint(path: Path, ckpt: Checkpoint) -> None:
+    """Write ``ckpt`` to ``path`` (compressed npz); creates the parent directory."""
+    meta = dict(ckpt.meta)
+    meta.setdefault("format", FORMAT)
+    meta.setdefault("format_version", FORMAT_VERSION)
+    meta.setdefault("feature_layout_version", FEATURE_LAYOUT_VERSION)
+    blob = np.frombuffer(json.dumps(meta, indent=1, sort_keys=True).encode(), dtype=np.uint8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays: dict[str, Any] = {META_KEY: blob, **ckpt.arrays}
+    with path.open("wb") as f:
+        np.savez_compressed(f, **arrays)
+
+
+def load_checkpoint(path: Path) -> Checkpoint:
+    """Read and validate a checkpoint; raise :class:`CheckpointError` with a clear reason."""
+    hint = (
+        "make one with `thrustwalk collect --episodes N --out DIR` then "
+        "`thrustwalk train --data DIR --out FILE`, or point crd.checkpoint at an existing file"
+    )
+    if not path.is_file():
+        raise CheckpointError(f"CRD checkpoint {path} does not exist; {hint}")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: np.asarray(z[k]) for k in z.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as err:
+        raise CheckpointError(f"CRD checkpoint {path} is not readable ({err}); {hint}") from err
+    if META_KEY not in data:
+        raise CheckpointError(f"{path}: no metadata: not a thrustwalk CRD checkpoint; {hint}")
+    try:
+        meta = json.loads(data.pop(META_KEY).tobytes().decode())
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise CheckpointError(f"{path}: corrupt metadata ({err})") from err
+    ckpt = Checkpoint({k: v.astype(np.float32) for k, v in data.items()}, meta)
+    validate(ckpt, str(path))
+    return ckpt
+
+
+def validate(ckpt: Checkpoint, where: str = "checkpoint") -> None:
+    """Check format, feature layout version and every array shape against the metadata."""
+    meta = ckpt.meta
+    if meta.get("format") != FORMAT or meta.get("format_version") != FORMAT_VERSION:
+        raise CheckpointError(
+            f"{where}: format {meta.get('format')!r} v{meta.get('format_version')}, "
+            f"this code reads {FORMAT!r} v{FORMAT_VERSION}"
+        )
+    version = meta.get("feature_layout_version")
+    if version != FEATURE_LAYOUT_VERSION:
+        raise CheckpointError(
+            f"{where}: trained with feature layout v{version}, this code builds "
+            f"v{FEATURE_LAYOUT_VERSION} (shared/features.py); retrain with `thrustwalk train`"
+        )
+    try:
+        s = sharing_layout(ckpt.sharing).n_subnets
+        dims = (N_FEATURES, *ckpt.hidden)
+    except (KeyError, TypeError, ValueError) as err:
+        raise CheckpointError(f"{where}: bad 'net' metadata ({err!r})") from err
+    expected: dict[str, tuple[int, ...]] = {
+        "feat_mean": (s, N_FEATURES),
+        "feat_std": (s, N_FEATURES),
+        "force_scale": (),
+        "force_head.weight": (s, dims[-1], 3),
+        "force_head.bias": (s, 1, 3),
+        "contact_head.weight": (s, dims[-1], 1),
+        "contact_head.bias": (s, 1, 1),
+    }
+    for k, (a, b) in enumerate(itertools.pairwise(dims)):
+        expected[f"trunk.{k}.weight"] = (s, a, b)
+        expected[f"trunk.{k}.bias"] = (s, 1, b)
+    for name, shape in expected.items():
+        arr = ckpt.arrays.get(name)
+        if arr is None:
+            raise CheckpointError(f"{where}: array {name!r} missing")
+        if arr.shape != shape:
+            raise CheckpointError(f"{where}: {name} has shape {arr.shape}, expected {shape}")
+        if not np.all(np.isfinite(arr)):
+            raise CheckpointError(f"{where}: {name} holds NaN or Inf")
+    extra = set(ckpt.arrays) - set(expected)
+    if extra:
+        raise CheckpointError(f"{where}: unexpected arrays {sorted(extra)}")
+
+
+def resolve_checkpoint_path(text: str, configs_dir: Path) -> Path:
+    """``crd.checkpoint`` as a path: absolute as given; relative to the repo root (the parent
+    of the configs directory), or else to the working directory if only that exists."""
+    p = Path(text)
+    if p.is_absolute():
+        return p
+    repo = configs_dir.resolve().parent / p
+    return repo if repo.exists() or not p.exists() else p.resolve()

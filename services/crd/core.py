@@ -1,0 +1,57 @@
+"""The crd service's pure core: RobotState -> CrdPrediction (no Zenoh, no I/O).
+
+Per due state: forward kinematics of the measured joints (feet, props, CoM, inertia, BODY
+frame), the 21-d per-leg features of :mod:`shared.features`, the lever arms d_i, then the numpy
+network. ``infer_us`` in the message is the network + physics layer only (what
+``crd_infer_us`` benchmarks); ``last_total_us`` includes the kinematics and features.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from services.crd.infer import CrdInference
+from shared.config.robot import RobotParams, load_robot_params
+from shared.config.stack import StackConfig
+from shared.features import contact_lever_arms, leg_features
+from shared.messages import CrdPrediction, RobotState
+from shared.robot import RobotModel
+
+
+class CrdPredictor:
+    """Builds the network inputs from a state and runs the network."""
+
+    def __init__(self, model: RobotModel, params: RobotParams, inference: CrdInference) -> None:
+        self.model = model
+        self.inference = inference
+        self._radius = params.contact.foot_radius_m
+        self.last_total_us = 0.0
+
+    def predict(self, state: RobotState) -> CrdPrediction:
+        """The prediction for ``state`` (tick = state.tick)."""
+        t0 = time.perf_counter()
+        kin = self.model.kinematics(np.asarray(state.joint_pos_rad))
+        features = leg_features(state, kin)
+        lever = contact_lever_arms(state, kin, self._radius)
+        inertia_inv = np.asarray(np.linalg.inv(kin.inertia_kg_m2), dtype=np.float64)
+        t1 = time.perf_counter()
+        p = self.inference.predict(features, lever, inertia_inv)
+        t2 = time.perf_counter()
+        self.last_total_us = (t2 - t0) * 1e6
+        return CrdPrediction(
+            tick=state.tick,
+            force_body_n=p.force_body_n,
+            contact_prob=p.contact_prob,
+            residual_ang_acc_rad_s2=p.residual_rad_s2,
+            model_id=self.inference.model_id,
+            infer_us=(t2 - t1) * 1e6,
+        )
+
+
+def load_robot(cfg: StackConfig) -> tuple[RobotModel, RobotParams]:
+    """The Pinocchio model and the parameters of the config's robot."""
+    params = load_robot_params(cfg.path(cfg.robot_model))
+    return RobotModel.load(params.urdf_path(Path(cfg.configs_dir))), params

@@ -1,0 +1,217 @@
+"""MCAP recordings -> CRD training samples: features, geometry, targets, contact labels.
+
+Time alignment (the part that is easy to get wrong). The plant publishes state(k) at t_k; its
+``base_ang_acc_rad_s2`` is the mean angular acceleration over the PREVIOUS control period,
+(ω_k - ω_{k-1}) / Δt. Online, the crd service sees state(k) and the MPC uses ω̇_res as the
+affine term of its first prediction step, which starts at t_k. So one sample pairs what is
+observable at t_k with what happens over [t_k, t_{k+1}]:
+
+* inputs from state(k): features (joint angles/rates, FK, base state, the thrust APPLIED at
+  t_k: the MPC's new command for tick k is not known to the CRD, which runs before the MPC),
+  lever arms d_i, inertia I;
+* ground truth from state(k+1): ω̇_true = state(k+1).base_ang_acc (the mean over [t_k, t_k+1];
+  when a plant does not provide it, e.g. hardware, the same mean from (ω_k+1 - ω_k) / Δt),
+  contact labels and contact forces (the sim reports those of its last physics step, which
+  lies inside [t_k, t_k+1]);
+* ω̇_nominal = I_k⁻¹ Σ r_i × f̄_i ê_i (``shared.thrust_model``) with f̄ = (f_k + f_k+1) / 2, the
+  mean APPLIED thrust over the interval (the motor lag makes thrust continuous, so the
+  trapezoid is exact up to O(Δt² / τ_motor));
+* target = ω̇_true - ω̇_nominal.
+
+Samples need consecutive ticks (k+1 = k + 1): lockstep resends (same tick again) are dropped,
+a plant reset (tick going back) starts a new segment. After a fall (|roll| or |pitch| above
+``crd.data.fall_tilt_rad``) or an e-stop the rest of the episode is dropped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import msgspec
+import numpy as np
+import numpy.typing as npt
+
+from shared.config.crd import CrdDataConfig
+from shared.config.robot import RobotParams
+from shared.features import (
+    FEATURE_LAYOUT_VERSION,
+    contact_lever_arms,
+    leg_features,
+    world_to_body,
+)
+from shared.layout import N_LEGS
+from shared.mcap_io import iter_messages
+from shared.messages import RobotState
+from shared.robot import RobotModel
+from shared.thrust_model import drag_coefficients_m, nominal_ang_acc
+
+FloatArray = npt.NDArray[np.float64]
+_DECODE = msgspec.json.Decoder(RobotState).decode
+
+
+@dataclass
+class Samples:
+    """N aligned samples (see the module docstring); BODY frame throughout.
+
+    Attributes:
+        tick: (N,) tick k of the input state.
+        t_s: (N,) sim time of the input state.
+        features: (N, 4, 21) shared.features layout.
+        lever_m: (N, 4, 3) CoM -> contact point d_i [m].
+        inertia_inv: (N, 3, 3) I⁻¹ about the CoM [1/(kg m²)].
+        ang_acc_true: (N, 3) mean ω̇ over [t_k, t_k+1] [rad/s²].
+        ang_acc_nominal: (N, 3) thrust-only model at the mean applied thrust [rad/s²].
+        contact: (N, 4) ground-truth contact in {0, 1}, or None (no labels, e.g. hardware).
+        force_body_n: (N, 4, 3) ground-truth contact forces in B, or None.
+    """
+
+    tick: npt.NDArray[np.int64]
+    t_s: FloatArray
+    features: FloatArray
+    lever_m: FloatArray
+    inertia_inv: FloatArray
+    ang_acc_true: FloatArray
+    ang_acc_nominal: FloatArray
+    contact: FloatArray | None
+    force_body_n: FloatArray | None
+
+    def __len__(self) -> int:
+        return int(self.tick.shape[0])
+
+    @property
+    def target(self) -> FloatArray:
+        """(N, 3) the residual the network learns: ω̇_true - ω̇_nominal."""
+        return self.ang_acc_true - self.ang_acc_nominal
+
+    def take(self, index: npt.NDArray[np.intp] | slice) -> Samples:
+        """A subset (rows ``index``)."""
+        values: dict[str, Any] = {f.name: getattr(self, f.name) for f in fields(self)}
+        subset: dict[str, Any] = {k: None if v is None else v[index] for k, v in values.items()}
+        return Samples(**subset)
+
+    @staticmethod
+    def concat(parts: Sequence[Samples]) -> Samples:
+        """All ``parts`` stacked; labels are kept only if every part has them."""
+        if not parts:
+            raise ValueError("no samples to concatenate")
+        out: dict[str, npt.NDArray[np.generic] | None] = {}
+        for f in fields(Samples):
+            vals = [getattr(p, f.name) for p in parts]
+            out[f.name] = None if any(v is None for v in vals) else np.concatenate(vals)
+        return Samples(**out)  # type: ignore[arg-type]
+
+
+def consecutive_pairs(states: Iterable[RobotState]) -> list[tuple[RobotState, RobotState]]:
+    """(state(k), state(k+1)) pairs in order; resends dropped, resets start a new segment."""
+    pairs: list[tuple[RobotState, RobotState]] = []
+    prev: RobotState | None = None
+    for s in states:
+        if prev is not None and s.tick == prev.tick:
+            continue  # lockstep resend
+        if prev is not None and s.tick == prev.tick + 1:
+            pairs.append((prev, s))
+        prev = s
+    return pairs
+
+
+def build_samples(
+    states: Iterable[RobotState],
+    model: RobotModel,
+    params: RobotParams,
+    cfg: CrdDataConfig,
+    control_dt_s: float,
+) -> Samples:
+    """Align a state stream into samples (module docstring); may return zero samples."""
+    drag = drag_coefficients_m(params.thruster) if cfg.nominal_rotor_drag else None
+    radius = params.contact.foot_radius_m
+    rows: dict[str, list[FloatArray]] = {f.name: [] for f in fields(Samples)}
+    labelled = True
+    for n, (s0, s1) in enumerate(consecutive_pairs(states)):
+        if s0.estop or max(abs(s0.base_rpy_rad[0]), abs(s0.base_rpy_rad[1])) > cfg.fall_tilt_rad:
+            break
+        if n % cfg.stride_ticks:
+            continue
+        kin = model.kinematics(np.asarray(s0.joint_pos_rad))
+        if s1.base_ang_acc_rad_s2 is not None:
+            true = np.asarray(s1.base_ang_acc_rad_s2)
+        else:
+            true = (np.asarray(s1.base_ang_vel_rad_s) - s0.base_ang_vel_rad_s) / control_dt_s
+        mean_thrust = 0.5 * (np.asarray(s0.thrust_n) + np.asarray(s1.thrust_n))
+        rows["tick"].append(np.asarray(s0.tick))
+        rows["t_s"].append(np.asarray(s0.t_s))
+        rows["features"].append(leg_features(s0, kin))
+        rows["lever_m"].append(contact_lever_arms(s0, kin, radius))
+        rows["inertia_inv"].append(np.asarray(np.linalg.inv(kin.inertia_kg_m2), dtype=np.float64))
+        rows["ang_acc_true"].append(true)
+        rows["ang_acc_nominal"].append(nominal_ang_acc(kin, mean_thrust, drag))
+        if s1.foot_contact is None or s1.foot_force_world_n is None:
+            labelled = False
+        elif labelled:
+            rows["contact"].append(np.asarray(s1.foot_contact, dtype=np.float64))
+            forces = np.reshape(s1.foot_force_world_n, (N_LEGS, 3))
+            rows["force_body_n"].append(world_to_body(s1, forces))
+    return _stack(rows, labelled)
+
+
+def _stack(rows: dict[str, list[FloatArray]], labelled: bool) -> Samples:
+    shapes = {
+        "tick": (),
+        "t_s": (),
+        "features": (N_LEGS, 21),
+        "lever_m": (N_LEGS, 3),
+        "inertia_inv": (3, 3),
+        "ang_acc_true": (3,),
+        "ang_acc_nominal": (3,),
+        "contact": (N_LEGS,),
+        "force_body_n": (N_LEGS, 3),
+    }
+    out: dict[str, npt.NDArray[np.generic] | None] = {}
+    for name, shape in shapes.items():
+        vals = rows[name]
+        if name in ("contact", "force_body_n") and not labelled:
+            out[name] = None
+            continue
+        dtype = np.int64 if name == "tick" else np.float64
+        out[name] = np.array(vals, dtype=dtype).reshape(-1, *shape)
+    return Samples(**out)  # type: ignore[arg-type]
+
+
+# -- recordings -------------------------------------------------------------------------------
+
+
+def read_state_payloads(path: Path) -> list[bytes]:
+    """Every RobotState payload of the recording's (single) robot, in file order."""
+    robot: str | None = None
+    out: list[bytes] = []
+    for key, _t, payload in iter_messages(path, allow_truncated=True):
+        parts = key.split("/")
+        if len(parts) != 3 or parts[0] != "thrustwalk" or parts[2] != "state":
+            continue
+        if robot is None:
+            robot = parts[1]
+        elif parts[1] != robot:
+            raise ValueError(f"{path}: states of two robots ({robot}, {parts[1]}); one expected")
+        out.append(payload)
+    return out
+
+
+def load_states(path: Path) -> tuple[list[RobotState], str]:
+    """The recording's states with lockstep resends removed, and their content hash.
+
+    The hash is sha256 over the kept payloads in order (wall-clock log times and resends,
+    which depend on timing, do not enter): two recordings of one lockstep episode hash alike.
+    """
+    h = hashlib.sha256(f"crd-states-v{FEATURE_LAYOUT_VERSION}\n".encode())
+    states: list[RobotState] = []
+    for payload in read_state_payloads(path):
+        s = _DECODE(payload)
+        if states and s.tick == states[-1].tick:
+            continue
+        states.append(s)
+        h.update(len(payload).to_bytes(8, "little"))
+        h.update(payload)
+    return states, h.hexdigest()

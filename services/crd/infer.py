@@ -1,0 +1,138 @@
+"""The fast path: the CRD network in plain numpy, equal to the torch model (tests check it).
+
+At load time the input normalisation is folded into the first layer and the output mirroring
+and force scale into a per-leg (4, 3) multiplier, so a prediction is: one sign multiply (the
+right legs' mirroring), then per layer one batched matmul over the S subnets (the legs of one
+subnet are rows of the same product) and one ReLU. float32 by default (sgemm is ~2x faster than
+dgemm at these sizes, and the weights are float32 anyway); float64 for verification.
+
+No torch import: the crd service starts in well under a second.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from services.crd.checkpoint import Checkpoint
+from services.crd.layout import sharing_layout
+from shared.layout import N_LEGS
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class LegPrediction:
+    """One prediction, as the message wants it (BODY frame, leg order FL, FR, RL, RR)."""
+
+    force_body_n: tuple[float, ...]  # 12: F_i before multiplying by C_i, leg-major
+    contact_prob: tuple[float, ...]  # 4: C_i
+    residual_rad_s2: tuple[float, float, float]  # I⁻¹ Σ C_i d_i × F_i
+
+
+class CrdInference:
+    """Numpy forward pass of a checkpoint. Not thread-safe (it reuses scratch buffers).
+
+    Layout of the folded model: every layer's bias is an extra weight row fed by a constant-1
+    column kept at the end of each activation buffer, so a layer is one ``matmul`` plus one
+    ``maximum`` (the ReLU, written straight into the next buffer); the input normalisation is
+    folded into the first layer, the right legs' mirroring is one multiply.
+    """
+
+    def __init__(self, ckpt: Checkpoint, dtype: npt.DTypeLike = np.float32) -> None:
+        layout = sharing_layout(ckpt.sharing)
+        self.model_id = ckpt.model_id
+        s, ell = layout.n_subnets, layout.legs_per_subnet
+        a = ckpt.arrays
+        mean = a["feat_mean"].astype(np.float64)  # (S, 21)
+        std = a["feat_std"].astype(np.float64)
+        n_layers = len(ckpt.hidden)
+        weights = [a[f"trunk.{k}.weight"].astype(np.float64) for k in range(n_layers)]
+        biases = [a[f"trunk.{k}.bias"].astype(np.float64) for k in range(n_layers)]
+        # (x - mean) / std @ W + b = x @ (W / std^T) + (b - (mean / std) @ W)
+        biases[0] = biases[0] - np.matmul((mean / std)[:, None, :], weights[0])
+        weights[0] = weights[0] / std[:, :, None]
+        weights.append(np.concatenate([a["force_head.weight"], a["contact_head.weight"]], -1))
+        biases.append(np.concatenate([a["force_head.bias"], a["contact_head.bias"]], -1))
+        self._w = [
+            np.concatenate([w, b], axis=1).astype(dtype)
+            for w, b in zip(weights, biases, strict=True)
+        ]
+        widths = [w.shape[1] for w in weights]  # inputs of each layer
+        self._act = [np.ones((s, ell, n + 1), dtype=dtype) for n in widths]
+        self._views = [buf[..., :-1] for buf in self._act]
+        self._pre = [np.empty((s, ell, w.shape[-1]), dtype=dtype) for w in self._w]
+        self._sign = layout.input_signs().reshape(s, ell, -1).astype(dtype)
+        self._force_mult = layout.force_signs() * float(a["force_scale"])
+        self._force_mult_list: list[list[float]] = self._force_mult.tolist()
+
+    def _logits(self, features: FloatArray) -> npt.NDArray[np.floating[Any]]:
+        """(4, 4) raw head outputs: force (3, before scaling and mirroring) + contact logit."""
+        x = np.asarray(features).reshape(self._sign.shape)
+        np.multiply(x, self._sign, out=self._views[0], casting="same_kind")
+        last = len(self._w) - 1
+        for k, w in enumerate(self._w):
+            np.matmul(self._act[k], w, out=self._pre[k])
+            if k < last:
+                np.maximum(self._pre[k], 0.0, out=self._views[k + 1])
+        return self._pre[last].reshape(N_LEGS, 4)
+
+    def forward(self, features: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(4, 21) raw features -> force F_i (4, 3) [N, BODY] and contact probability C_i (4,)."""
+        out = self._logits(features).astype(np.float64)
+        return out[:, :3] * self._force_mult, 1.0 / (1.0 + np.exp(-out[:, 3]))
+
+    def forward_batch(self, features: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(N, 4, 21) raw features -> F (N, 4, 3) [N, BODY] and C (N, 4); for offline evaluation."""
+        n = features.shape[0]
+        s, ell = self._sign.shape[0], self._sign.shape[1]
+        x = (np.asarray(features).reshape(n, s, ell, -1) * self._sign).astype(self._sign.dtype)
+        h = x.transpose(1, 0, 2, 3).reshape(s, n * ell, -1)
+        last = len(self._w) - 1
+        for k, w in enumerate(self._w):
+            h = np.matmul(h, w[:, :-1]) + w[:, -1:]
+            if k < last:
+                np.maximum(h, 0.0, out=h)
+        out = h.reshape(s, n, ell, 4).transpose(1, 0, 2, 3).reshape(n, N_LEGS, 4)
+        out64 = out.astype(np.float64)
+        return out64[..., :3] * self._force_mult, 1.0 / (1.0 + np.exp(-out64[..., 3]))
+
+    def residual_batch(
+        self, features: FloatArray, lever_m: FloatArray, inertia_inv: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Batched :meth:`predict`: F (N, 4, 3), C (N, 4), ω̇_res (N, 3)."""
+        force, contact = self.forward_batch(features)
+        torque = np.cross(lever_m, force * contact[..., None]).sum(axis=1)
+        return force, contact, np.einsum("nij,nj->ni", inertia_inv, torque)
+
+    def predict(
+        self, features: FloatArray, lever_m: FloatArray, inertia_inv: FloatArray
+    ) -> LegPrediction:
+        """Per-leg F and C, and ω̇_res = I⁻¹ Σ C_i d_i × F_i [rad/s², BODY frame].
+
+        ``lever_m`` (4, 3) are the CoM-to-contact arms d_i and ``inertia_inv`` (3, 3) the inverse
+        whole-body inertia about the CoM, both BODY frame. The epilogue (scaling, sigmoid,
+        cross products, I⁻¹) runs on Python floats: at 4 legs that beats a dozen tiny numpy
+        calls, and the message wants tuples anyway.
+        """
+        out = self._logits(features).tolist()
+        force: list[float] = []
+        contact: list[float] = []
+        tx = ty = tz = 0.0
+        for (ox, oy, oz, logit), (mx, my, mz), (dx, dy, dz) in zip(
+            out, self._force_mult_list, lever_m.tolist(), strict=True
+        ):
+            fx, fy, fz = ox * mx, oy * my, oz * mz
+            c = 1.0 / (1.0 + math.exp(-logit))
+            force += (fx, fy, fz)
+            contact.append(c)
+            tx += c * (dy * fz - dz * fy)
+            ty += c * (dz * fx - dx * fz)
+            tz += c * (dx * fy - dy * fx)
+        (a, b, c0), (d, e, f), (g, h, i) = inertia_inv.tolist()
+        residual = (a * tx + b * ty + c0 * tz, d * tx + e * ty + f * tz, g * tx + h * ty + i * tz)
+        return LegPrediction(tuple(force), tuple(contact), residual)

@@ -1,0 +1,112 @@
+"""E1 offline evaluation behind ``thrustwalk eval offline`` (see shared/cli/eval_offline.py).
+
+Loads the checkpoint and the episodes, drops every episode whose content hash is in the
+checkpoint's train or validation split, evaluates with the numpy network (services/crd/
+evaluate.py), per gait too, draws the Fig. 5 plot, writes ``e1_offline.json`` and prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from services.crd.checkpoint import CheckpointError, load_checkpoint, resolve_checkpoint_path
+from services.crd.core import load_robot
+from services.crd.dataset import Samples
+from services.crd.episodes import Episode, discover, load_episodes
+from services.crd.evaluate import evaluate, predict_samples
+from services.crd.infer import CrdInference
+from services.crd.plot import plot_offline
+from shared.cli.common import load_from_args
+from shared.config import ConfigError
+
+PLOT_START_S = 1.0  # after the start transient
+PLOT_WINDOW_S = 3.0
+_PRINTED = (
+    "model_id",
+    "episodes",
+    "n_samples",
+    "rmse_nominal_rad_s2",
+    "rmse_crd_rad_s2",
+    "reduction_pct",
+    "contact_accuracy",
+    "checks",
+    "plot",
+)
+
+
+def has_episodes(data: Path) -> bool:
+    """Whether ``data`` holds at least one recording."""
+    return data.is_dir() and bool(discover(data))
+
+
+def held_out(episodes: list[Episode], meta: dict[str, Any]) -> list[Episode]:
+    """The episodes whose content hash is in neither the train nor the validation split."""
+    split = meta.get("data", {}).get("split", {})
+    trained = {e["sha256"] for role in ("train", "val") for e in split.get(role, [])}
+    return [e for e in episodes if e.sha256 not in trained]
+
+
+def _plot(
+    inf: CrdInference, ep: Episode, metrics: dict[str, Any], model_id: str, out: Path
+) -> Path:
+    s = ep.samples
+    t0 = s.t_s[0] + PLOT_START_S
+    sub = s.take(np.flatnonzero((s.t_s >= t0) & (s.t_s < t0 + PLOT_WINDOW_S)))
+    pred = predict_samples(inf, sub)
+    return plot_offline(
+        out / "e1_offline.png",
+        sub.t_s,
+        sub.ang_acc_true,
+        sub.ang_acc_nominal,
+        sub.ang_acc_nominal + pred.residual,
+        title=f"E1 offline, {ep.name} ({ep.gait}), model {model_id}",
+        rmse=(metrics["rmse_nominal_rad_s2"], metrics["rmse_crd_rad_s2"]),
+    )
+
+
+def run_offline(args: argparse.Namespace, data: Path) -> int:
+    """Evaluate the model on the held-out episodes of ``data``; print; 0 unless it could not."""
+    try:
+        cfg = load_from_args(args)
+        path = args.model or resolve_checkpoint_path(cfg.crd.checkpoint, Path(cfg.configs_dir))
+        ckpt = load_checkpoint(path)
+        model, params = load_robot(cfg)
+        episodes = load_episodes(data, model, params, cfg.crd.data, cfg.rates.control_dt_s)
+    except (ConfigError, CheckpointError, FileNotFoundError) as err:
+        print(f"eval offline: {err}", file=sys.stderr)
+        return 1
+    held = held_out(episodes, ckpt.meta)
+    if not held:
+        print(f"eval offline: every episode of {data} was trained on", file=sys.stderr)
+        return 1
+    inf = CrdInference(ckpt)
+    out: dict[str, Any] = {
+        "model_id": ckpt.model_id,
+        "checkpoint": str(path),
+        "data": str(data),
+        "episodes": [e.name for e in held],
+        "excluded_trained_episodes": len(episodes) - len(held),
+        **evaluate(inf, Samples.concat([e.samples for e in held]), cfg.rates.control_per_mpc),
+    }
+    out["per_gait"] = {
+        gait: evaluate(inf, Samples.concat([e.samples for e in held if e.gait == gait]))
+        for gait in sorted({e.gait for e in held})
+    }
+    out["checks"] = {
+        "crd_below_nominal_all_axes": out["crd_better_all_axes"],
+        "roll_reduced_50pct": out["reduction_pct"][0] >= 50.0,
+    }
+    out["plot"] = str(_plot(inf, held[0], out, ckpt.model_id, args.out))
+    (args.out / "e1_offline.json").write_text(json.dumps(out, indent=1))
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for key in _PRINTED:
+            print(f"{key:<22} {out.get(key)}")
+    return 0 if all(out["checks"].values()) or not args.check else 1

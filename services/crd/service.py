@@ -1,0 +1,78 @@
+"""The crd service: on every due RobotState, publish the CRD prediction for that tick.
+
+Due = ``tick % rates.control_per_mpc == 0`` (the MPC's ticks). In lockstep the MPC waits for
+crd(k) before it solves; when the plant resends state(k) the cached prediction is sent again.
+A missing or incompatible checkpoint fails at startup with a message saying how to make one.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+
+from services.crd.checkpoint import load_checkpoint, resolve_checkpoint_path
+from services.crd.core import CrdPredictor, load_robot
+from services.crd.infer import CrdInference
+from shared.messages import CrdPrediction, RobotState
+from shared.runtime import ServiceBase, ServiceContext
+from shared.topics import CRD_PREDICTION, STATE
+
+log = logging.getLogger(__name__)
+
+
+class CrdService(ServiceBase):
+    """Subscribes to state, publishes CrdPrediction at the MPC rate."""
+
+    def __init__(self, ctx: ServiceContext) -> None:
+        super().__init__(ctx)
+        cfg = ctx.cfg
+        path = resolve_checkpoint_path(cfg.crd.checkpoint, Path(cfg.configs_dir))
+        ckpt = load_checkpoint(path)
+        model, params = load_robot(cfg)
+        self._core = CrdPredictor(model, params, CrdInference(ckpt))
+        drag = ckpt.meta.get("nominal", {}).get("rotor_drag")
+        mpc_drag = getattr(getattr(cfg.mpc, "model", None), "rotor_drag", None)
+        if drag is not None and mpc_drag is not None and drag != mpc_drag:
+            log.warning(
+                "checkpoint residual is relative to a nominal model with rotor_drag=%s, "
+                "the MPC uses rotor_drag=%s: the residual double-counts or misses the drag",
+                drag,
+                mpc_drag,
+            )
+        self._every = cfg.rates.control_per_mpc
+        self._pub = ctx.bus.publisher(CRD_PREDICTION)
+        self._last: CrdPrediction | None = None
+        self._infer_us: deque[float] = deque(maxlen=1000)
+        self._total_us: deque[float] = deque(maxlen=1000)
+        self.predictions = 0
+        self.resent = 0
+        log.info("loaded CRD model %s from %s", ckpt.model_id, path)
+        ctx.bus.subscribe(STATE, self._on_state, lock=ctx.lock)
+
+    def _on_state(self, state: RobotState) -> None:
+        if state.tick % self._every:
+            return
+        if self._last is not None and self._last.tick == state.tick:
+            self._pub.put(self._last)  # lockstep resend of state(k): answer again
+            self.resent += 1
+            return
+        with self.ctx.handling():
+            pred = self._core.predict(state)
+            self._pub.put(pred)
+        self._last = pred
+        self.predictions += 1
+        self._infer_us.append(pred.infer_us)
+        self._total_us.append(self._core.last_total_us)
+
+    def health_extra(self) -> dict[str, float]:
+        """Prediction count, network and whole-prediction time (p50, µs), last residual."""
+        out = {"predictions": float(self.predictions), "resent": float(self.resent)}
+        if self._infer_us:
+            out["infer_us_p50"] = float(np.median(self._infer_us))
+            out["predict_us_p50"] = float(np.median(self._total_us))
+        if self._last is not None:
+            out["residual_roll_rad_s2"] = self._last.residual_ang_acc_rad_s2[0]
+        return out

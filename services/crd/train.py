@@ -1,0 +1,211 @@
+"""Training the CRD network: normalisation, Adam with cosine decay, early stopping on val.
+
+Deterministic for a given seed and thread count: weights are initialised from a seeded
+generator, batches are drawn from a seeded permutation, and torch runs with deterministic
+algorithms. The best-on-validation weights are kept (early stopping with ``patience``).
+
+Normalisation (stored in the checkpoint):
+* features: per subnet, mean and std of the (mirrored) training features, the std floored at
+  :data:`STD_FLOOR` so a constant feature (e.g. thrust in legs-only data) cannot explode;
+* forces: the force head's output is multiplied by ``force_scale_n`` = m g / 4 (the mean
+  stance load of one leg), so the last layer works at O(1);
+* targets: L_GRF divides each axis by the RMS of the training residual target (loss.py).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+import torch
+from torch import Tensor
+
+from services.crd.dataset import Samples
+from services.crd.loss import LossTerms, crd_loss
+from services.crd.network import CrdNetwork
+from shared.config.crd import CrdNetConfig, CrdTrainConfig
+
+FloatArray = npt.NDArray[np.float64]
+#: Minimum feature std: positions [m] 5 mm, everything else 0.01 in its unit (rad, rad/s, m/s, N).
+STD_FLOOR = np.array([0.01] * 6 + [0.005] * 6 + [0.01] * 9)
+
+
+@dataclass
+class Tensors:
+    """Samples as float32 tensors (labels None when absent)."""
+
+    features: Tensor
+    lever: Tensor
+    inertia_inv: Tensor
+    target: Tensor
+    contact: Tensor | None
+
+    def __len__(self) -> int:
+        return int(self.features.shape[0])
+
+    def batch(self, idx: Tensor) -> Tensors:
+        """Rows ``idx``."""
+        c = None if self.contact is None else self.contact[idx]
+        return Tensors(
+            self.features[idx], self.lever[idx], self.inertia_inv[idx], self.target[idx], c
+        )
+
+
+def to_tensors(s: Samples) -> Tensors:
+    """float32 tensors of ``s``."""
+
+    def t(a: FloatArray) -> Tensor:
+        return torch.as_tensor(np.ascontiguousarray(a), dtype=torch.float32)
+
+    contact = None if s.contact is None else t(s.contact)
+    return Tensors(t(s.features), t(s.lever_m), t(s.inertia_inv), t(s.target), contact)
+
+
+def feature_stats(net: CrdNetwork, features: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Per-subnet mean and floored std of mirrored (N, 4, 21) features -> (S, 21) each."""
+    layout = net.layout
+    x = features * layout.input_signs()
+    grouped4 = x.reshape(x.shape[0], layout.n_subnets, layout.legs_per_subnet, -1)
+    grouped = grouped4.transpose(1, 0, 2, 3).reshape(layout.n_subnets, -1, x.shape[-1])
+    mean = grouped.mean(axis=1)
+    std = np.maximum(grouped.std(axis=1), STD_FLOOR)
+    return mean, std
+
+
+def target_scale(target: FloatArray) -> FloatArray:
+    """(3,) per-axis RMS of the residual target (floored at 1e-3 rad/s²)."""
+    return np.asarray(np.maximum(np.sqrt(np.mean(target * target, axis=0)), 1e-3))
+
+
+@dataclass
+class TrainResult:
+    """The best network, where it was found, and the loss history."""
+
+    net: CrdNetwork
+    best_epoch: int
+    best_val: float
+    history: list[dict[str, float]] = field(default_factory=list)
+    stopped_early: bool = False
+
+
+def _evaluate(
+    net: CrdNetwork, data: Tensors, scale: Tensor, alpha: float, use_contact: bool
+) -> dict[str, float]:
+    net.eval()
+    sums = {"total": 0.0, "grf": 0.0, "contact": 0.0}
+    with torch.no_grad():
+        for start in range(0, len(data), 8192):
+            b = data.batch(torch.arange(start, min(start + 8192, len(data))))
+            terms = _loss(net, b, scale, alpha, use_contact)
+            w = len(b)
+            sums["total"] += float(terms.total) * w
+            sums["grf"] += float(terms.grf) * w
+            sums["contact"] += float(terms.contact) * w if terms.contact is not None else 0.0
+    return {k: v / max(len(data), 1) for k, v in sums.items()}
+
+
+def _loss(net: CrdNetwork, b: Tensors, scale: Tensor, alpha: float, use_contact: bool) -> LossTerms:
+    out = net(b.features, b.lever, b.inertia_inv)
+    return crd_loss(
+        residual_pred=out.residual_rad_s2,
+        residual_target=b.target,
+        target_scale=scale,
+        contact_logit=out.contact_logit,
+        contact_label=b.contact if use_contact else None,
+        alpha=alpha,
+    )
+
+
+def train_network(
+    train: Samples,
+    val: Samples,
+    *,
+    cfg: CrdTrainConfig,
+    net_cfg: CrdNetConfig,
+    force_scale_n: float,
+    init: CrdNetwork | None = None,
+    freeze_contact: bool = False,
+    on_epoch: Callable[[dict[str, float]], None] | None = None,
+) -> tuple[TrainResult, FloatArray]:
+    """Train on ``train``, stop early on ``val``; return the result and the target scale used.
+
+    With ``init`` the network starts from those weights and keeps their feature
+    normalisation; with ``freeze_contact`` the contact head is frozen and only L_GRF trains.
+    """
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.threads)
+    torch.use_deterministic_algorithms(True)
+    use_contact = not freeze_contact
+    if use_contact and (train.contact is None or val.contact is None):
+        raise ValueError(
+            "the data has no contact labels (hardware?): fine-tune a trained model with "
+            "--init FILE --freeze-contact"
+        )
+    if init is not None:
+        net = copy.deepcopy(init)
+    else:
+        net = CrdNetwork(
+            hidden=net_cfg.hidden,
+            sharing=net_cfg.sharing,
+            force_scale_n=force_scale_n,
+            seed=cfg.seed,
+        )
+        mean, std = feature_stats(net, train.features)
+        net.feat_mean.copy_(torch.as_tensor(mean))
+        net.feat_std.copy_(torch.as_tensor(std))
+    if freeze_contact:
+        net.freeze_contact_head()
+    scale_np = target_scale(train.target)
+    scale = torch.as_tensor(scale_np, dtype=torch.float32)
+    tr, va = to_tensors(train), to_tensors(val)
+    params = [p for p in net.parameters() if p.requires_grad]
+    opt = torch.optim.Adam(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    best = _evaluate(net, va, scale, cfg.alpha, use_contact)["total"]
+    result = TrainResult(copy.deepcopy(net), 0, best)
+    since_best = 0
+    for epoch in range(1, cfg.max_epochs + 1):
+        lr = cfg.lr_min + 0.5 * (cfg.lr - cfg.lr_min) * (
+            1 + math.cos(math.pi * (epoch - 1) / cfg.max_epochs)
+        )
+        for group in opt.param_groups:
+            group["lr"] = lr
+        net.train()
+        perm = torch.randperm(len(tr), generator=gen)
+        run = {"total": 0.0, "grf": 0.0, "contact": 0.0}
+        for start in range(0, len(tr), cfg.batch_size):
+            b = tr.batch(perm[start : start + cfg.batch_size])
+            terms = _loss(net, b, scale, cfg.alpha, use_contact)
+            opt.zero_grad(set_to_none=True)
+            terms.total.backward()  # type: ignore[no-untyped-call]
+            torch.nn.utils.clip_grad_norm_(params, cfg.grad_clip)
+            opt.step()
+            w = len(b)
+            run["total"] += float(terms.total.detach()) * w
+            run["grf"] += float(terms.grf.detach()) * w
+            if terms.contact is not None:
+                run["contact"] += float(terms.contact.detach()) * w
+        v = _evaluate(net, va, scale, cfg.alpha, use_contact)
+        row = {
+            "epoch": float(epoch),
+            "lr": lr,
+            **{f"train_{k}": x / len(tr) for k, x in run.items()},
+        }
+        row.update({f"val_{k}": x for k, x in v.items()})
+        result.history.append(row)
+        if v["total"] < best:
+            best, since_best = v["total"], 0
+            result.net, result.best_epoch, result.best_val = copy.deepcopy(net), epoch, best
+        else:
+            since_best += 1
+        if on_epoch is not None:
+            on_epoch(row)
+        if since_best >= cfg.patience:
+            result.stopped_early = True
+            break
+    result.net.eval()
+    return result, scale_np

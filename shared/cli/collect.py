@@ -1,0 +1,137 @@
+"""``thrustwalk collect --episodes N --out DIR [--seed S] [--jobs J]``: CRD training data.
+
+Runs N lockstep episodes of the real stack (``shared.episode.run_episode``: router, sim, gait,
+mpc and recorder as processes on a private router, each stack under its own robot name
+``collect_<i>``), with the paper's randomisation planned by
+``services.crd.collect_plan.plan_episode(crd.collect, seed, i)``. Each episode is recorded to
+``DIR/episode_<i>.mcap`` with a ``DIR/episode_<i>.json`` sidecar (plan, overrides, metrics);
+``DIR/manifest.json`` records the command. Up to J episodes run at once, each in its own
+worker process. Episodes whose sidecar already matches the plan are skipped (resume); the
+same seed gives the same plans, and the lockstep stack the same states.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import sys
+from concurrent import futures
+from pathlib import Path
+from typing import Any
+
+import msgspec
+from tqdm import tqdm
+
+from services.crd.collect_plan import plan_episode
+from shared.cli.common import add_config_args, load_from_args
+from shared.config import ConfigError
+from shared.config.mpc import MpcConfig
+from shared.episode import EpisodeSpec, run_episode
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Episodes, output directory, seed, parallel jobs, and the config arguments."""
+    parser.add_argument("--episodes", type=int, required=True, help="number of episodes")
+    parser.add_argument("--out", type=Path, required=True, help="output directory")
+    parser.add_argument("--seed", type=int, default=0, help="collection seed (plans all episodes)")
+    parser.add_argument("--jobs", type=int, default=1, help="episodes run at the same time")
+    parser.add_argument("--first", type=int, default=0, help="index of the first episode")
+    parser.add_argument("--force", action="store_true", help="re-run episodes already present")
+    add_config_args(parser)
+
+
+def excitation_supported() -> bool:
+    """Whether the MPC config has an ``excitation`` section (random thrust on top of the MPC)."""
+    return "excitation" in MpcConfig.__struct_fields__
+
+
+def run_one(plan: dict[str, Any], out_dir: str, settings: dict[str, Any]) -> dict[str, Any]:
+    """Run one planned episode (in a worker process); return its sidecar document."""
+    overrides = [*settings["plan_overrides"], *settings["extra"]]
+    record = Path(out_dir) / f"{plan['name']}.mcap"
+    spec = EpisodeSpec(
+        scenario=plan["gait"],
+        controller=settings["controller"],
+        seed=plan["sim_seed"],
+        duration_s=plan["duration_s"],
+        overrides=tuple(overrides),
+        record=record.resolve(),
+        configs_dir=Path(settings["configs_dir"]),
+    )
+    result = run_episode(spec)
+    return {
+        "gait": plan["gait"],
+        "seed": plan["sim_seed"],
+        "plan": plan,
+        "controller": settings["controller"],
+        "overrides": overrides,
+        "excitation": settings["excitation"],
+        "metrics": result.metrics,
+    }
+
+
+def _done(out: Path, plan: dict[str, Any]) -> bool:
+    sidecar = out / f"{plan['name']}.json"
+    if not sidecar.is_file() or not (out / f"{plan['name']}.mcap").is_file():
+        return False
+    try:
+        return bool(json.loads(sidecar.read_text()).get("plan") == plan)
+    except json.JSONDecodeError:
+        return False
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plan, run in parallel with a progress bar, write sidecars and the manifest."""
+    try:
+        cfg = load_from_args(args)
+    except ConfigError as err:
+        print(f"collect: {err}", file=sys.stderr)
+        return 1
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    col = cfg.crd.collect
+    excite = excitation_supported()
+    if not excite and col.excitation_std_n > 0:
+        print(
+            "collect: the MPC has no mpc.excitation section: nominal thrust only", file=sys.stderr
+        )
+    plans = [plan_episode(col, args.seed, i) for i in range(args.first, args.first + args.episodes)]
+    jobs: list[tuple[dict[str, Any], dict[str, Any]]] = []
+    for p in plans:
+        doc = json.loads(json.dumps(p.to_json()))  # tuples -> lists, as read back
+        if args.force or not _done(out, doc):
+            settings = {
+                "plan_overrides": p.overrides(excite),
+                "extra": [*col.extra_overrides, *args.overrides],
+                "controller": col.controller,
+                "configs_dir": str(args.configs),
+                "excitation": excite and col.excitation_std_n > 0,
+            }
+            jobs.append((doc, settings))
+    manifest = {
+        "command": ["thrustwalk", *sys.argv[1:]],
+        "seed": args.seed,
+        "episodes": args.episodes,
+        "first": args.first,
+        "collect_config": msgspec.to_builtins(col),
+    }
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    failed: list[str] = []
+    ctx = multiprocessing.get_context("spawn")
+    bar = tqdm(total=len(plans), initial=len(plans) - len(jobs), desc="collect", unit="ep")
+    with futures.ProcessPoolExecutor(max_workers=max(args.jobs, 1), mp_context=ctx) as pool:
+        pending = {pool.submit(run_one, doc, str(out), s): doc for doc, s in jobs}
+        for fut in futures.as_completed(pending):
+            doc = pending[fut]
+            try:
+                sidecar = fut.result()
+            except Exception as err:
+                failed.append(doc["name"])
+                tqdm.write(f"collect: {doc['name']} failed: {err}", file=sys.stderr)
+            else:
+                (out / f"{doc['name']}.json").write_text(json.dumps(sidecar, indent=1))
+            bar.update(1)
+    bar.close()
+    print(f"collect: {len(plans) - len(failed)}/{len(plans)} episodes in {out}")
+    return 1 if failed else 0
