@@ -33,7 +33,7 @@ def test_run_json_has_the_documented_keys() -> None:
     )
     assert out.returncode == 0, out.stderr[-3000:]
     result = json.loads(out.stdout)
-    assert RUN_KEYS <= set(result)
+    assert set(result) >= RUN_KEYS
     assert result["ticks"] == 500 and not result["fell"]
 
 
