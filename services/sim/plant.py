@@ -71,7 +71,7 @@ class Plant:
         self.pushes = PushSchedule(cfg.sim.push, self.physics_hz)
         self.client: int = p.connect(p.DIRECT)
         self.tick = 0
-        self.other_contacts = 0  # ground contact points on links that are not feet (last step)
+        self.other_contacts = 0  # most ground contact points on non-foot links in the last tick
         self.reset(cfg.sim.seed)
 
     # ------------------------------------------------------------------------------ episode
