@@ -164,7 +164,8 @@ class ThrustMpc:
             thrust_prev_n=self.last_command,
             theta_ref_rad=np.array([0.0, 0.0, rpy[2]]),
         )
-        q = self.model.gradient(x, k)
+        with np.errstate(invalid="ignore", over="ignore"):  # NaN is handled just below
+            q = self.model.gradient(x, k)
         if not math.isfinite(float(q.sum())):  # NaN/Inf in ω₀, f₀ or the residual ends up in q
             return self._failed("nan_input", 0, 0.0, t0)
         res = self.backend.solve(q)

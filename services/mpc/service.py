@@ -18,6 +18,7 @@ import numpy as np
 from services.mpc.controller import RobotThrustModel, ThrustMpc
 from services.mpc.loop import MpcLoop, Reply
 from shared.config.robot import load_robot_params
+from shared.config.stack import StackConfig
 from shared.messages import ControllerMode, CrdPrediction, EStop, ModeCommand, RobotState
 from shared.robot import RobotModel
 from shared.runtime import ServiceBase, ServiceContext
@@ -33,9 +34,8 @@ from shared.topics import (
 _EXPIRE_POLL_S = 0.02
 
 
-def build_loop(ctx: ServiceContext) -> MpcLoop:
-    """The pure core for ``ctx.cfg``: robot model, thrust models, MPC set up at the stand pose."""
-    cfg = ctx.cfg
+def build_loop(cfg: StackConfig) -> MpcLoop:
+    """The pure core for ``cfg``: robot model, thrust models, MPC set up at the stand pose."""
     params = load_robot_params(cfg.path(cfg.robot_model))
     robot = RobotModel.load(params.urdf_path(Path(cfg.configs_dir)))
     th = params.thruster
@@ -66,7 +66,7 @@ class MpcService(ServiceBase):
     def __init__(self, ctx: ServiceContext) -> None:
         """Build the core, declare publishers, subscribe."""
         super().__init__(ctx)
-        self.loop = build_loop(ctx)
+        self.loop = build_loop(ctx.cfg)
         bus, lock = ctx.bus, ctx.lock
         self._thrust = bus.publisher(CMD_THRUST)
         self._diag = bus.publisher(MPC_DIAGNOSTICS)

@@ -1,0 +1,139 @@
+"""The nominal thrust model and the structured condensed QP against the textbook construction."""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+import scipy.sparse as sp
+
+from services.mpc.condense import condense, discrete_matrices
+from services.mpc.model import CondensedModel, PredictionInputs, euler_rate_matrix
+from shared.config import load_stack
+from shared.config.mpc import MpcWeights
+from shared.config.robot import RobotParams, load_robot_params
+from shared.robot import Kinematics, RobotModel
+from shared.thrust_model import (
+    ang_acc_per_thrust,
+    continuous_input_matrix,
+    drag_coefficients_m,
+    nominal_ang_acc,
+    torque_per_thrust,
+)
+
+FloatArray = npt.NDArray[np.float64]
+LEFT, RIGHT = [0, 2], [1, 3]  # FL, RL / FR, RR
+
+
+@cache
+def robot() -> tuple[RobotModel, RobotParams]:
+    cfg = load_stack()
+    params = load_robot_params(cfg.path(cfg.robot_model))
+    return RobotModel.load(params.urdf_path(cfg.path(""))), params
+
+
+def stand_kinematics() -> Kinematics:
+    model, params = robot()
+    return model.kinematics(np.asarray(params.stand.joint_angles_rad, dtype=np.float64))
+
+
+def random_inputs(rng: np.random.Generator) -> PredictionInputs:
+    return PredictionInputs(
+        acc_per_thrust=rng.normal(size=(3, 4)),
+        euler_rate=euler_rate_matrix(rng.normal(size=3) * 0.3),
+        theta0_rad=rng.normal(size=3) * 0.1,
+        omega0_rad_s=rng.normal(size=3),
+        thrust0_n=rng.uniform(0.0, 20.0, 4),
+        residual_rad_s2=rng.normal(size=3) * 5.0,
+        thrust_prev_n=rng.uniform(0.0, 20.0, 4),
+        theta_ref_rad=np.array([0.0, 0.0, 0.4]),
+    )
+
+
+def test_left_props_roll_the_free_body_left_side_up() -> None:
+    """About the CoM (props below it): left props (+y) give +roll, right props -roll."""
+    b = torque_per_thrust(stand_kinematics())
+    assert np.all(b[0, LEFT] > 0.05) and np.all(b[0, RIGHT] < -0.05)
+    np.testing.assert_allclose(b[0, LEFT], -b[0, RIGHT], rtol=1e-6)
+
+
+def test_about_the_ground_the_roll_signs_flip() -> None:
+    """Pinned at the feet's ground contact (props above it): left props give -roll."""
+    kin = stand_kinematics()
+    model, params = robot()
+    pivot = kin.feet_m.mean(axis=0) - np.array([0.0, 0.0, params.contact.foot_radius_m])
+    m = ang_acc_per_thrust(kin, None, pivot, model.total_mass_kg)
+    assert np.all(m[0, LEFT] < 0.0) and np.all(m[0, RIGHT] > 0.0)
+
+
+def test_nominal_acc_is_linear_in_thrust_and_bc_stacks_it() -> None:
+    kin = stand_kinematics()
+    _, params = robot()
+    drag = drag_coefficients_m(params.thruster)
+    f = np.array([3.0, 0.0, 7.0, 1.0])
+    acc = nominal_ang_acc(kin, f, drag)
+    by_hand = np.linalg.solve(
+        kin.inertia_kg_m2,
+        sum(
+            np.cross(kin.props_m[i] - kin.com_m, f[i] * kin.prop_axes[i])
+            + drag[i] * f[i] * kin.prop_axes[i]
+            for i in range(4)
+        ),
+    )
+    np.testing.assert_allclose(acc, by_hand, atol=1e-12)
+    b_c = continuous_input_matrix(kin, drag)
+    np.testing.assert_array_equal(b_c[:3], 0.0)
+    np.testing.assert_allclose(b_c[3:] @ f, acc, atol=1e-12)
+    with pytest.raises(ValueError, match="shape"):
+        nominal_ang_acc(kin, np.zeros(3))
+
+
+def test_euler_rate_map_is_identity_when_level() -> None:
+    np.testing.assert_allclose(euler_rate_matrix(np.array([0.0, 0.0, 1.2])), np.eye(3))
+
+
+@pytest.mark.parametrize(
+    ("lag", "blocks"), [(None, None), (0.05, None), (0.05, (1, 2, 4)), (None, (3, 1, 3))]
+)
+def test_structured_problem_equals_textbook_condensing(
+    lag: float | None, blocks: tuple[int, ...] | None
+) -> None:
+    """P, q, OSQP's upper-triangular Px and the prediction all match A_qp/B_qp condensing."""
+    rng = np.random.default_rng(3)
+    w = MpcWeights(angle=(900.0, 30.0, 5.0), rate=(11.0, 0.7, 0.3), thrust=2e-3,
+                   thrust_rate=5e-3, thrust_bias_n=1.5, terminal_scale=4.0)  # fmt: skip
+    model = CondensedModel(7, 0.01, w, lag, blocks)
+    for _ in range(3):
+        x = random_inputs(rng)
+        ref = condense(model, x)
+        terms = model.terms(x.acc_per_thrust, x.euler_rate)
+        p = model.hessian_dense(terms.w_theta, terms.w_omega)
+        np.testing.assert_allclose(p, ref.p, rtol=1e-12, atol=1e-14 * np.abs(ref.p).max())
+        q = model.gradient(x)
+        np.testing.assert_allclose(q, ref.q, rtol=1e-12, atol=1e-13 * np.abs(ref.q).max())
+        px = model.hessian_upper_values(terms.w_theta, terms.w_omega)
+        upper = sp.csc_matrix(
+            (px, model.csc_indices, model.csc_indptr), shape=(model.n_vars, model.n_vars)
+        )
+        np.testing.assert_allclose(upper.toarray(), np.triu(ref.p), atol=1e-14)
+        v = rng.uniform(0.0, 10.0, model.n_vars)
+        theta, omega = model.predict(x, v)
+        states = (ref.x_free + ref.b_u @ v).reshape(-1, 6)
+        np.testing.assert_allclose(theta, states[:, :3], atol=1e-12)
+        np.testing.assert_allclose(omega, states[:, 3:], atol=1e-12)
+
+
+def test_discretisation_is_euler_forward() -> None:
+    """A_d = I + A_c Δt with θ̇ = T ω, B_d = B_c Δt; the residual adds Δt·ω̇_res to ω only."""
+    x = random_inputs(np.random.default_rng(0))
+    a_d, b_d = discrete_matrices(x, 0.01)
+    np.testing.assert_allclose(a_d[:3, 3:], 0.01 * x.euler_rate)
+    np.testing.assert_allclose(a_d[3:, 3:], np.eye(3))
+    np.testing.assert_allclose(b_d[3:], 0.01 * x.acc_per_thrust)
+    model = CondensedModel(1, 0.01, MpcWeights())
+    theta, omega = model.free_response(x)
+    # without a motor lag f₀ does not act; with V = 0 only ω₀ and the residual move ω
+    np.testing.assert_allclose(omega[0], x.omega0_rad_s + 0.01 * x.residual_rad_s2)
+    np.testing.assert_allclose(theta[0], x.theta0_rad + 0.01 * x.euler_rate @ x.omega0_rad_s)
