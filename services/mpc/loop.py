@@ -217,7 +217,7 @@ class MpcLoop:
                 status=out.status,
                 out=out,
                 residual=residual,
-                age=age if residual is not None else -1,
+                age=age,  # of the prediction considered, also when it was too old
                 fallback=fallback,
                 used=used,
             )

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib.util
 from functools import cache
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -22,6 +23,7 @@ from shared.config.robot import ThrusterParams, load_robot_params
 from shared.robot import RobotModel
 
 FloatArray = npt.NDArray[np.float64]
+Backend = Literal["osqp", "proxsuite"]
 LEFT, RIGHT = [0, 2], [1, 3]  # FL, RL / FR, RR
 NO_PROXSUITE = importlib.util.find_spec("proxsuite") is None
 BACKENDS = [
@@ -89,7 +91,7 @@ def test_sign_residual_torque_is_cancelled_not_amplified() -> None:
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_inactive_bounds_give_the_closed_form_solution(backend: str) -> None:
+def test_inactive_bounds_give_the_closed_form_solution(backend: Backend) -> None:
     """With every thrust strictly inside (0, f_max) the QP solution is -P⁻¹q."""
     base = load_stack().mpc
     cfg = MpcConfig(
@@ -108,7 +110,7 @@ def test_inactive_bounds_give_the_closed_form_solution(backend: str) -> None:
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_active_bounds_keep_thrust_in_range(backend: str) -> None:
+def test_active_bounds_keep_thrust_in_range(backend: Backend) -> None:
     cfg = MpcConfig(input_blocks=load_stack().mpc.input_blocks,
                     solver=MpcSolverConfig(backend=backend))  # fmt: skip
     mpc = make_mpc(cfg)
