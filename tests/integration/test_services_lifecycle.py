@@ -40,7 +40,10 @@ def test_service_starts_ticks_and_stops(name: str, router_endpoint: str) -> None
         bus.subscribe(STATE, states.append, lock=lock)
         child = group.start_service(name, argv)
         try:
-            assert wait_until(lambda: name in bus.alive_services(0.3), 60.0), "\n".join(child.tail)
+            up = wait_until(
+                lambda: name in bus.alive_services(0.3) or child.proc.poll() is not None, 60.0
+            )
+            assert up and child.proc.poll() is None, "\n".join(child.tail)
             if name == STACK.plant:
                 assert wait_until(lambda: len(states) > 10, 30.0), "the plant publishes no state"
             else:
