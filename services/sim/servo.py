@@ -38,6 +38,7 @@ class ServoBank:
         self.kd_nm_s_per_rad = np.asarray(params.kd_nm_s_per_rad(), dtype=np.float64)
         self.torque_limit_nm = np.asarray(params.torque_limits_nm(), dtype=np.float64)
         self.speed_limit_rad_s = float(params.speed_limit_rad_s)
+        self._full_torque_speed = (1.0 - SPEED_RAMP) * self.speed_limit_rad_s
 
     def torque_nm(
         self, target_rad: FloatArray, pos_rad: FloatArray, vel_rad_s: FloatArray
@@ -47,14 +48,21 @@ class ServoBank:
         return self.limit(tau, vel_rad_s)
 
     def limit(self, tau_nm: FloatArray, vel_rad_s: FloatArray) -> FloatArray:
-        """Clip ``tau_nm`` to the envelope at joint speeds ``vel_rad_s``."""
+        """Clip ``tau_nm`` to the envelope at joint speeds ``vel_rad_s``.
+
+        Written with ufuncs (not ``np.clip``, whose wrapper costs more than the math here):
+        this runs every physics step.
+        """
         lim = self.torque_limit_nm
-        margin = (1.0 - np.abs(vel_rad_s) / self.speed_limit_rad_s) / SPEED_RAMP
-        available = lim * np.clip(margin, 0.0, 1.0)
+        speed = np.abs(vel_rad_s)
+        if speed.max() <= self._full_torque_speed:  # the common case: only the torque limit
+            return np.minimum(np.maximum(tau_nm, -lim), lim)
+        margin = (1.0 - speed / self.speed_limit_rad_s) / SPEED_RAMP
+        available = lim * np.minimum(np.maximum(margin, 0.0), 1.0)
         moving_up = vel_rad_s >= 0.0
         upper = np.where(moving_up, available, lim)
         lower = np.where(moving_up, -lim, -available)
-        return np.clip(tau_nm, lower, upper)
+        return np.minimum(np.maximum(tau_nm, lower), upper)
 
 
 class DelayLine:
