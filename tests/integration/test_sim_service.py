@@ -21,6 +21,7 @@ from shared.messages import (
     Push,
     ResetRequest,
     RobotState,
+    ThrustCommand,
 )
 from shared.topics import CMD_JOINTS, CMD_THRUST, HEALTH, PUSH_REQUEST, RESET, STATE
 
@@ -231,3 +232,39 @@ def test_lockstep_reset_restarts_the_episode_at_tick_0(router_endpoint: str, bus
     restart = ticks.index(0, 1)
     assert ticks[restart - 1] >= 100
     assert ticks[restart:] == list(range(1001))  # a full episode after the reset
+
+
+def test_lockstep_applies_gait_and_mpc_commands_on_their_schedule(
+    router_endpoint: str, bus: Bus
+) -> None:
+    """This test plays gait (every tick) and mpc (every 5 ticks: 5 N on the left props)."""
+    states: list[RobotState] = []
+    joints, thrust = bus.publisher(CMD_JOINTS), bus.publisher(CMD_THRUST)
+    speed = (5.0 / 5.4713e-5) ** 0.5
+
+    def answer(state: RobotState) -> None:
+        states.append(state)
+        joints.put(JointCommand(tick=state.tick, joint_pos_rad=STAND))
+        if state.tick % 5 == 0:
+            thrust.put(
+                ThrustCommand(
+                    tick=state.tick,
+                    thrust_n=(5.0, 0.0, 5.0, 0.0),
+                    prop_speed_rad_s=(speed, 0.0, speed, 0.0),
+                )
+            )
+
+    bus.subscribe(STATE, answer)
+    bus.declare_alive("gait")
+    bus.declare_alive("mpc")
+    sim = Sim(router_endpoint, bus.robot, "services=[gait, mpc]", "scenario.duration_s=0.5")
+    try:
+        assert sim.wait() == 0, sim.log()
+    finally:
+        sim.stop()
+    by_tick = {s.tick: s for s in states}
+    assert sorted(by_tick) == list(range(251))
+    assert [by_tick[k].thrust_cmd_age_ticks for k in range(1, 11)] == [0, 1, 2, 3, 4] * 2
+    last = by_tick[250]
+    assert last.thrust_n[0] > 4.0 and last.thrust_n[1] == 0.0  # the lag, then ~5 N
+    assert last.joint_cmd_age_ticks == 0
