@@ -1,0 +1,317 @@
+"""The gait core: schedule -> foot targets -> joint targets, one control tick at a time.
+
+Pure (no I/O, no clock): each :meth:`GaitController.step` takes the plant's sim time and base
+attitude/velocity and returns the joint position targets and the schedule.
+
+Foot targets are foot-sphere centres in the body frame B. Per leg:
+
+* stance: the foot moves backward in B at the commanded velocity,
+  ``dp/dt = -(v_d + omega_d x p)``, at the nominal height (``-(body_height - foot_radius)``);
+  these feet carry the body forward, like position-controlled servos do on the hardware.
+* swing: from where the foot lifted off to the Raibert point ``p_d`` at the nominal height
+  (:mod:`.placement`), along :mod:`.swing`'s curve; ``p_d`` is re-evaluated every tick.
+* every foot: plus the posture correction ``dz`` (:mod:`.placement`) from pitch and roll.
+
+Feet are integrated from their own previous target, never snapped to a reference, so a gait
+or velocity switch cannot make the joint targets jump. Switches take effect at a cycle
+boundary (:class:`.schedule.PhaseClock`); from ``stand`` they start a cycle at once. A request
+to stand ramps the velocity to zero, keeps stepping (onto the nominal stand footprint) until a
+whole cycle has passed at zero velocity, then holds every foot in stance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from services.gait.command import Command, HeadingHold, VelocityFilter, VelocityRamp
+from services.gait.ik import LegIK
+from services.gait.placement import hip_velocities, posture_dz, raibert_placement, tilt_matrix
+from services.gait.schedule import PhaseClock, Timing, leg_phases, stance_flags, swing_progress
+from services.gait.servo_ff import ServoFeedforward, load_weights
+from services.gait.swing import swing_positions
+from shared.config.gait import STAND, GaitConfig, GaitParams
+from shared.config.robot import RobotParams
+from shared.layout import LEG_SIDE, N_LEGS
+from shared.robot import RobotModel
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+GRAVITY_M_S2 = 9.81
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """What the gait reads from a RobotState: sim time and the base's attitude and velocity."""
+
+    t_s: float
+    rpy_rad: FloatArray  # (3,) roll, pitch, yaw, Z-Y-X
+    lin_vel_world_m_s: FloatArray  # (3,) base velocity in W
+    ang_vel_body_rad_s: FloatArray  # (3,) base angular velocity in B
+
+
+@dataclass(frozen=True, slots=True)
+class GaitOutput:
+    """One tick's answer: joint targets (12,), schedule and foot targets (4, 3, B)."""
+
+    q_rad: FloatArray  # servo targets: q_ik plus the servo feedforward offset
+    q_ik_rad: FloatArray  # the IK solution for foot_targets_m
+    gait: str
+    phase: FloatArray  # (4,) per-leg phase in [0, 1); 0 while standing
+    stance: BoolArray  # (4,)
+    foot_targets_m: FloatArray  # (4, 3) B, posture correction included
+    reachable: BoolArray  # (4,) IK reached the target within reach_tol_m
+    cmd_vel: FloatArray  # (3,) the (ramped) velocity in use: vx, vy [m/s], yaw rate [rad/s]
+
+
+class GaitController:
+    """Turns a :class:`Command` and :class:`Observation` stream into joint targets."""
+
+    def __init__(self, robot: RobotModel, params: RobotParams, cfg: GaitConfig) -> None:
+        self._cfg = cfg
+        self._ik = LegIK(robot, cfg.ik)
+        self._stand_q = np.array(params.stand.joint_angles_rad, dtype=np.float64)
+        self._stand_feet = self._ik.forward(self._stand_q)
+        height = cfg.body_height_m or params.stand.base_height_m
+        self._foot_z = -(height - params.contact.foot_radius_m)
+        hips_xy = robot.hip_positions_body[:, :2]
+        com_x = float(robot.com_body(self._stand_q)[0])
+        self._footprint_x = hips_xy[:, 0] - hips_xy[:, 0].mean() + com_x  # centred on the CoM
+        weight_n = robot.total_mass_kg * GRAVITY_M_S2
+        self._ff = ServoFeedforward(self._ik, params.servo, weight_n, com_x, cfg.max_ff_offset_rad)
+        self._ramp = VelocityRamp(cfg.accel_limit_m_s2, cfg.yaw_accel_limit_rad_s2)
+        self._vfilt = VelocityFilter(cfg.velocity_filter_tau_s)
+        self._heading = HeadingHold(cfg.heading_gain_1_s, cfg.max_heading_rate_rad_s)
+        self._command = Command()
+        self._pending: Command | None = None
+        self.restart(0.0)
+
+    # ------------------------------------------------------------------ requests
+
+    def request(self, command: Command) -> None:
+        """Ask for ``command``; it takes effect at the next cycle boundary (at once if standing)."""
+        if not command.is_stand and command.gait not in self._cfg.gaits:
+            raise ValueError(f"unknown gait {command.gait!r}; known: {self._cfg.names()}")
+        self._pending = command
+
+    def restart(self, t_s: float, q_rad: FloatArray | None = None) -> None:
+        """Start over at ``t_s`` standing on the feet of ``q_rad`` (default: the stand pose).
+
+        The last requested command is kept and resumes after ``start_delay_s`` of standing.
+        """
+        q = self._stand_q if q_rad is None else np.asarray(q_rad, dtype=np.float64)
+        self._q = q.copy()
+        self._ff.reset()
+        self._feet = self._ik.forward(q)
+        self._liftoff_h = self._feet.copy()  # lift-off points in the level yaw frame H
+        self._stance = np.ones(N_LEGS, dtype=np.bool_)
+        self._clock: PhaseClock | None = None
+        self._gait: GaitParams | None = None
+        self._stopping = False
+        self._still_cycle = False
+        self._t_prev = t_s
+        self._walk_at_s = t_s + self._cfg.start_delay_s
+        self._ramp.reset()
+        self._vfilt.reset()
+        self._heading.reset()
+        if not self._command.is_stand:
+            self._pending = self._pending or self._command
+        self._command = Command()
+        self._last = self._standing_output()
+
+    @property
+    def gait_name(self) -> str:
+        """The gait in use (``stand`` while standing or starting)."""
+        return self._command.gait if self._clock is not None else STAND
+
+    @property
+    def last_output(self) -> GaitOutput:
+        """The most recent output (after a restart: standing on the restart pose)."""
+        return self._last
+
+    # ------------------------------------------------------------------ the tick
+
+    def step(self, obs: Observation) -> GaitOutput:
+        """Advance to ``obs.t_s`` and return this tick's targets."""
+        dt = max(obs.t_s - self._t_prev, 0.0)
+        self._t_prev = obs.t_s
+        roll, pitch, yaw = (float(a) for a in obs.rpy_rad)
+        v_meas = self._vfilt.update(obs.lin_vel_world_m_s, yaw, dt)
+        self._advance_schedule(obs.t_s)
+        v_des = self._ramp.update(self._velocity_target(), dt)
+        if not self._ramp.is_zero:
+            self._still_cycle = False
+        walking = self._clock is not None and self._gait is not None
+        tilt = tilt_matrix(roll, pitch)
+        v_feet = v_des.copy()  # what the stance feet execute: v_d plus the heading correction
+        if walking:
+            v_feet[:2] += self._cfg.stance_speed_gain * (v_des[:2] - v_meas)
+        v_feet[2] += self._heading.update(yaw, float(v_des[2]), dt, walking)
+
+        if self._clock is None:
+            phases = np.zeros(N_LEGS)
+            stance = np.ones(N_LEGS, dtype=np.bool_)
+        else:
+            phases = leg_phases(self._clock.phase, self._clock.timing)
+            stance = stance_flags(phases, self._clock.timing)
+        self._move_stance_feet(stance, v_feet, dt)
+        if walking:
+            lifted = self._stance & ~stance
+            self._liftoff_h[lifted] = self._feet[lifted] @ tilt.T
+            yaw_rate = float(obs.ang_vel_body_rad_s[2])
+            self._move_swing_feet(
+                stance, phases, v_meas=v_meas, yaw_rate_meas=yaw_rate, v_des=v_feet, tilt=tilt
+            )
+        self._stance = stance
+
+        k_pitch, k_roll = self._posture_gains()
+        dz = posture_dz(
+            self._feet[:, :2],
+            pitch,
+            roll,
+            k_pitch=k_pitch,
+            k_roll=k_roll,
+            max_dz_m=self._cfg.max_dz_m,
+        )
+        targets = self._feet.copy()
+        targets[:, 2] += dz
+        ik = self._ik.solve(targets, self._q)
+        self._q = ik.q_rad
+        q_cmd = ik.q_rad
+        if self._cfg.servo_feedforward:
+            q_cmd = self._ff.command(ik.q_rad, targets[:, :2], self._load(phases, stance), dt)
+        self._last = GaitOutput(
+            q_rad=q_cmd,
+            q_ik_rad=ik.q_rad,
+            gait=self.gait_name,
+            phase=phases,
+            stance=stance.copy(),
+            foot_targets_m=targets,
+            reachable=ik.reachable,
+            cmd_vel=v_des.copy(),
+        )
+        return self._last
+
+    # ------------------------------------------------------------------ pieces
+
+    def _advance_schedule(self, t_s: float) -> None:
+        """Advance the phase clock; apply pending switches where they are allowed."""
+        if self._clock is None:
+            pending = self._pending
+            if pending is not None and not pending.is_stand and t_s >= self._walk_at_s:
+                self._gait = self._cfg.gaits[pending.gait]
+                self._clock = PhaseClock(Timing.of(self._gait), t_s)
+                self._command, self._pending = pending, None
+                self._stopping = False
+            elif pending is not None and pending.is_stand:
+                self._command, self._pending = pending, None
+            return
+        if not self._clock.advance(t_s):
+            return
+        if self._stopping and self._still_cycle:
+            self._clock, self._gait, self._stopping = None, None, False
+            return
+        self._still_cycle = True
+        pending, self._pending = self._pending, None
+        if pending is None:
+            return
+        self._command = pending
+        self._stopping = pending.is_stand
+        if not pending.is_stand:
+            self._gait = self._cfg.gaits[pending.gait]
+            self._clock.switch(Timing.of(self._gait))
+
+    def _standing_output(self) -> GaitOutput:
+        """The output for standing still on the current feet and joint angles."""
+        q_cmd = self._q.copy()
+        if self._cfg.servo_feedforward:
+            q_cmd = self._ff.command(self._q, self._feet[:, :2], np.ones(N_LEGS), 0.0)
+            self._ff.reset()
+        return GaitOutput(
+            q_rad=q_cmd,
+            q_ik_rad=self._q.copy(),
+            gait=STAND,
+            phase=np.zeros(N_LEGS),
+            stance=np.ones(N_LEGS, dtype=np.bool_),
+            foot_targets_m=self._feet.copy(),
+            reachable=np.ones(N_LEGS, dtype=np.bool_),
+            cmd_vel=np.zeros(3),
+        )
+
+    def _velocity_target(self) -> FloatArray:
+        """(3,) the velocity the ramp heads for: the command within the gait's limits."""
+        if self._stopping or self._gait is None:
+            return np.zeros(3)
+        v = self._command.velocity()
+        lim = self._gait.max_speed_m_s
+        yaw_lim = self._gait.max_yaw_rate_rad_s
+        return np.clip(v, [-lim, -lim, -yaw_lim], [lim, lim, yaw_lim])
+
+    def _load(self, phases: FloatArray, stance: BoolArray) -> FloatArray:
+        """(4,) load weights for the servo feedforward (all ones while standing)."""
+        if self._clock is None:
+            return np.ones(N_LEGS)
+        duty = self._clock.timing.duty_factor
+        return load_weights(phases, stance.astype(np.float64), duty, self._cfg.load_ramp)
+
+    def _move_stance_feet(self, stance: BoolArray, v_des: FloatArray, dt: float) -> None:
+        """Stance feet move by -(v_d + omega_d x p) dt in B and slew to the nominal height."""
+        feet = self._feet[stance]
+        vel = hip_velocities(v_des[:2], float(v_des[2]), feet[:, :2])
+        feet[:, :2] -= vel * dt
+        rate = self._cfg.height_rate_m_s * dt
+        feet[:, 2] += np.clip(self._foot_z - feet[:, 2], -rate, rate)
+        self._feet[stance] = feet
+
+    def _reference_xy(self) -> FloatArray:
+        """(4, 2) Raibert reference points: the gait's footprint, or the stand's when stopping."""
+        if self._stopping or self._gait is None:
+            return np.asarray(self._stand_feet[:, :2], dtype=np.float64)
+        x = self._footprint_x + self._gait.foot_x_offset_m
+        y = np.asarray(LEG_SIDE, dtype=np.float64) * self._gait.foot_y_m
+        return np.column_stack((x, y))
+
+    def _move_swing_feet(
+        self,
+        stance: BoolArray,
+        phases: FloatArray,
+        *,
+        v_meas: FloatArray,
+        yaw_rate_meas: float,
+        v_des: FloatArray,
+        tilt: FloatArray,
+    ) -> None:
+        """Swing feet follow the swing curve from lift-off to the Raibert touch-down point.
+
+        The curve lives in the level yaw frame H (``tilt`` maps B to H), so the touch-down point
+        is placed relative to gravity, not tilted with the body; the result is mapped to B.
+        """
+        assert self._clock is not None and self._gait is not None
+        swing = ~stance
+        if not np.any(swing):
+            return
+        timing = self._clock.timing
+        horizon = timing.stance_s if self._cfg.raibert_horizon == "stance" else timing.period_s
+        ref = self._reference_xy()
+        p_d = raibert_placement(
+            ref,
+            hip_velocities(v_meas, yaw_rate_meas, ref),
+            hip_velocities(v_des[:2], float(v_des[2]), ref),
+            horizon_s=horizon,
+            gain_s=self._gait.raibert_gain_s,
+            max_step_m=self._cfg.max_step_m,
+        )
+        end = np.column_stack((p_d, np.full(N_LEGS, self._foot_z)))
+        tau = swing_progress(phases, timing)
+        path_h = swing_positions(
+            self._liftoff_h[swing], end[swing], tau[swing], self._gait.swing_clearance_m
+        )
+        self._feet[swing] = path_h @ tilt
+
+    def _posture_gains(self) -> tuple[float, float]:
+        """(k_pitch, k_roll) of the gait in use, or the stand gains."""
+        if self._gait is None:
+            return self._cfg.stand_k_pitch, self._cfg.stand_k_roll
+        return self._gait.k_pitch, self._gait.k_roll

@@ -1,0 +1,138 @@
+"""Foot-position inverse kinematics: damped least squares on Pinocchio's foot Jacobians.
+
+Targets are foot-sphere centres in the body frame B (x forward, y left, z up, from the base link
+origin), one per leg in ``shared.layout.LEGS`` order; joint vectors are flat 12-vectors in
+``shared.layout`` order. The base is held at the identity, so each leg is an independent 3-DoF
+chain with a 3x3 Jacobian; all four legs share one Pinocchio pass per iteration.
+
+Per leg and iteration, with e = p_target - p(q) and J = dp/dq (m/rad)::
+
+    dq = J^T (J J^T + lambda^2 I)^-1 e            (damped least squares)
+
+A joint sitting on a limit whose step would push it further out is frozen (its column is
+removed) and the step is recomputed, so the iteration is a projected Gauss-Newton: on an
+unreachable target it settles at the closest pose it can reach within the limits (a local
+minimum of |e|) and reports ``reachable = False``. Steps are capped, the result is clamped to the
+limits, and the output is always finite.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from shared.config.gait import IkConfig
+from shared.layout import FOOT_LINKS, JOINT_NAMES, JOINTS_PER_LEG, N_JOINTS, N_LEGS
+from shared.robot import RobotModel
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+_NJ = len(JOINTS_PER_LEG)
+
+
+@dataclass(frozen=True, slots=True)
+class IkResult:
+    """One IK solve.
+
+    Attributes:
+        q_rad: (12,) joint angles within the limits, layout order.
+        reachable: (4,) True where the foot error is below ``reach_tol_m``.
+        error_m: (4,) remaining foot position error |p_target - p(q)|.
+        iterations: Pinocchio passes used.
+    """
+
+    q_rad: FloatArray
+    reachable: BoolArray
+    error_m: FloatArray
+    iterations: int
+
+
+class LegIK:
+    """Four-leg DLS IK on a :class:`RobotModel`; owns its own Pinocchio ``Data`` (not thread-safe)."""
+
+    def __init__(self, robot: RobotModel, cfg: IkConfig) -> None:
+        self._cfg = cfg
+        self._model = robot.pinocchio_model
+        self._data = self._model.createData()
+        joint_ids = [self._model.getJointId(name) for name in JOINT_NAMES]
+        self._iq = np.array([self._model.idx_qs[j] for j in joint_ids], dtype=np.intp)
+        self._iv = np.array([self._model.idx_vs[j] for j in joint_ids], dtype=np.intp)
+        self._feet = [int(self._model.getFrameId(name, pin.BODY)) for name in FOOT_LINKS]
+        self._q_full = np.array(pin.neutral(self._model), dtype=np.float64)
+        self.lower = robot.joint_lower_rad.reshape(N_LEGS, _NJ)
+        self.upper = robot.joint_upper_rad.reshape(N_LEGS, _NJ)
+
+    def forward(self, q_rad: FloatArray) -> FloatArray:
+        """(4, 3) foot positions in B for joint angles ``q_rad`` (12,)."""
+        self._q_full[self._iq] = q_rad
+        pin.forwardKinematics(self._model, self._data, self._q_full)
+        return np.array(
+            [pin.updateFramePlacement(self._model, self._data, f).translation for f in self._feet]
+        )
+
+    def jacobians(self, q_rad: FloatArray) -> FloatArray:
+        """(4, 3, 3) foot Jacobians in B [m/rad] at ``q_rad`` (12,)."""
+        return self._pass(np.asarray(q_rad, dtype=np.float64))[1]
+
+    def leg_gravity(self, q_rad: FloatArray) -> FloatArray:
+        """(12,) joint torques holding the legs up against gravity along -z of B [N·m]."""
+        self._q_full[self._iq] = q_rad
+        g = pin.computeGeneralizedGravity(self._model, self._data, self._q_full)
+        return np.asarray(np.asarray(g)[self._iv], dtype=np.float64)
+
+    def _pass(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Foot positions (4, 3) and leg Jacobians (4, 3, 3) at ``q`` (4, 3), one Pinocchio pass."""
+        model, data = self._model, self._data
+        self._q_full[self._iq] = q.reshape(-1)
+        pin.computeJointJacobians(model, data, self._q_full)
+        pos = np.empty((N_LEGS, 3))
+        jac = np.empty((N_LEGS, 3, _NJ))
+        for leg, fid in enumerate(self._feet):
+            pos[leg] = pin.updateFramePlacement(model, data, fid).translation
+            full = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            jac[leg] = full[:3, self._iv[_NJ * leg : _NJ * (leg + 1)]]
+        return pos, jac
+
+    def _step(self, jac: FloatArray, err: FloatArray) -> FloatArray:
+        """(4, 3) DLS joint steps for leg Jacobians ``jac`` and foot errors ``err``."""
+        lam2 = self._cfg.damping_m**2
+        jjt = jac @ jac.transpose(0, 2, 1) + lam2 * np.eye(3)
+        y = np.linalg.solve(jjt, err[:, :, None])
+        return np.asarray((jac.transpose(0, 2, 1) @ y)[:, :, 0], dtype=np.float64)
+
+    def solve(self, targets_m: FloatArray, q0_rad: FloatArray) -> IkResult:
+        """Joint angles placing each foot at ``targets_m`` (4, 3, B), warm-started at ``q0_rad``.
+
+        Non-finite targets are treated as unreachable and answered with the (clamped) warm start.
+        """
+        cfg = self._cfg
+        q = np.clip(
+            np.asarray(q0_rad, dtype=np.float64).reshape(N_LEGS, _NJ), self.lower, self.upper
+        )
+        finite = np.all(np.isfinite(targets_m), axis=1)
+        target = np.where(finite[:, None], targets_m, 0.0)
+        iterations = 0
+        while True:
+            pos, jac = self._pass(q)
+            iterations += 1
+            err = np.where(finite[:, None], target - pos, 0.0)
+            norm = np.linalg.norm(err, axis=1)
+            if iterations > cfg.max_iters or np.all(norm < cfg.tol_m):
+                break
+            dq = self._step(jac, err)
+            blocked = ((q <= self.lower) & (dq < 0.0)) | ((q >= self.upper) & (dq > 0.0))
+            if np.any(blocked):
+                dq = self._step(jac * ~blocked[:, None, :], err) * ~blocked
+            dq *= np.minimum(1.0, cfg.max_step_rad / np.maximum(np.abs(dq).max(axis=1), 1e-12))[
+                :, None
+            ]
+            q_new = np.clip(q + dq, self.lower, self.upper)
+            if np.max(np.abs(q_new - q)) < 1e-9:
+                break
+            q = q_new
+        reachable = finite & (norm < cfg.reach_tol_m)
+        norm = np.where(finite, norm, np.inf)
+        return IkResult(q.reshape(N_JOINTS), reachable, norm, iterations)

@@ -1,0 +1,118 @@
+"""Message-level logic of the gait service: RobotState in, JointCommand + GaitPhase out.
+
+Pure (no Zenoh): :class:`GaitLoop` owns the :class:`GaitController` and decides what a state
+means for it:
+
+* ticks: each tick is processed at most once. A repeated tick (the plant re-sends a state while
+  it waits in lockstep) is answered with the same reply again, without stepping the core; a
+  tick lower than the last one is a plant reset, which restarts the schedule from the stand.
+* e-stop (``control/estop`` or ``RobotState.estop``): the joint targets are held at the last
+  command and the schedule is frozen; on release the gait restarts from the held pose.
+* ``control/gait``: a new gait / velocity request, applied at the next cycle boundary.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.gait.command import Command
+from services.gait.controller import GaitController, GaitOutput, Observation
+from shared.config.gait import STAND
+from shared.messages import GaitCommand, GaitPhase, JointCommand, RobotState
+
+
+@dataclass(frozen=True, slots=True)
+class Reply:
+    """What one state is answered with."""
+
+    joints: JointCommand
+    phase: GaitPhase
+
+
+def command_of(msg: GaitCommand) -> Command:
+    """The controller request for a ``control/gait`` message (``stand=True`` wins)."""
+    if msg.stand or msg.gait == STAND:
+        return Command()
+    return Command(msg.gait, msg.vx_m_s, msg.vy_m_s, msg.yaw_rate_rad_s)
+
+
+def observation_of(state: RobotState) -> Observation:
+    """The controller's view of a state: sim time, attitude (Z-Y-X), velocities (W and B)."""
+    return Observation(
+        t_s=state.t_s,
+        rpy_rad=np.asarray(state.base_rpy_rad, dtype=np.float64),
+        lin_vel_world_m_s=np.asarray(state.base_lin_vel_m_s, dtype=np.float64),
+        ang_vel_body_rad_s=np.asarray(state.base_ang_vel_rad_s, dtype=np.float64),
+    )
+
+
+class GaitLoop:
+    """Turns the message stream into replies; see the module docstring."""
+
+    def __init__(self, controller: GaitController, initial: Command) -> None:
+        self.controller = controller
+        self.controller.request(initial)
+        self.estop = False
+        self.resets = 0
+        self.unreachable_ticks = 0
+        self._last_tick: int | None = None
+        self._last_reply: Reply | None = None
+        self._held: GaitOutput | None = None
+
+    def request(self, msg: GaitCommand) -> None:
+        """Queue a gait / velocity request; raises ValueError for an unknown gait."""
+        self.controller.request(command_of(msg))
+
+    def set_estop(self, engaged: bool) -> None:
+        """Engage or release the operator's e-stop."""
+        self.estop = engaged
+
+    @property
+    def last_reply(self) -> Reply | None:
+        """The most recent reply, if any."""
+        return self._last_reply
+
+    def on_state(self, state: RobotState) -> Reply:
+        """The reply to ``state`` (the cached one for a tick already answered)."""
+        if self._last_tick is not None and state.tick == self._last_tick:
+            assert self._last_reply is not None
+            return self._last_reply
+        if self._last_tick is None or state.tick < self._last_tick:
+            if self._last_tick is not None:
+                self.resets += 1
+            self.controller.restart(state.t_s)
+            self._held = None
+        self._last_tick = state.tick
+        obs = observation_of(state)
+        if self.estop or state.estop:
+            out = self._hold()
+        else:
+            if self._held is not None:
+                self.controller.restart(state.t_s, self._held.q_ik_rad)
+                self._held = None
+            out = self.controller.step(obs)
+        if not np.all(out.reachable):
+            self.unreachable_ticks += 1
+        self._last_reply = self._reply(state.tick, out)
+        return self._last_reply
+
+    def _hold(self) -> GaitOutput:
+        """The output to repeat while the e-stop holds: the last one, frozen."""
+        if self._held is None:
+            self._held = self.controller.last_output
+        return self._held
+
+    def _reply(self, tick: int, out: GaitOutput) -> Reply:
+        joints = JointCommand(tick=tick, joint_pos_rad=tuple(float(q) for q in out.q_rad))
+        phase = GaitPhase(
+            tick=tick,
+            gait=out.gait,
+            phase=tuple(float(p) for p in out.phase),
+            stance=tuple(bool(s) for s in out.stance),
+            foot_target_body_m=tuple(float(v) for v in out.foot_targets_m.reshape(-1)),
+            cmd_vel=(float(out.cmd_vel[0]), float(out.cmd_vel[1]), float(out.cmd_vel[2])),
+            ik_ok=tuple(bool(r) for r in out.reachable),
+        )
+        return Reply(joints, phase)
