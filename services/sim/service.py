@@ -159,16 +159,25 @@ class SimService(ServiceBase):
 
         self.ctx.bus.watch_alive(on_alive)
         deadline = time.monotonic() + cfg.lockstep.startup_timeout_s
-        with cond:
-            while not need <= alive and not stop.is_set():
-                left = deadline - time.monotonic()
-                if left <= 0:
+        next_poll = time.monotonic() + 1.0
+        while not stop.is_set():
+            with cond:
+                if need <= alive:
+                    break
+                cond.wait(0.1)
+            now = time.monotonic()
+            if now >= next_poll:  # a liveliness query too: the watch's history can miss a token
+                found = self.ctx.bus.alive_services(0.5)
+                with cond:
+                    alive |= found & need
+                next_poll = now + 1.0
+            if now >= deadline:
+                with cond:
                     missing = ", ".join(sorted(need - alive))
-                    raise StartupTimeoutError(
-                        f"lockstep: {missing} not alive after "
-                        f"{cfg.lockstep.startup_timeout_s} s (lockstep.startup_timeout_s)"
-                    )
-                cond.wait(min(left, 0.1))
+                raise StartupTimeoutError(
+                    f"lockstep: {missing} not alive after "
+                    f"{cfg.lockstep.startup_timeout_s} s (lockstep.startup_timeout_s)"
+                )
         log.info("lockstep: %s alive, starting", ", ".join(sorted(need)))
 
     def _run_lockstep(self) -> None:
