@@ -34,7 +34,7 @@ def test_run_json_has_the_documented_keys() -> None:
     assert out.returncode == 0, out.stderr[-3000:]
     result = json.loads(out.stdout)
     assert set(result) >= RUN_KEYS
-    assert result["ticks"] == 500 and not result["fell"]
+    assert result["ticks"] == 501 and not result["fell"]  # ticks 0..500
 
 
 def _payloads(path: Path) -> dict[str, list[bytes]]:
