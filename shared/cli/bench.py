@@ -7,17 +7,27 @@ exists (the bus against raw TCP). Entries are registered in ``BENCHES``; each re
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 from collections.abc import Callable
 from typing import Any
 
-from shared.benchmarks.transport import bench_transport
-
-#: name -> function(args) returning its JSON entries. Later issues add theirs.
-BENCHES: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
-    "transport": bench_transport,
-    "sim": lambda a: __import__("shared.benchmarks.sim", fromlist=["*"]).bench_sim(a),
+#: name -> "module:function"; the function takes the parsed args and returns its JSON entries.
+#: Imported only when selected, so one bench's heavy dependencies never slow another.
+BENCHES: dict[str, str] = {
+    "transport": "shared.benchmarks.transport:bench_transport",
+    "sim": "shared.benchmarks.sim:bench_sim",
+    "crd": "shared.benchmarks.crd:bench_crd",
 }
+
+
+def load_bench(name: str) -> Callable[[argparse.Namespace], dict[str, Any]]:
+    """The function registered as ``name``."""
+    module, _, func = BENCHES[name].partition(":")
+    fn: Callable[[argparse.Namespace], dict[str, Any]] = getattr(
+        importlib.import_module(module), func
+    )
+    return fn
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,9 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the selected benches and print their results."""
     out: dict[str, Any] = {}
-    for name, fn in BENCHES.items():
+    for name in BENCHES:
         if args.only is None or name in args.only:
-            out.update(fn(args))
+            out.update(load_bench(name)(args))
     if args.json:
         print(json.dumps(out, indent=2))
     else:
