@@ -17,7 +17,7 @@ train:
   grad_clip: 10.0
   split: [0.7, 0.15, 0.15]   # train / val / test, by episode, stratified by gait
   split_seed: 0
-  threads: 2
+  threads: 1             # torch threads; 2 is ~9x slower than 1 when the cores are shared
 data:
   nominal_rotor_drag: true   # same nominal model as the MPC (mpc.model.rotor_drag)
   fall_tilt_rad: 0.8         # drop the rest of an episode once |roll| or |pitch| exceeds this

@@ -149,3 +149,34 @@ def resolve_checkpoint_path(text: str, configs_dir: Path) -> Path:
         return p
     repo = configs_dir.resolve().parent / p
     return repo if repo.exists() or not p.exists() else p.resolve()
+
+
+def random_checkpoint(
+    hidden: tuple[int, ...] = (64, 128, 512, 64), sharing: str = "shared", seed: int = 0
+) -> Checkpoint:
+    """An untrained checkpoint (nn.Linear-style uniform init) for benches and tests, no torch."""
+    rng = np.random.default_rng(seed)
+    s = sharing_layout(sharing).n_subnets  # type: ignore[arg-type]
+    dims = (N_FEATURES, *hidden)
+
+    def layer(n_in: int, n_out: int) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+        bound = 1.0 / np.sqrt(n_in)
+        w = rng.uniform(-bound, bound, (s, n_in, n_out)).astype(np.float32)
+        return w, rng.uniform(-bound, bound, (s, 1, n_out)).astype(np.float32)
+
+    arrays: dict[str, npt.NDArray[np.float32]] = {}
+    for k, (a, b) in enumerate(itertools.pairwise(dims)):
+        arrays[f"trunk.{k}.weight"], arrays[f"trunk.{k}.bias"] = layer(a, b)
+    arrays["force_head.weight"], arrays["force_head.bias"] = layer(dims[-1], 3)
+    arrays["contact_head.weight"], arrays["contact_head.bias"] = layer(dims[-1], 1)
+    arrays["feat_mean"] = np.zeros((s, N_FEATURES), dtype=np.float32)
+    arrays["feat_std"] = np.ones((s, N_FEATURES), dtype=np.float32)
+    arrays["force_scale"] = np.asarray(16.0, dtype=np.float32)
+    meta = {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "feature_layout_version": FEATURE_LAYOUT_VERSION,
+        "model_id": f"random-{sharing}-s{seed}",
+        "net": {"hidden": list(hidden), "sharing": sharing},
+    }
+    return Checkpoint(arrays, meta)

@@ -23,6 +23,7 @@ from services.crd.layout import sharing_layout
 from shared.layout import N_LEGS
 
 FloatArray = npt.NDArray[np.float64]
+AnyFloat = npt.NDArray[np.floating[Any]]
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,7 +71,7 @@ class CrdInference:
         self._force_mult = layout.force_signs() * float(a["force_scale"])
         self._force_mult_list: list[list[float]] = self._force_mult.tolist()
 
-    def _logits(self, features: FloatArray) -> npt.NDArray[np.floating[Any]]:
+    def _logits(self, features: AnyFloat) -> AnyFloat:
         """(4, 4) raw head outputs: force (3, before scaling and mirroring) + contact logit."""
         x = np.asarray(features).reshape(self._sign.shape)
         np.multiply(x, self._sign, out=self._views[0], casting="same_kind")
@@ -110,7 +111,7 @@ class CrdInference:
         return force, contact, np.einsum("nij,nj->ni", inertia_inv, torque)
 
     def predict(
-        self, features: FloatArray, lever_m: FloatArray, inertia_inv: FloatArray
+        self, features: AnyFloat, lever_m: AnyFloat, inertia_inv: AnyFloat
     ) -> LegPrediction:
         """Per-leg F and C, and ω̇_res = I⁻¹ Σ C_i d_i × F_i [rad/s², BODY frame].
 

@@ -48,7 +48,7 @@ class CrdTrainConfig(Config, frozen=True, kw_only=True):
     grad_clip: Positive = 10.0
     split: tuple[Fraction, Fraction, Fraction] = (0.7, 0.15, 0.15)  # train/val/test episodes
     split_seed: Annotated[int, msgspec.Meta(ge=0)] = 0
-    threads: Annotated[int, msgspec.Meta(ge=1)] = 2  # torch CPU threads
+    threads: Annotated[int, msgspec.Meta(ge=1)] = 1  # torch CPU threads (1: no oversubscription)
 
 
 class CrdDataConfig(Config, frozen=True, kw_only=True):

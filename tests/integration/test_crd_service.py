@@ -1,0 +1,71 @@
+"""The crd service as a real process: predictions for due ticks only, resends, bad checkpoints."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import pytest
+
+from services.crd.checkpoint import random_checkpoint, save_checkpoint
+from shared.benchmarks.sample import sample_state
+from shared.bus import Bus
+from shared.config.zenoh import ZenohConfig
+from shared.launcher import ProcessGroup, wait_until
+from shared.messages import CrdPrediction
+from shared.topics import CRD_PREDICTION, STATE
+
+pytestmark = pytest.mark.integration
+
+
+def _start(endpoint: str, robot: str, checkpoint: Path) -> ProcessGroup:
+    group = ProcessGroup(out=None)
+    argv = ["--set", f"zenoh.router_endpoint={endpoint}", "--set", f"robot={robot}"]
+    group.start_service("crd", [*argv, "--set", f"crd.checkpoint={checkpoint}"])
+    return group
+
+
+def test_predicts_every_mpc_tick_and_answers_resends(router_endpoint: str, tmp_path: Path) -> None:
+    path = tmp_path / "m.npz"
+    save_checkpoint(path, random_checkpoint(seed=1))
+    robot = "crd_service_test"
+    with Bus.open(ZenohConfig(router_endpoint=router_endpoint), robot) as bus:
+        got: list[CrdPrediction] = []
+        lock = threading.Lock()
+
+        def on_pred(p: CrdPrediction) -> None:
+            with lock:
+                got.append(p)
+
+        bus.subscribe(CRD_PREDICTION, on_pred)
+        pub = bus.publisher(STATE)
+        group = _start(router_endpoint, robot, path)
+        try:
+            assert wait_until(lambda: "crd" in bus.alive_services(0.3), 60.0), group.children
+
+            def answered(n: int) -> bool:
+                pub.put(sample_state(0))  # resent until the route is up, like the plant does
+                with lock:
+                    return len(got) >= n
+
+            assert wait_until(lambda: answered(1), 20.0, period_s=0.2)
+            for tick in (1, 2, 3, 4, 5, 5, 6, 10):  # 5 twice: a lockstep resend
+                pub.put(sample_state(tick))
+            assert wait_until(lambda: sum(p.tick == 10 for p in got) == 1, 10.0)
+        finally:
+            group.stop()
+    with lock:
+        later = [p for p in got if p.tick != 0]  # late answers to the tick-0 resends aside
+        assert [p.tick for p in later] == [5, 5, 10]
+        assert later[0] == later[1] and got[0].model_id == "random-shared-s1"
+
+
+def test_missing_checkpoint_is_a_clear_startup_error(router_endpoint: str, tmp_path: Path) -> None:
+    group = _start(router_endpoint, "crd_missing", tmp_path / "absent.npz")
+    try:
+        child = group.children["crd"]
+        assert child.proc.wait(timeout=60) == 1
+        log = "\n".join(child.tail)
+        assert "absent.npz does not exist" in log and "thrustwalk train" in log
+    finally:
+        group.stop()

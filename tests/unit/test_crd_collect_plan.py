@@ -1,0 +1,42 @@
+"""Collection plans: seeded, balanced over gaits, within the configured ranges, valid --set."""
+
+from __future__ import annotations
+
+from services.crd.collect_plan import plan_episode
+from shared.cli.collect import excitation_supported
+from shared.config import load_stack
+from shared.config.crd import CrdCollectConfig
+
+CFG = CrdCollectConfig()
+
+
+def test_same_seed_same_plan_other_seed_other_plan() -> None:
+    assert [plan_episode(CFG, 5, i) for i in range(6)] == [
+        plan_episode(CFG, 5, i) for i in range(6)
+    ]
+    assert plan_episode(CFG, 5, 0) != plan_episode(CFG, 6, 0)
+
+
+def test_plans_respect_the_ranges_and_alternate_gaits() -> None:
+    plans = [plan_episode(CFG, 0, i) for i in range(40)]
+    assert [p.gait for p in plans[:4]] == ["trot", "cat", "trot", "cat"]
+    assert len({p.robot for p in plans}) == 40
+    axes = set()
+    for p in plans:
+        assert CFG.init_x_m[0] <= p.init_xy_m[0] <= CFG.init_x_m[1]
+        assert CFG.n_pushes[0] <= len(p.pushes) <= CFG.n_pushes[1]
+        for push in p.pushes:
+            assert push.start_s + push.duration_s <= CFG.duration_s
+            magnitude = max(abs(f) for f in push.force_n)
+            assert CFG.push_force_n[0] <= magnitude <= CFG.push_force_n[1]
+            axes.add(next(i for i, f in enumerate(push.force_n) if f != 0.0))
+    assert axes == {0, 1}  # pushes along x and along y
+
+
+def test_overrides_are_a_valid_config() -> None:
+    for i in range(4):
+        plan = plan_episode(CFG, 1, i)
+        cfg = load_stack(plan.overrides(excitation_supported()))
+        assert cfg.robot == plan.robot
+        assert len(cfg.scenario.pushes) == len(plan.pushes)
+        assert cfg.sim.domain.init_xy_offset_m[1] == (plan.init_xy_m[1],) * 2

@@ -1,0 +1,135 @@
+"""Dataset alignment (inputs at k, ground truth over [k, k+1]), recordings, hashes, split."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import msgspec
+import numpy as np
+import pytest
+
+from services.crd.dataset import Samples, build_samples, consecutive_pairs, load_states
+from services.crd.episodes import Episode, load_episode, split_episodes
+from shared.config.crd import CrdDataConfig
+from shared.mcap_io import McapFileWriter
+from shared.messages import RobotState
+from shared.thrust_model import drag_coefficients_m, nominal_ang_acc
+from tests.unit.crd_helpers import random_state, robot, stack
+
+DT = 0.002
+CFG = CrdDataConfig()
+
+
+def _stream(n: int, seed: int = 0) -> list[RobotState]:
+    """States whose tick is readable from their ω̇ and thrust (k and 0.1 k)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        s = random_state(rng, tick=k)
+        out.append(
+            msgspec.structs.replace(
+                s,
+                base_ang_acc_rad_s2=(float(k), 0.0, 0.0),
+                thrust_n=(0.1 * k,) * 4,
+                foot_contact=(k % 2 == 0, True, False, k % 3 == 0),
+            )
+        )
+    return out
+
+
+def _build(states: list[RobotState], cfg: CrdDataConfig = CFG) -> Samples:
+    model, params = robot()
+    return build_samples(states, model, params, cfg, DT)
+
+
+def test_inputs_from_k_ground_truth_from_k_plus_1() -> None:
+    states = _stream(6)
+    s = _build(states)
+    model, params = robot()
+    drag = drag_coefficients_m(params.thruster)
+    assert list(s.tick) == [0, 1, 2, 3, 4]
+    for i, k in enumerate(s.tick):
+        assert s.features[i, 0, 20] == pytest.approx(states[k].thrust_n[0])  # applied at t_k
+        assert s.ang_acc_true[i, 0] == k + 1  # mean over [t_k, t_k+1] = state(k+1)'s field
+        np.testing.assert_array_equal(
+            s.contact[i] if s.contact is not None else [], states[k + 1].foot_contact or ()
+        )
+        kin = model.kinematics(np.asarray(states[k].joint_pos_rad))
+        mean_thrust = 0.5 * (np.asarray(states[k].thrust_n) + states[k + 1].thrust_n)
+        np.testing.assert_allclose(s.ang_acc_nominal[i], nominal_ang_acc(kin, mean_thrust, drag))
+    np.testing.assert_allclose(s.target, s.ang_acc_true - s.ang_acc_nominal)
+
+
+def test_resends_are_dropped_and_resets_start_a_segment() -> None:
+    a = _stream(4)
+    stream = [a[0], a[1], a[1], a[2], a[3], *_stream(3, seed=1)]  # resend of 1, reset to 0
+    pairs = consecutive_pairs(stream)
+    assert [(p.tick, q.tick) for p, q in pairs] == [(0, 1), (1, 2), (2, 3), (0, 1), (1, 2)]
+
+
+def test_samples_stop_at_a_fall() -> None:
+    states = _stream(8)
+    states[5] = msgspec.structs.replace(states[5], base_rpy_rad=(1.0, 0.0, 0.0))
+    assert list(_build(states).tick) == [0, 1, 2, 3, 4]
+
+
+def test_hardware_without_ground_truth() -> None:
+    """No contact labels: None (for --freeze-contact); no ω̇: the same mean from ω."""
+    states = [
+        msgspec.structs.replace(
+            s, foot_contact=None, foot_force_world_n=None, base_ang_acc_rad_s2=None
+        )
+        for s in _stream(4)
+    ]
+    s = _build(states)
+    assert s.contact is None and s.force_body_n is None
+    expected = (np.asarray(states[2].base_ang_vel_rad_s) - states[1].base_ang_vel_rad_s) / DT
+    np.testing.assert_allclose(s.ang_acc_true[1], expected)
+
+
+def _record(path: Path, states: list[RobotState], t0_ns: int) -> None:
+    w = McapFileWriter(path)
+    enc = msgspec.json.Encoder()
+    for k, s in enumerate(states):
+        w.write("thrustwalk/rec/state", t0_ns + k, enc.encode(s))
+        if k == 2:
+            w.write("thrustwalk/rec/state", t0_ns + k, enc.encode(s))  # lockstep resend
+        w.write("thrustwalk/rec/cmd/thrust", t0_ns + k, b"{}")
+    w.close()
+
+
+def test_recording_round_trip_hash_and_cache(tmp_path: Path) -> None:
+    states = _stream(6)
+    _record(tmp_path / "a.mcap", states, 0)
+    _record(tmp_path / "b.mcap", states, 10**15)  # same episode, other wall clock
+    loaded, sha_a = load_states(tmp_path / "a.mcap")
+    assert [s.tick for s in loaded] == list(range(6))
+    assert load_states(tmp_path / "b.mcap")[1] == sha_a
+    model, params = robot()
+    dt = stack().rates.control_dt_s
+    fresh = load_episode(tmp_path / "a.mcap", model, params, CFG, dt)
+    cached = load_episode(tmp_path / "a.mcap", model, params, CFG, dt)
+    assert fresh.sha256 == cached.sha256 == sha_a
+    np.testing.assert_array_equal(fresh.samples.features, cached.samples.features)
+    np.testing.assert_array_equal(fresh.samples.target, _build(states).target)
+
+
+def _episodes(gaits: list[str]) -> list[Episode]:
+    s = _build(_stream(3))
+    return [Episode(f"ep{i:02d}", f"sha{i}", {"gait": g}, s) for i, g in enumerate(gaits)]
+
+
+def test_split_by_episode_disjoint_stratified_seeded() -> None:
+    eps = _episodes(["trot", "cat"] * 10)
+    split = split_episodes(eps, (0.7, 0.15, 0.15), seed=3)
+    roles = [set(split.train), set(split.val), set(split.test)]
+    assert sum(map(len, roles)) == 20 and not (
+        roles[0] & roles[1] or roles[0] & roles[2] or roles[1] & roles[2]
+    )
+    gait = {e.name: e.gait for e in eps}
+    for role in (split.val, split.test):
+        assert {gait[n] for n in role} == {"trot", "cat"}
+    assert split == split_episodes(list(reversed(eps)), (0.7, 0.15, 0.15), seed=3)
+    assert split != split_episodes(eps, (0.7, 0.15, 0.15), seed=4)
+    small = split_episodes(_episodes(["trot"] * 3), (0.7, 0.15, 0.15), seed=0)
+    assert len(small.train) == len(small.val) == len(small.test) == 1

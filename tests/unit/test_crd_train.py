@@ -1,0 +1,86 @@
+"""Training: the frozen contact head does not change, the same seed gives the same weights,
+and the physics-informed loss recovers a known force law through the residual alone."""
+
+from __future__ import annotations
+
+import msgspec
+import numpy as np
+import pytest
+import torch
+
+from services.crd.network import CrdNetwork
+from services.crd.train import train_network
+from shared.config.crd import CrdNetConfig, CrdTrainConfig
+from tests.unit.crd_helpers import synthetic_samples
+
+NET = CrdNetConfig()
+QUICK = CrdTrainConfig(max_epochs=2, batch_size=256, patience=5)
+
+
+def _params(net: CrdNetwork, prefix: str) -> dict[str, torch.Tensor]:
+    return {k: v.detach().clone() for k, v in net.named_parameters() if k.startswith(prefix)}
+
+
+def test_frozen_contact_head_does_not_change_but_the_trunk_does() -> None:
+    pre, _ = train_network(
+        synthetic_samples(600, 0),
+        synthetic_samples(200, 1),
+        cfg=QUICK,
+        net_cfg=NET,
+        force_scale_n=16.0,
+    )
+    head0, trunk0 = _params(pre.net, "contact_head"), _params(pre.net, "trunk")
+    unlabelled = synthetic_samples(600, 2, labels=False), synthetic_samples(200, 3, labels=False)
+    tuned, _ = train_network(
+        *unlabelled,
+        cfg=msgspec.structs.replace(QUICK, max_epochs=3),
+        net_cfg=NET,
+        force_scale_n=16.0,
+        init=pre.net,
+        freeze_contact=True,
+    )
+    assert tuned.best_epoch > 0, "fine-tuning never improved on validation: nothing to compare"
+    for k, v in _params(tuned.net, "contact_head").items():
+        assert torch.equal(v, head0[k]), k
+    assert any(not torch.equal(v, trunk0[k]) for k, v in _params(tuned.net, "trunk").items())
+    assert all(not p.requires_grad for p in tuned.net.contact_head.parameters())
+
+
+def test_unlabelled_data_needs_freeze_contact() -> None:
+    data = synthetic_samples(100, 0, labels=False)
+    with pytest.raises(ValueError, match="--freeze-contact"):
+        train_network(data, data, cfg=QUICK, net_cfg=NET, force_scale_n=16.0)
+
+
+def test_same_seed_same_weights() -> None:
+    runs = [
+        train_network(
+            synthetic_samples(400, 0),
+            synthetic_samples(100, 1),
+            cfg=QUICK,
+            net_cfg=NET,
+            force_scale_n=16.0,
+        )[0].net
+        for _ in range(2)
+    ]
+    for (k, a), (_, b) in zip(
+        runs[0].state_dict().items(), runs[1].state_dict().items(), strict=True
+    ):
+        assert torch.equal(a, b), k
+
+
+def test_learns_the_residual_and_the_contacts() -> None:
+    """Targets made by a known force law through I⁻¹ Σ C d × F: the loss must drop well."""
+    cfg = CrdTrainConfig(max_epochs=40, batch_size=128, patience=40, lr=3e-3, alpha=0.2)
+    result, scale = train_network(
+        synthetic_samples(1500, 0),
+        synthetic_samples(300, 1),
+        cfg=cfg,
+        net_cfg=CrdNetConfig(hidden=(64, 64)),
+        force_scale_n=16.0,
+    )
+    first, best = result.history[0], min(r["val_grf"] for r in result.history)
+    assert best < 0.2 * 3.0  # a zero predictor scores 3 (three axes at unit scale)
+    assert best < 0.5 * first["val_grf"]
+    assert min(r["val_contact"] for r in result.history) < 0.3  # BCE of chance is 0.69
+    assert np.all(scale > 0)
