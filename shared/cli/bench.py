@@ -18,6 +18,7 @@ BENCHES: dict[str, str] = {
     "transport": "shared.benchmarks.transport:bench_transport",
     "sim": "shared.benchmarks.sim:bench_sim",
     "crd": "shared.benchmarks.crd:bench_crd",
+    "mpc": "shared.benchmarks.mpc:bench_mpc",
 }
 
 
