@@ -22,17 +22,18 @@ data:
   nominal_rotor_drag: true   # same nominal model as the MPC (mpc.model.rotor_drag)
   fall_tilt_rad: 0.8         # drop the rest of an episode once |roll| or |pitch| exceeds this
   stride_ticks: 1            # every control tick is a sample
+  target_window_ticks: null  # mean ω̇ over the MPC's step (mpc.dt_s = 5 ticks): what it uses
 collect:
   duration_s: 8.0
   gaits: [trot, cat]
   controller: nominal
   init_x_m: [-0.05, 0.05]    # paper: uniform x/y offsets of the default position
   init_y_m: [-0.05, 0.05]
-  cmd_vx_m_s: [0.0, 0.2]
+  cmd_vx_m_s: [0.0, 0.35]    # covers the cat (0.2) and trot (0.3 m/s) scenarios
   n_pushes: [0, 2]           # paper: forces along x and y, random start, duration, magnitude
   push_start_s: [1.0, 6.5]
   push_duration_s: [0.1, 0.6]
-  push_force_n: [3.0, 15.0]
+  push_force_n: [5.0, 20.0]  # the E2 push (15 N, 0.5 s) lies inside
   excitation_std_n: 4.0      # random thrust on top of the MPC's (needs mpc.excitation)
   excitation_hold_s: 0.05
   extra_overrides: []

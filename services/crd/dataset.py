@@ -18,6 +18,13 @@ observable at t_k with what happens over [t_k, t_{k+1}]:
   trapezoid is exact up to O(Δt² / τ_motor));
 * target = ω̇_true - ω̇_nominal.
 
+Target window. The MPC holds ω̇_res constant over its prediction step Δt_mpc (= W control
+ticks, 10 ms = 5 ticks by default) in x_k+1 = A x_k + B u_k + Δt (0, ω̇_res). So the quantity
+the CRD should predict from state(k) is the MEAN over [t_k, t_k+W] of the per-tick ground
+truth above: ``crd.data.target_window_ticks`` (null = the MPC's step). With W = 1 it is the
+per-control-period value. Contact labels become the fraction of the window in contact
+(a soft BCE target) and the ground-truth forces their window mean.
+
 Samples need consecutive ticks (k+1 = k + 1): lockstep resends (same tick again) are dropped,
 a plant reset (tick going back) starts a new segment. After a fall (|roll| or |pitch| above
 ``crd.data.fall_tilt_rad``) or an e-stop the rest of the episode is dropped.
@@ -37,6 +44,7 @@ import numpy.typing as npt
 
 from shared.config.crd import CrdDataConfig
 from shared.config.robot import RobotParams
+from shared.config.stack import StackConfig
 from shared.features import (
     FEATURE_LAYOUT_VERSION,
     contact_lever_arms,
@@ -118,23 +126,62 @@ def consecutive_pairs(states: Iterable[RobotState]) -> list[tuple[RobotState, Ro
     return pairs
 
 
+def target_window_ticks(cfg: StackConfig) -> int:
+    """The target window W [control ticks]: ``crd.data.target_window_ticks``, or by default
+    the MPC's prediction step ``mpc.dt_s`` (the interval over which it uses ω̇_res)."""
+    if cfg.crd.data.target_window_ticks is not None:
+        return cfg.crd.data.target_window_ticks
+    dt_mpc = float(getattr(cfg.mpc, "dt_s", 1.0 / cfg.rates.mpc_hz))
+    return max(round(dt_mpc / cfg.rates.control_dt_s), 1)
+
+
+def window_average(s: Samples, window: int) -> Samples:
+    """Ground truth averaged over [t_k, t_k+W] (W consecutive per-tick rows); inputs stay at k.
+
+    Row k is kept only if rows k..k+W-1 exist with consecutive ticks.
+    """
+    if window == 1 or len(s) == 0:
+        return s
+    n = len(s) - window + 1
+    if n <= 0:
+        return s.take(np.arange(0))
+    keep = np.flatnonzero(s.tick[window - 1 :] - s.tick[:n] == window - 1)
+
+    def mean(a: FloatArray) -> FloatArray:
+        c = np.concatenate([np.zeros((1, *a.shape[1:])), np.cumsum(a, axis=0)])
+        return np.asarray((c[window:] - c[:-window])[keep] / window)
+
+    out = s.take(keep)
+    out.ang_acc_true = mean(s.ang_acc_true)
+    out.ang_acc_nominal = mean(s.ang_acc_nominal)
+    if s.contact is not None and s.force_body_n is not None:
+        out.contact = mean(s.contact)
+        out.force_body_n = mean(s.force_body_n)
+    return out
+
+
 def build_samples(
     states: Iterable[RobotState],
     model: RobotModel,
     params: RobotParams,
     cfg: CrdDataConfig,
     control_dt_s: float,
+    *,
+    window_ticks: int = 1,
 ) -> Samples:
-    """Align a state stream into samples (module docstring); may return zero samples."""
+    """Align a state stream into samples (module docstring); may return zero samples.
+
+    ``window_ticks`` W > 1 averages the ground truth (ω̇_true, ω̇_nominal, contacts, forces)
+    over [t_k, t_k+W] (:func:`window_average`); contact labels become the fraction of the
+    window in contact.
+    """
     drag = drag_coefficients_m(params.thruster) if cfg.nominal_rotor_drag else None
     radius = params.contact.foot_radius_m
     rows: dict[str, list[FloatArray]] = {f.name: [] for f in fields(Samples)}
     labelled = True
-    for n, (s0, s1) in enumerate(consecutive_pairs(states)):
+    for s0, s1 in consecutive_pairs(states):
         if s0.estop or max(abs(s0.base_rpy_rad[0]), abs(s0.base_rpy_rad[1])) > cfg.fall_tilt_rad:
             break
-        if n % cfg.stride_ticks:
-            continue
         kin = model.kinematics(np.asarray(s0.joint_pos_rad))
         if s1.base_ang_acc_rad_s2 is not None:
             true = np.asarray(s1.base_ang_acc_rad_s2)
@@ -154,7 +201,9 @@ def build_samples(
             rows["contact"].append(np.asarray(s1.foot_contact, dtype=np.float64))
             forces = np.reshape(s1.foot_force_world_n, (N_LEGS, 3))
             rows["force_body_n"].append(world_to_body(s1, forces))
-    return _stack(rows, labelled)
+    per_tick = _stack(rows, labelled)
+    windowed = window_average(per_tick, window_ticks)
+    return windowed.take(np.arange(0, len(windowed), cfg.stride_ticks))
 
 
 def _stack(rows: dict[str, list[FloatArray]], labelled: bool) -> Samples:

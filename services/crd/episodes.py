@@ -68,9 +68,9 @@ def discover(data_dir: Path) -> list[Path]:
     return sorted(data_dir.glob("*.mcap"))
 
 
-def _cache_key(path: Path, cfg: CrdDataConfig, dt: float) -> str:
+def _cache_key(path: Path, cfg: CrdDataConfig, dt: float, window: int) -> str:
     st = path.stat()
-    text = f"{_CACHE_VERSION}|{FEATURE_LAYOUT_VERSION}|{st.st_size}|{st.st_mtime_ns}|{dt}|"
+    text = f"{_CACHE_VERSION}|{FEATURE_LAYOUT_VERSION}|{st.st_size}|{st.st_mtime_ns}|{dt}|{window}|"
     text += msgspec.json.encode(cfg).decode()
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -82,12 +82,15 @@ def load_episode(
     cfg: CrdDataConfig,
     control_dt_s: float,
     *,
+    window_ticks: int = 1,
     use_cache: bool = True,
 ) -> Episode:
-    """Samples of one recording (from the cache when it is current)."""
+    """Samples of one recording (from the cache when it is current), ground truth averaged
+    over ``window_ticks`` (services/crd/dataset.py)."""
     sidecar = path.with_suffix(".json")
     meta: dict[str, Any] = json.loads(sidecar.read_text()) if sidecar.is_file() else {}
-    cache = path.parent / CACHE_DIR / f"{path.stem}.{_cache_key(path, cfg, control_dt_s)}.npz"
+    key = _cache_key(path, cfg, control_dt_s, window_ticks)
+    cache = path.parent / CACHE_DIR / f"{path.stem}.w{window_ticks}.{key}.npz"
     if use_cache and cache.is_file():
         with np.load(cache, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
@@ -95,12 +98,12 @@ def load_episode(
         values = {f.name: arrays.get(f.name) for f in fields(Samples)}
         return Episode(path.stem, sha, meta, Samples(**values))  # type: ignore[arg-type]
     states, sha = load_states(path)
-    samples = build_samples(states, model, params, cfg, control_dt_s)
+    samples = build_samples(states, model, params, cfg, control_dt_s, window_ticks=window_ticks)
     if use_cache:
         cache.parent.mkdir(exist_ok=True)
         arrays = {f.name: getattr(samples, f.name) for f in fields(Samples)}
         present = {k: v for k, v in arrays.items() if v is not None}
-        for old in cache.parent.glob(f"{path.stem}.*.npz"):
+        for old in cache.parent.glob(f"{path.stem}.w{window_ticks}.*.npz"):
             old.unlink()
         np.savez(cache, __sha256__=np.asarray(sha), **present)
     return Episode(path.stem, sha, meta, samples)
@@ -113,6 +116,7 @@ def load_episodes(
     cfg: CrdDataConfig,
     control_dt_s: float,
     *,
+    window_ticks: int = 1,
     progress: Callable[[str], None] | None = None,
 ) -> list[Episode]:
     """Every recording of ``data_dir`` (episodes with no usable sample are skipped)."""
@@ -120,7 +124,7 @@ def load_episodes(
     for path in discover(data_dir):
         if progress is not None:
             progress(path.stem)
-        ep = load_episode(path, model, params, cfg, control_dt_s)
+        ep = load_episode(path, model, params, cfg, control_dt_s, window_ticks=window_ticks)
         if len(ep.samples):
             out.append(ep)
     if not out:

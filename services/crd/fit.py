@@ -21,6 +21,7 @@ import torch
 
 from services.crd.checkpoint import Checkpoint, load_checkpoint, save_checkpoint
 from services.crd.core import load_robot
+from services.crd.dataset import target_window_ticks
 from services.crd.episodes import Episode, Split, data_hash, load_episodes, select, split_episodes
 from services.crd.evaluate import evaluate
 from services.crd.infer import CrdInference
@@ -67,7 +68,10 @@ def fit(
     model, params = load_robot(cfg)
     crd = cfg.crd
     dt = cfg.rates.control_dt_s
-    episodes = load_episodes(data_dir, model, params, crd.data, dt, progress=on_episode)
+    window = target_window_ticks(cfg)
+    episodes = load_episodes(
+        data_dir, model, params, crd.data, dt, window_ticks=window, progress=on_episode
+    )
     split = split_episodes(episodes, crd.train.split, crd.train.split_seed)
     train_s, val_s = select(episodes, split.train), select(episodes, split.val)
     test_s = select(episodes, split.test)
@@ -94,6 +98,8 @@ def fit(
         "force_scale_n": float(net.force_scale),
         "target_scale_rad_s2": [float(v) for v in scale],
         "nominal": {"rotor_drag": crd.data.nominal_rotor_drag},
+        "target_window_ticks": window,
+        "control_dt_s": dt,
         "config": {
             "net": msgspec.to_builtins(crd.net),
             "train": msgspec.to_builtins(crd.train),

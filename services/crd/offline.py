@@ -3,6 +3,10 @@
 Loads the checkpoint and the episodes, drops every episode whose content hash is in the
 checkpoint's train or validation split, evaluates with the numpy network (services/crd/
 evaluate.py), per gait too, draws the Fig. 5 plot, writes ``e1_offline.json`` and prints.
+
+The ground truth is the one the model was trained for (``target_window_ticks`` in the
+checkpoint: ω̇ averaged over the MPC's prediction step, see services/crd/dataset.py); the
+same model against the per-control-period ω̇ is reported as ``per_control_tick``.
 """
 
 from __future__ import annotations
@@ -53,7 +57,13 @@ def held_out(episodes: list[Episode], meta: dict[str, Any]) -> list[Episode]:
 
 
 def _plot(
-    inf: CrdInference, ep: Episode, metrics: dict[str, Any], model_id: str, out: Path
+    inf: CrdInference,
+    ep: Episode,
+    metrics: dict[str, Any],
+    model_id: str,
+    *,
+    out: Path,
+    win_s: float,
 ) -> Path:
     s = ep.samples
     t0 = s.t_s[0] + PLOT_START_S
@@ -65,7 +75,10 @@ def _plot(
         sub.ang_acc_true,
         sub.ang_acc_nominal,
         sub.ang_acc_nominal + pred.residual,
-        title=f"E1 offline, {ep.name} ({ep.gait}), model {model_id}",
+        title=(
+            f"E1 offline, held-out {ep.name} ({ep.gait}), model {model_id}: "
+            f"ω̇ averaged over the MPC step ({1000 * win_s:.0f} ms) from each control tick"
+        ),
         rmse=(metrics["rmse_nominal_rad_s2"], metrics["rmse_crd_rad_s2"]),
     )
 
@@ -77,7 +90,10 @@ def run_offline(args: argparse.Namespace, data: Path) -> int:
         path = args.model or resolve_checkpoint_path(cfg.crd.checkpoint, Path(cfg.configs_dir))
         ckpt = load_checkpoint(path)
         model, params = load_robot(cfg)
-        episodes = load_episodes(data, model, params, cfg.crd.data, cfg.rates.control_dt_s)
+        window = int(ckpt.meta.get("target_window_ticks", 1))
+        dt = cfg.rates.control_dt_s
+        episodes = load_episodes(data, model, params, cfg.crd.data, dt, window_ticks=window)
+        per_tick = {e.name: e for e in load_episodes(data, model, params, cfg.crd.data, dt)}
     except (ConfigError, CheckpointError, FileNotFoundError) as err:
         print(f"eval offline: {err}", file=sys.stderr)
         return 1
@@ -92,8 +108,14 @@ def run_offline(args: argparse.Namespace, data: Path) -> int:
         "data": str(data),
         "episodes": [e.name for e in held],
         "excluded_trained_episodes": len(episodes) - len(held),
+        "target_window_ticks": window,
+        "target_window_s": window * dt,
         **evaluate(inf, Samples.concat([e.samples for e in held]), cfg.rates.control_per_mpc),
     }
+    if window > 1:  # the same model against the per-control-period ground truth, for reference
+        out["per_control_tick"] = evaluate(
+            inf, Samples.concat([per_tick[e.name].samples for e in held])
+        )
     out["per_gait"] = {
         gait: evaluate(inf, Samples.concat([e.samples for e in held if e.gait == gait]))
         for gait in sorted({e.gait for e in held})
@@ -102,7 +124,7 @@ def run_offline(args: argparse.Namespace, data: Path) -> int:
         "crd_below_nominal_all_axes": out["crd_better_all_axes"],
         "roll_reduced_50pct": out["reduction_pct"][0] >= 50.0,
     }
-    out["plot"] = str(_plot(inf, held[0], out, ckpt.model_id, args.out))
+    out["plot"] = str(_plot(inf, held[0], out, ckpt.model_id, out=args.out, win_s=window * dt))
     (args.out / "e1_offline.json").write_text(json.dumps(out, indent=1))
     if args.json:
         print(json.dumps(out))

@@ -27,7 +27,7 @@ from services.crd.collect_plan import plan_episode
 from shared.cli.common import add_config_args, load_from_args
 from shared.config import ConfigError
 from shared.config.mpc import MpcConfig
-from shared.episode import EpisodeSpec, run_episode
+from shared.episode import EpisodeError, EpisodeSpec, run_episode
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -38,6 +38,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jobs", type=int, default=1, help="episodes run at the same time")
     parser.add_argument("--first", type=int, default=0, help="index of the first episode")
     parser.add_argument("--force", action="store_true", help="re-run episodes already present")
+    parser.add_argument(
+        "--retries", type=int, default=2, help="re-runs of an episode that failed to run"
+    )
     add_config_args(parser)
 
 
@@ -59,7 +62,13 @@ def run_one(plan: dict[str, Any], out_dir: str, settings: dict[str, Any]) -> dic
         record=record.resolve(),
         configs_dir=Path(settings["configs_dir"]),
     )
-    result = run_episode(spec)
+    for attempt in range(settings["retries"] + 1):
+        try:
+            result = run_episode(spec)
+            break
+        except EpisodeError:  # e.g. a service slow to start on a loaded machine
+            if attempt == settings["retries"]:
+                raise
     return {
         "gait": plan["gait"],
         "seed": plan["sim_seed"],
@@ -107,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
                 "controller": col.controller,
                 "configs_dir": str(args.configs),
                 "excitation": excite and col.excitation_std_n > 0,
+                "retries": max(args.retries, 0),
             }
             jobs.append((doc, settings))
     manifest = {

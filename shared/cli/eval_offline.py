@@ -40,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def collect_heldout(args: argparse.Namespace, data: Path) -> int:
     """``thrustwalk collect`` of a fresh held-out set into ``data`` (seed ``args.seed``)."""
     ns = argparse.Namespace(**vars(args))
-    ns.episodes, ns.out, ns.first, ns.force = args.episodes, data, 0, False
+    ns.episodes, ns.out, ns.first, ns.force, ns.retries = args.episodes, data, 0, False, 2
     print(
         f"eval offline: collecting {args.episodes} held-out episodes into {data}", file=sys.stderr
     )

@@ -57,6 +57,8 @@ class CrdDataConfig(Config, frozen=True, kw_only=True):
     nominal_rotor_drag: bool = True  # ω̇_nominal includes the rotor drag torque (as the MPC)
     fall_tilt_rad: Positive = 0.8  # samples after |roll| or |pitch| first exceed this are dropped
     stride_ticks: Annotated[int, msgspec.Meta(ge=1)] = 1  # keep every n-th control tick
+    # Ground truth averaged over this many control ticks from t_k; null: the MPC's step mpc.dt_s
+    target_window_ticks: Annotated[int, msgspec.Meta(ge=1)] | None = None
 
 
 class CrdCollectConfig(Config, frozen=True, kw_only=True):
@@ -73,11 +75,11 @@ class CrdCollectConfig(Config, frozen=True, kw_only=True):
     controller: Literal["none", "nominal"] = "nominal"
     init_x_m: Range = (-0.05, 0.05)
     init_y_m: Range = (-0.05, 0.05)
-    cmd_vx_m_s: Range = (0.0, 0.2)  # forward speed command
+    cmd_vx_m_s: Range = (0.0, 0.35)  # forward speed command (E3 cat 0.2, E4 trot 0.3 m/s)
     n_pushes: tuple[int, int] = (0, 2)  # inclusive range
     push_start_s: Range = (1.0, 6.5)
     push_duration_s: Range = (0.1, 0.6)
-    push_force_n: Range = (3.0, 15.0)
+    push_force_n: Range = (5.0, 20.0)
     excitation_std_n: NonNegative = 4.0  # random thrust added to the MPC's, when supported
     excitation_hold_s: Positive = 0.05  # the excitation is piecewise constant over this
     extra_overrides: tuple[str, ...] = ()  # more --set KEY=VALUE for every episode

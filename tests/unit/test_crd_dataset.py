@@ -8,7 +8,13 @@ import msgspec
 import numpy as np
 import pytest
 
-from services.crd.dataset import Samples, build_samples, consecutive_pairs, load_states
+from services.crd.dataset import (
+    Samples,
+    build_samples,
+    consecutive_pairs,
+    load_states,
+    target_window_ticks,
+)
 from services.crd.episodes import Episode, load_episode, split_episodes
 from shared.config.crd import CrdDataConfig
 from shared.mcap_io import McapFileWriter
@@ -133,3 +139,20 @@ def test_split_by_episode_disjoint_stratified_seeded() -> None:
     assert split != split_episodes(eps, (0.7, 0.15, 0.15), seed=4)
     small = split_episodes(_episodes(["trot"] * 3), (0.7, 0.15, 0.15), seed=0)
     assert len(small.train) == len(small.val) == len(small.test) == 1
+
+
+def test_window_targets_are_the_mean_over_the_mpc_step() -> None:
+    """W = 5: ω̇_true of sample k = mean of state(k+1..k+5)'s; inputs still from state(k)."""
+    states = _stream(12)
+    per_tick = _build(states)
+    s = build_samples(states, *robot(), CFG, DT, window_ticks=5)
+    assert list(s.tick) == list(range(7))  # k + 5 <= 11
+    for i, k in enumerate(s.tick):
+        assert s.ang_acc_true[i, 0] == pytest.approx(np.mean(np.arange(k + 1, k + 6)))
+        np.testing.assert_allclose(
+            s.ang_acc_nominal[i], per_tick.ang_acc_nominal[k : k + 5].mean(0)
+        )
+        assert per_tick.contact is not None and s.contact is not None
+        np.testing.assert_allclose(s.contact[i], per_tick.contact[k : k + 5].mean(0))
+        np.testing.assert_array_equal(s.features[i], per_tick.features[k])
+    assert target_window_ticks(stack()) == 5  # mpc.dt_s = 10 ms at 500 Hz
