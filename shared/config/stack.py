@@ -9,6 +9,7 @@ from shared.config.base import Config
 from shared.config.crd import CrdConfig
 from shared.config.dashboard import DashboardConfig
 from shared.config.gait import GaitConfig
+from shared.config.hardware import HardwareConfig
 from shared.config.loader import load
 from shared.config.mpc import MpcConfig
 from shared.config.recorder import RecorderConfig
@@ -68,6 +69,7 @@ class StackConfig(Config, frozen=True, kw_only=True):
     zenoh: ZenohConfig = ZenohConfig()
     robot_model: str = "robot/husky_beta.yaml"  # relative to configs_dir
     sim: SimConfig = SimConfig()
+    hardware: HardwareConfig = HardwareConfig()
     gait: GaitConfig = GaitConfig()
     mpc: MpcConfig = MpcConfig()
     crd: CrdConfig = CrdConfig()
