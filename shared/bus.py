@@ -290,3 +290,42 @@ class Bus:
 
         sub = self.session.liveliness().declare_subscriber(prefix + "*", on_sample, history=True)
         self._keep.append(sub)
+
+    def wait_alive(
+        self,
+        names: set[str] | frozenset[str],
+        timeout_s: float,
+        abort: Callable[[], bool] | None = None,
+    ) -> set[str]:
+        """Wait until every name holds a liveliness token; return the ones still missing.
+
+        Watches liveliness and also queries it once a second (a watch's history can miss a
+        token that appeared while the subscription was being declared). ``abort`` returning
+        True ends the wait early (e.g. a child process died, or a stop was requested).
+        """
+        alive: set[str] = set()
+        cond = threading.Condition()
+
+        def on_change(service: str, up: bool) -> None:
+            with cond:
+                (alive.add if up else alive.discard)(service)
+                cond.notify_all()
+
+        self.watch_alive(on_change)
+        deadline = time.monotonic() + timeout_s
+        next_query = time.monotonic() + 1.0
+        while True:
+            with cond:
+                missing = set(names) - alive
+                if not missing:
+                    return missing
+                cond.wait(0.1)
+            now = time.monotonic()
+            if (abort is not None and abort()) or now >= deadline:
+                with cond:
+                    return set(names) - alive
+            if now >= next_query:
+                found = self.alive_services(1.0)
+                with cond:
+                    alive |= found & set(names)
+                next_query = time.monotonic() + 1.0

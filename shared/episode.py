@@ -20,7 +20,7 @@ import msgspec
 from shared.bus import Bus
 from shared.config import CONFIGS_DIR, StackConfig, load_stack
 from shared.config.robot import load_robot_params
-from shared.launcher import ProcessGroup, free_port, wait_for_tcp, wait_until
+from shared.launcher import ProcessGroup, free_port, wait_for_tcp
 from shared.messages import RobotState
 from shared.metrics import EpisodeMetrics, Trace
 from shared.topics import STATE
@@ -124,12 +124,14 @@ def run_episode(
             bus.subscribe(STATE, on_state)
             for name in cfg.services:
                 group.start_service(name, argv)
-            if not wait_until(
-                lambda: set(cfg.services) <= bus.alive_services(0.3) or bool(group.exited()),
+            not_alive = bus.wait_alive(
+                set(cfg.services),
                 cfg.lockstep.startup_timeout_s,
-            ):
-                raise EpisodeError(f"not alive in time: {set(cfg.services) - bus.alive_services()}")
+                abort=lambda: bool(group.exited()),
+            )
             _raise_if_exited(group)
+            if not_alive:
+                raise EpisodeError(f"not alive in time: {', '.join(sorted(not_alive))}")
             t_start = time.monotonic()
             group.start_service(cfg.plant, argv)
             budget_s = cfg.scenario.duration_s / min_rtf + cfg.lockstep.startup_timeout_s

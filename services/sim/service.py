@@ -17,7 +17,6 @@ Health's timing statistics are the per-tick step cost (commands are too cheap to
 from __future__ import annotations
 
 import logging
-import threading
 import time
 from typing import Literal
 
@@ -149,35 +148,12 @@ class SimService(ServiceBase):
         need = {d.service for d in self.due} | set(cfg.services)
         if not need:
             return
-        alive: set[str] = set()
-        cond = threading.Condition()
-
-        def on_alive(name: str, up: bool) -> None:
-            with cond:
-                (alive.add if up else alive.discard)(name)
-                cond.notify_all()
-
-        self.ctx.bus.watch_alive(on_alive)
-        deadline = time.monotonic() + cfg.lockstep.startup_timeout_s
-        next_poll = time.monotonic() + 1.0
-        while not stop.is_set():
-            with cond:
-                if need <= alive:
-                    break
-                cond.wait(0.1)
-            now = time.monotonic()
-            if now >= next_poll:  # a liveliness query too: the watch's history can miss a token
-                found = self.ctx.bus.alive_services(0.5)
-                with cond:
-                    alive |= found & need
-                next_poll = now + 1.0
-            if now >= deadline:
-                with cond:
-                    missing = ", ".join(sorted(need - alive))
-                raise StartupTimeoutError(
-                    f"lockstep: {missing} not alive after "
-                    f"{cfg.lockstep.startup_timeout_s} s (lockstep.startup_timeout_s)"
-                )
+        missing = self.ctx.bus.wait_alive(need, cfg.lockstep.startup_timeout_s, abort=stop.is_set)
+        if missing and not stop.is_set():
+            raise StartupTimeoutError(
+                f"lockstep: {', '.join(sorted(missing))} not alive after "
+                f"{cfg.lockstep.startup_timeout_s} s (lockstep.startup_timeout_s)"
+            )
         log.info("lockstep: %s alive, starting", ", ".join(sorted(need)))
 
     def _run_lockstep(self) -> None:

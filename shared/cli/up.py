@@ -6,7 +6,6 @@ import argparse
 import logging
 import signal
 import threading
-import time
 from typing import Any
 
 from shared.bus import Bus
@@ -38,27 +37,6 @@ def start_stack(
         group.start_service(name, argv)
 
 
-def wait_alive(bus: Bus, group: ProcessGroup, names: tuple[str, ...], timeout_s: float) -> set[str]:
-    """Wait until every name holds a liveliness token; return the ones still missing."""
-    seen: set[str] = set()
-    lock = threading.Lock()
-
-    def on_change(service: str, alive: bool) -> None:
-        with lock:
-            (seen.add if alive else seen.discard)(service)
-
-    bus.watch_alive(on_change)
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        with lock:
-            missing = set(names) - seen
-        if not missing or group.exited():
-            return missing
-        time.sleep(0.1)
-    with lock:
-        return set(names) - seen
-
-
 def run(args: argparse.Namespace) -> int:
     """Bring the stack up, report, and stop everything on SIGINT/SIGTERM."""
     setup_logging(args.log_level, "up")
@@ -81,7 +59,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         start_stack(group, cfg, config_args(args), router=not args.no_router)
         with Bus.open(cfg.zenoh, cfg.robot) as bus:
-            missing = wait_alive(bus, group, cfg.processes, args.alive_timeout)
+            missing = bus.wait_alive(
+                set(cfg.processes), args.alive_timeout, abort=lambda: bool(group.exited())
+            )
             if missing:
                 log.error(
                     "not alive after %.0f s: %s", args.alive_timeout, ", ".join(sorted(missing))

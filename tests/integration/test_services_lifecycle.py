@@ -66,4 +66,4 @@ def test_service_starts_ticks_and_stops(name: str, router_endpoint: str) -> None
             group.stop()
         assert code == 0, "\n".join(child.tail)
         assert time.monotonic() - t0 < 10.0
-        assert wait_until(lambda: name not in bus.alive_services(0.3), 10.0)
+        assert wait_until(lambda: name not in bus.alive_services(1.0), 10.0)
