@@ -1,0 +1,141 @@
+"""The dashboard service: a viser page with the live robot, charts, controls and health.
+
+The bus side only stores the newest values (``web.signals``). The render loop here runs at
+``dashboard.render_hz`` on its own thread, reads those values, and drops frames when it falls
+behind (it never catches up by rendering faster); with no browser connected it does nothing.
+Charts redraw at the rate chosen in the page (``dashboard.chart_hz`` at start). The process
+lowers its own CPU priority (``dashboard.nice``) for the render and web-server threads, which
+start after it; Zenoh's receive threads keep theirs, so delivery to the page never back-pressures
+a controller.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import viser
+
+from shared.config.robot import load_robot_params
+from shared.robot import RobotModel
+from shared.runtime import ServiceBase, ServiceContext
+from web.charts import Charts
+from web.controls import Controls
+from web.health_panel import HealthPanel
+from web.scene import DashboardScene
+from web.signals import Signals
+
+log = logging.getLogger(__name__)
+HEALTH_PANEL_PERIOD_S = 0.5
+CHART_PANEL_WIDTH_PX = 560
+
+
+class PortBusyError(RuntimeError):
+    """The configured dashboard port is taken (viser would silently have used another)."""
+
+
+def start_server(host: str, port: int) -> Any:
+    """A viser server on exactly ``host:port``; PortBusyError if it had to move."""
+    server = viser.ViserServer(host=host, port=port, label="thrustwalk", verbose=False)
+    bound = int(server.get_port())
+    if bound != port:
+        server.stop()
+        raise PortBusyError(
+            f"dashboard port {port} on {host} is in use (viser moved to {bound}); "
+            "stop the other process or set dashboard.port"
+        )
+    return server
+
+
+class DashboardService(ServiceBase):
+    """Serve the page at http://dashboard.host:dashboard.port until stopped."""
+
+    def __init__(self, ctx: ServiceContext) -> None:
+        super().__init__(ctx)
+        cfg, d = ctx.cfg, ctx.cfg.dashboard
+        if d.nice:
+            os.nice(d.nice)  # this thread and the ones started below (viser's, render)
+        self.signals = Signals(ctx.bus, cfg)
+        params = load_robot_params(cfg.path(cfg.robot_model))
+        urdf = params.urdf_path(Path(cfg.configs_dir))
+        model = RobotModel.load(urdf)
+        self.server = start_server(d.host, d.port)
+        try:
+            gui = self.server.gui
+            gui.configure_theme(control_width="large", dark_mode=False)
+            # shadow maps cost 10x the frame time in software WebGL (headless, VMs, old laptops)
+            self.server.scene.configure_default_lights(cast_shadow=False)
+            self.server.initial_camera.position = (1.3, -1.5, 0.9)
+            self.server.initial_camera.look_at = (0.0, 0.0, 0.3)
+            self.scene = DashboardScene(
+                self.server.scene, model, urdf, d.thrust_arrow_m_per_n, d.push_arrow_m_per_n
+            )
+            follow = gui.add_checkbox("camera follows the robot", initial_value=True)
+            follow.on_update(lambda _e: setattr(self.scene, "follow", bool(follow.value)))
+            self.controls = Controls(gui, ctx.bus, cfg)
+            self.health = HealthPanel(gui, self.signals)
+            panel = gui.add_panel()
+            with panel.add_tab("Charts"):
+                self.charts = Charts(gui, self.signals, d)
+            panel.dock_left()
+            panel.set_width(CHART_PANEL_WIDTH_PX)
+        except Exception:
+            self.server.stop()
+            raise
+        self.frames = 0
+        self.dropped = 0
+        self._last_tick = -1
+        self._next_chart = self._next_health = 0.0
+        log.info("dashboard at http://%s:%d", d.host, d.port)
+
+    def render(self, now: float) -> None:
+        """One frame: the scene if the state is new, and charts and health when due."""
+        s = self.signals.state.get()
+        if s is not None and s.tick != self._last_tick:
+            with self.server.atomic():
+                self.scene.update(s, self.signals.crd.get())
+            self._last_tick = s.tick
+        if now >= self._next_chart:
+            self.charts.update()
+            self._next_chart = now + 1.0 / max(self.charts.refresh_hz, 0.1)
+        if now >= self._next_health:
+            self.health.update()
+            self._next_health = now + HEALTH_PANEL_PERIOD_S
+        self.frames += 1
+
+    def run(self) -> None:
+        """Render at ``render_hz`` from the newest values; drop frames rather than queue them."""
+        period = 1.0 / self.ctx.cfg.dashboard.render_hz
+        next_frame = time.monotonic()
+        while not self.ctx.stop.is_set():
+            now = time.monotonic()
+            if now < next_frame:
+                self.ctx.stop.wait(next_frame - now)
+                continue
+            late = now - next_frame
+            if late > period:
+                self.dropped += int(late / period)
+                next_frame = now
+            next_frame += period
+            if not self.server.get_clients():
+                continue  # nobody watching: no work
+            with self.ctx.handling():
+                self.render(now)
+
+    def health_extra(self) -> dict[str, float]:
+        """Clients connected, frames drawn and dropped, newest state tick."""
+        s = self.signals.state.get()
+        return {
+            "clients": float(len(self.server.get_clients())),
+            "frames": float(self.frames),
+            "dropped_frames": float(self.dropped),
+            "state_tick": float(s.tick) if s is not None else -1.0,
+        }
+
+    def close(self) -> None:
+        """Stop the web server and the query worker."""
+        self.controls.close()
+        self.server.stop()

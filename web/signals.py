@@ -1,0 +1,124 @@
+"""What the dashboard (and the rerun bridge) show, gathered from the bus in one place.
+
+Zenoh callbacks only store: the newest message of each topic, a decimated row in a ring buffer
+for the charts, and the newest Health per service. Nothing here renders or blocks, so a
+subscriber never slows a publisher (reliable topics use BLOCK congestion control: a slow
+callback would back-pressure the controllers). Renderers read snapshots at their own rate.
+
+Chart time is sim time: ``RobotState.t_s``, and ``tick * control_dt_s`` for messages that carry
+only the tick they answer, so live runs and replays line up the same way.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass
+
+from shared.bus import Bus, Latest
+from shared.config import StackConfig
+from shared.layout import N_LEGS
+from shared.messages import CrdPrediction, GaitPhase, Health, MpcDiagnostics, RobotState
+from shared.topics import CRD_PREDICTION, GAIT_PHASE, HEALTH, MPC_DIAGNOSTICS, STATE
+from web.ring import Ring
+
+DEG = 180.0 / math.pi
+
+# Columns of the chart rings (column 0 is the time in seconds).
+STATE_COLS = (
+    "t",
+    *("roll", "pitch", "yaw"),  # deg
+    *(f"thrust_{i}" for i in range(N_LEGS)),  # N, applied
+    *(f"contact_gt_{i}" for i in range(N_LEGS)),  # 0/1, NaN when unknown (hardware)
+    *("vx", "vy"),  # m/s, world
+)
+MPC_COLS = ("t", "pred_roll", "solve_us")  # pred_roll: deg, x_1 of the horizon, at t + dt
+CRD_COLS = ("t", *(f"contact_prob_{i}" for i in range(N_LEGS)), "res_x", "res_y", "res_z")
+
+
+@dataclass(frozen=True)
+class ServiceHealth:
+    """The newest Health of one service and when it arrived (monotonic seconds)."""
+
+    health: Health
+    received: float
+
+
+class Signals:
+    """Subscribes to the dashboard's topics on ``bus``; safe to read from any thread."""
+
+    def __init__(self, bus: Bus, cfg: StackConfig) -> None:
+        d = cfg.dashboard
+        self._dt = cfg.rates.control_dt_s
+        self._decimation = d.chart_decimation
+        state_hz = cfg.rates.control_hz / d.chart_decimation
+        self.state_ring = Ring(int(d.history_s * state_hz) + 2, len(STATE_COLS))
+        self.mpc_ring = Ring(int(d.history_s * cfg.rates.mpc_hz) + 2, len(MPC_COLS))
+        self.crd_ring = Ring(int(d.history_s * cfg.rates.mpc_hz) + 2, len(CRD_COLS))
+        self.state: Latest[RobotState] = Latest()
+        self.mpc: Latest[MpcDiagnostics] = Latest()
+        self.crd: Latest[CrdPrediction] = Latest()
+        self.gait = bus.latest(GAIT_PHASE)
+        self._lock = threading.Lock()
+        self._health: dict[str, ServiceHealth] = {}
+        self._alive: dict[str, bool] = {}
+        bus.subscribe(STATE, self.on_state)
+        bus.subscribe(MPC_DIAGNOSTICS, self.on_mpc)
+        bus.subscribe(CRD_PREDICTION, self.on_crd)
+        bus.subscribe(HEALTH, self.on_health, service="*")
+        bus.watch_alive(self.on_alive)
+
+    # -- callbacks (Zenoh threads; also called directly by tests) ----------------------------
+
+    def on_state(self, s: RobotState) -> None:
+        """Keep the newest state; every ``chart_decimation``-th one goes into the chart ring."""
+        self.state.set(s)
+        if s.tick % self._decimation:
+            return
+        gt = s.foot_contact
+        contact = [float(c) for c in gt] if gt is not None else [math.nan] * N_LEGS
+        roll, pitch, yaw = s.base_rpy_rad
+        vx, vy, _ = s.base_lin_vel_m_s
+        self.state_ring.append(
+            [s.t_s, roll * DEG, pitch * DEG, yaw * DEG, *s.thrust_n, *contact, vx, vy]
+        )
+
+    def on_mpc(self, m: MpcDiagnostics) -> None:
+        """Keep the newest diagnostics and chart the first predicted roll, at its own time."""
+        self.mpc.set(m)
+        pred = m.pred_roll_rad[0] * DEG if m.pred_roll_rad else math.nan
+        self.mpc_ring.append([m.tick * self._dt + m.horizon_dt_s, pred, m.solve_us])
+
+    def on_crd(self, c: CrdPrediction) -> None:
+        """Keep the newest prediction and chart contact probabilities and residual."""
+        self.crd.set(c)
+        self.crd_ring.append([c.tick * self._dt, *c.contact_prob, *c.residual_ang_acc_rad_s2])
+
+    def on_health(self, h: Health) -> None:
+        """Keep the newest Health per service."""
+        with self._lock:
+            self._health[h.service] = ServiceHealth(h, time.monotonic())
+
+    def on_alive(self, service: str, alive: bool) -> None:
+        """Track liveliness tokens (the authority on up or down)."""
+        with self._lock:
+            self._alive[service] = alive
+
+    # -- reads ----------------------------------------------------------------------------------
+
+    def services(self) -> dict[str, tuple[bool, ServiceHealth | None]]:
+        """Every service seen (token or Health): alive?, newest Health."""
+        with self._lock:
+            names = sorted(set(self._alive) | set(self._health))
+            return {n: (self._alive.get(n, False), self._health.get(n)) for n in names}
+
+    def crd_age_ticks(self) -> int | None:
+        """How many control ticks the newest CRD prediction lags the newest state."""
+        s, c = self.state.get(), self.crd.get()
+        return None if s is None or c is None else s.tick - c.tick
+
+    @property
+    def latest_gait(self) -> GaitPhase | None:
+        """The newest gait phase."""
+        return self.gait.get()
