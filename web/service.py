@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import os
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -59,6 +60,9 @@ class DashboardService(ServiceBase):
         if d.nice:
             os.nice(d.nice)  # this thread and the ones started below (viser's, render)
         self.signals = Signals(ctx.bus, cfg)
+        threading.Thread(
+            target=self.signals.poll_alive, args=(ctx.bus, ctx.stop), name="alive", daemon=True
+        ).start()
         params = load_robot_params(cfg.path(cfg.robot_model))
         urdf = params.urdf_path(Path(cfg.configs_dir))
         model = RobotModel.load(urdf)

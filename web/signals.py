@@ -105,6 +105,20 @@ class Signals:
         with self._lock:
             self._alive[service] = alive
 
+    def on_alive_query(self, present: set[str]) -> None:
+        """Merge a liveliness query: a watch can miss a token declared while it subscribed."""
+        with self._lock:
+            for name in present:
+                self._alive[name] = True
+
+    def poll_alive(self, bus: Bus, stop: threading.Event, period_s: float = 2.0) -> None:
+        """Query liveliness every ``period_s`` until ``stop`` (run on its own thread)."""
+        while not stop.wait(period_s):
+            try:
+                self.on_alive_query(bus.alive_services(timeout_s=1.0))
+            except Exception:  # the session is closing
+                return
+
     # -- reads ----------------------------------------------------------------------------------
 
     def services(self) -> dict[str, tuple[bool, ServiceHealth | None]]:
