@@ -26,6 +26,7 @@ import osqp
 import scipy.sparse as sp
 
 from services.mpc.model import CondensedModel
+from services.mpc.refine import refine
 from shared.config.mpc import MpcSolverConfig
 
 FloatArray = npt.NDArray[np.float64]
@@ -43,19 +44,33 @@ class QpResult:
 
 
 class QpBackend(ABC):
-    """Box-constrained QP over the condensed thrust sequence of a ``CondensedModel``."""
+    """Box-constrained QP over the condensed thrust sequence of a ``CondensedModel``.
 
-    def __init__(self, model: CondensedModel, upper_n: float, settings: MpcSolverConfig) -> None:
-        """Remember the problem shape; subclasses set up their solver from ``initial_blocks``."""
+    With ``settings.refine`` every solver answer is finished by ``services.mpc.refine``: when
+    the active set it implies passes the KKT check the result is the exact optimum (and is
+    trusted even if the solver stopped at ``max_iter``); otherwise the solver's own answer and
+    status stand.
+    """
+
+    def __init__(
+        self,
+        model: CondensedModel,
+        upper_n: float,
+        settings: MpcSolverConfig,
+        initial_blocks: tuple[FloatArray, FloatArray],
+    ) -> None:
+        """Remember the problem shape and P; subclasses set up their solver."""
         self.model = model
         self.n = model.n_vars
+        self.upper_n = upper_n
         self.upper = np.full(self.n, upper_n)
         self.lower = np.zeros(self.n)
         self.settings = settings
+        self.p_dense = model.hessian_dense(*initial_blocks)
 
-    @abstractmethod
     def set_hessian(self, w_theta: FloatArray, w_omega: FloatArray) -> None:
         """Replace P by the one built from these blocks (takes effect at the next solve)."""
+        self.p_dense = self.model.hessian_dense(w_theta, w_omega)
 
     @abstractmethod
     def solve(self, q: FloatArray) -> QpResult:
@@ -65,13 +80,25 @@ class QpBackend(ABC):
     def reset_warm_start(self) -> None:
         """Forget the previous solution (after a failure, a reset or a mode change)."""
 
-    def _result(self, x: Any, status: str, ok: bool, iters: int, t0: float) -> QpResult:
+    def _result(
+        self, x: Any, q: FloatArray, *, status: str, ok: bool, iters: int, t0: float
+    ) -> QpResult:
         u = np.asarray(x, dtype=np.float64)
-        ok = ok and u.shape == (self.n,) and bool(np.isfinite(u).all())
-        u = np.clip(u, self.lower, self.upper) if ok else np.zeros(self.n)
+        if u.shape != (self.n,) or not np.isfinite(u).all():
+            return QpResult(u=np.zeros(self.n), ok=False, status=status, iterations=iters,
+                            solve_s=time.perf_counter() - t0)  # fmt: skip
+        u = np.clip(u, self.lower, self.upper)
+        if self.settings.refine:
+            exact, refined = refine(
+                self.p_dense, q, u, self.upper_n, rounds=self.settings.refine_rounds
+            )
+            if refined:
+                u, ok = exact, True
+                status = status if status == "solved" else f"refined ({status})"
         return QpResult(
-            u=u, ok=ok, status=status, iterations=iters, solve_s=time.perf_counter() - t0
-        )
+            u=u if ok else np.zeros(self.n), ok=ok, status=status, iterations=iters,
+            solve_s=time.perf_counter() - t0,
+        )  # fmt: skip
 
 
 class OsqpBackend(QpBackend):
@@ -85,7 +112,7 @@ class OsqpBackend(QpBackend):
         initial_blocks: tuple[FloatArray, FloatArray],
     ) -> None:
         """Set up OSQP once with P from ``initial_blocks`` and q = 0."""
-        super().__init__(model, upper_n, settings)
+        super().__init__(model, upper_n, settings, initial_blocks)
         px = model.hessian_upper_values(*initial_blocks)
         p = sp.csc_matrix((px, model.csc_indices, model.csc_indptr), shape=(self.n, self.n))
         self._solver = osqp.OSQP()
@@ -112,6 +139,7 @@ class OsqpBackend(QpBackend):
 
     def set_hessian(self, w_theta: FloatArray, w_omega: FloatArray) -> None:
         """Queue new ``Px`` values (same pattern); sent with the next ``q``."""
+        super().set_hessian(w_theta, w_omega)
         self._pending_px = self.model.hessian_upper_values(w_theta, w_omega)
 
     def solve(self, q: FloatArray) -> QpResult:
@@ -127,9 +155,11 @@ class OsqpBackend(QpBackend):
             info = ext.info
             status, iters, x = str(info.status), int(info.iter), ext.solution.x
         except Exception as err:  # a native error must not take the service down
-            return self._result(np.zeros(self.n), f"error: {err}", False, 0, t0)
+            return self._result(
+                np.zeros(self.n), q, status=f"error: {err}", ok=False, iters=0, t0=t0
+            )
         ok = status in ("solved", "solved inaccurate")
-        return self._result(x, status, ok, iters, t0)
+        return self._result(x, q, status=status, ok=ok, iters=iters, t0=t0)
 
     def reset_warm_start(self) -> None:
         """Warm start from zero."""
@@ -149,22 +179,24 @@ class ProxsuiteBackend(QpBackend):
         """``init`` with P from ``initial_blocks`` and q = 0, then one ``solve`` (see module doc)."""
         import proxsuite  # type: ignore[import-untyped]  # noqa: PLC0415 (optional backend)
 
-        super().__init__(model, upper_n, settings)
+        super().__init__(model, upper_n, settings, initial_blocks)
         self._px = proxsuite.proxqp
         self._qp = self._px.dense.QP(self.n, 0, 0, True)
         s = self._qp.settings
         s.eps_abs, s.eps_rel = settings.eps_abs, settings.eps_rel
         s.max_iter, s.verbose = settings.max_iter, False
         s.initial_guess = self._px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        p = model.hessian_dense(*initial_blocks)
-        self._qp.init(p, np.zeros(self.n), None, None, None, None, None, self.lower, self.upper)
+        self._qp.init(
+            self.p_dense, np.zeros(self.n), None, None, None, None, None, self.lower, self.upper
+        )
         self._qp.solve()
         self._pending_p: FloatArray | None = None
         self._cold = False
 
     def set_hessian(self, w_theta: FloatArray, w_omega: FloatArray) -> None:
         """Queue a new dense P; sent with the next ``g``."""
-        self._pending_p = self.model.hessian_dense(w_theta, w_omega)
+        super().set_hessian(w_theta, w_omega)
+        self._pending_p = self.p_dense
 
     def solve(self, q: FloatArray) -> QpResult:
         """``update(H?, g)`` then ``solve``; status PROXQP_SOLVED is ok."""
@@ -184,11 +216,16 @@ class ProxsuiteBackend(QpBackend):
                 )
                 self._cold = False
         except Exception as err:
-            return self._result(np.zeros(self.n), f"error: {err}", False, 0, t0)
+            return self._result(
+                np.zeros(self.n), q, status=f"error: {err}", ok=False, iters=0, t0=t0
+            )
         info = self._qp.results.info
         name = str(info.status).rsplit(".", 1)[-1]
         ok = name == "PROXQP_SOLVED"
-        return self._result(self._qp.results.x, name.lower(), ok, int(info.iter), t0)
+        status = "solved" if ok else name.lower()
+        return self._result(
+            self._qp.results.x, q, status=status, ok=ok, iters=int(info.iter), t0=t0
+        )
 
     def reset_warm_start(self) -> None:
         """Solve the next problem from a cold start, then warm again."""

@@ -44,13 +44,15 @@ class MpcModelOptions(Config, frozen=True, kw_only=True):
 class MpcSolverConfig(Config, frozen=True, kw_only=True):
     """QP backend and its settings (chosen by measurement, see configs/mpc/default.yaml)."""
 
-    backend: Literal["osqp", "proxsuite"] = "osqp"
-    eps_abs: Annotated[float, msgspec.Meta(gt=0.0)] = 1e-5
-    eps_rel: Annotated[float, msgspec.Meta(ge=0.0)] = 1e-5
+    backend: Literal["osqp", "proxsuite"] = "proxsuite"
+    eps_abs: Annotated[float, msgspec.Meta(gt=0.0)] = 1e-7
+    eps_rel: Annotated[float, msgspec.Meta(ge=0.0)] = 0.0
     max_iter: Annotated[int, msgspec.Meta(gt=0)] = 200
     check_termination: Annotated[int, msgspec.Meta(gt=0)] = 5  # OSQP only
     rho: Annotated[float, msgspec.Meta(gt=0.0)] = 0.1  # OSQP only
     adaptive_rho: bool = True  # OSQP only
+    refine: bool = False  # finish each answer exactly on its active set (services.mpc.refine)
+    refine_rounds: Annotated[int, msgspec.Meta(ge=1)] = 3
     # Rebuild the Hessian only when the kinematics moved it by more than this relative amount
     # (max-abs change of I⁻¹ B_τ and T over its max-abs value); 0 rebuilds it on every solve.
     hessian_refresh_rel: NonNeg = 0.0
@@ -75,7 +77,7 @@ class MpcConfig(Config, frozen=True, kw_only=True):
     dt_s: Annotated[float, msgspec.Meta(gt=0.0)] = 0.01  # prediction step (= MPC period)
     # Move blocking: the command is held over blocks of these many steps (sum = horizon_steps);
     # None = a free command every step (4·H variables).
-    input_blocks: tuple[int, ...] | None = None
+    input_blocks: tuple[int, ...] | None = (1, 1, 2, 4, 6, 6)
     thrust_limit_n: Annotated[float, msgspec.Meta(gt=0.0)] | None = None  # None: robot f_max
     weights: MpcWeights = MpcWeights()
     model: MpcModelOptions = MpcModelOptions()

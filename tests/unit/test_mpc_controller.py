@@ -163,7 +163,7 @@ def test_nan_input_gives_zero_thrust_then_recovers() -> None:
 
 
 def test_solver_failure_gives_zero_thrust() -> None:
-    cfg = MpcConfig(solver=MpcSolverConfig(max_iter=1, check_termination=1))
+    cfg = MpcConfig(solver=MpcSolverConfig(max_iter=1, check_termination=1, refine=False))
     mpc = make_mpc(cfg)
     out = mpc.solve(np.array([-0.3, 0, 0]), np.array([-3.0, 0, 0]), np.zeros(4),
                     free_body_m(), np.array([-20.0, 0, 0]))  # fmt: skip

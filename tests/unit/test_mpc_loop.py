@@ -138,7 +138,10 @@ def test_plant_reset_restarts_ticks() -> None:
 
 
 def test_solver_failure_publishes_zero_thrust_and_a_diagnostic() -> None:
-    loop = build_loop(load_stack(["mpc.solver.max_iter=1", "mpc.solver.check_termination=1"]))
+    loop = build_loop(
+        load_stack(["mpc.solver.max_iter=1", "mpc.solver.check_termination=1",
+                    "mpc.solver.refine=false"])
+    )  # fmt: skip
     thrust, diag = one(r := loop.on_state(state(0, roll=-0.4), 0.0))
     roundtrip(r[0])
     assert thrust.thrust_n == (0.0,) * 4 and diag.status != "solved"
