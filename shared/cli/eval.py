@@ -9,9 +9,15 @@ from __future__ import annotations
 import argparse
 import importlib
 
-#: Evaluation name -> (module, help). E1 first; push, sweep, cat, trot, transfer to follow.
+#: Evaluation name -> (module, help), in DESIGN.md's order; ``all`` runs every one of them.
 EVALS: dict[str, tuple[str, str]] = {
     "offline": ("shared.cli.eval_offline", "E1: ω̇ RMSE on held-out episodes, nominal vs CRD"),
+    "push": ("shared.cli.eval_push", "E2: the paper's 15 N push while trotting, per controller"),
+    "sweep": ("shared.cli.eval_sweep", "push recovery success over force x direction x seed"),
+    "cat": ("shared.cli.eval_cat", "E3: 1.5 Hz cat gait, roll RMSE per controller"),
+    "trot": ("shared.cli.eval_trot", "E4: normal trot, roll RMSE and mean thrust per controller"),
+    "transfer": ("shared.cli.eval_transfer", "E5: hardware stand-in, CRD before/after fine-tuning"),
+    "all": ("shared.cli.eval_all", "every eval; writes OUT/README.md (docs/results)"),
 }
 
 
