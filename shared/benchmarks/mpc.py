@@ -7,19 +7,25 @@ so the Hessian changes on every solve as it does in the service. A roll disturba
 and drives the other side's into f_max at times, so both bounds become active. The MPC is told
 80 % of the disturbance as its residual (a CRD that is roughly right).
 
-Every solve is compared with a reference for the SAME problem, built independently the textbook
+The loop runs three times (it is deterministic, so each solve is timed three times): the live
+percentiles of the first run are ``mpc_solve_us_*``; the per-solve minimum over the runs
+(``solve_us_min_of_runs``) filters out other processes sharing the 2 cores. Every solve of the
+first run is compared with a reference for the SAME problem, built independently the textbook
 way (``services.mpc.condense``) and solved to machine precision (OSQP at 1e-10, then the active
 set is fixed and the reduced KKT system solved exactly). Reported per horizon: p50/p99 of the
 backend call (update + solve), of the whole MPC step (q, P and solve), iterations, how often a
 bound was active, and the max |f - f_ref| over every thrust of every solve, relative to f_max.
+``h20_unblocked`` is the same loop with a free command every step (80 variables).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+from dataclasses import dataclass, field
 from typing import Any
 
+import msgspec
 import numpy as np
 import numpy.typing as npt
 import osqp
@@ -74,8 +80,22 @@ def _gait_joints(q_stand: FloatArray, t_s: float) -> FloatArray:
     return q
 
 
-def closed_loop(mpc_cfg: MpcConfig, steps: int, reference: bool = True) -> dict[str, Any]:
-    """Run the loop for ``steps`` MPC periods; timings, iterations, activity and max error."""
+@dataclass
+class LoopRun:
+    """One closed-loop run: per-solve times [s] (after warm-up) and what the solves did."""
+
+    solve_s: list[float] = field(default_factory=list)
+    step_s: list[float] = field(default_factory=list)
+    iterations: list[int] = field(default_factory=list)
+    active: list[bool] = field(default_factory=list)
+    errors_n: list[float] = field(default_factory=list)
+    failures: int = 0
+    final_roll_rad: float = 0.0
+    f_max_n: float = 1.0
+
+
+def closed_loop(mpc_cfg: MpcConfig, steps: int, reference: bool = True) -> LoopRun:
+    """Run the loop for ``steps`` MPC periods (deterministic: the same sequence every run)."""
     stack = load_stack()
     params = load_robot_params(stack.path(stack.robot_model))
     th = params.thruster
@@ -86,7 +106,7 @@ def closed_loop(mpc_cfg: MpcConfig, steps: int, reference: bool = True) -> dict[
     mpc = ThrustMpc(mpc_cfg, th.f_max_n, th.c_f_n_s2_per_rad2, th.time_constant_s, m0)
     plant = AttitudePlant(m0, th.c_f_n_s2_per_rad2, th.time_constant_s)
     dt = mpc_cfg.dt_s
-    solve_s, step_s, iters, errors, active, failures = [], [], [], [], [], 0
+    run = LoopRun(f_max_n=mpc.f_max_n)
     for k in range(steps):
         t = k * dt
         m = thrust_model.acc_per_thrust(_gait_joints(q_stand, t))
@@ -97,53 +117,66 @@ def closed_loop(mpc_cfg: MpcConfig, steps: int, reference: bool = True) -> dict[
         out = mpc.solve(plant.theta, plant.omega, plant.thrust_n, m, 0.8 * dist)
         plant.step(out.thrust_n, dt, dist)
         if not out.ok:
-            failures += 1
-            continue
+            run.failures += 1
         if k < WARMUP:
             continue
-        solve_s.append(out.solve_us * 1e-6)
-        step_s.append(out.step_us * 1e-6)
-        iters.append(out.iterations)
+        run.solve_s.append(out.solve_us * 1e-6)
+        run.step_s.append(out.step_us * 1e-6)
+        run.iterations.append(out.iterations)
         v = mpc.last_solution
-        active.append(bool(np.any(v <= 1e-6) or np.any(v >= mpc.f_max_n - 1e-6)))
-        if reference and mpc.last_inputs is not None:
+        run.active.append(bool(np.any(v <= 1e-6) or np.any(v >= mpc.f_max_n - 1e-6)))
+        if reference and out.ok and mpc.last_inputs is not None:
             v_ref = exact_box_qp(condense(mpc.model, mpc.last_inputs), mpc.f_max_n)
-            errors.append(float(np.abs(v - v_ref).max()))
+            run.errors_n.append(float(np.abs(v - v_ref).max()))
+    run.final_roll_rad = float(plant.theta[0])
+    return run
+
+
+def measure(mpc_cfg: MpcConfig, steps: int, repeats: int = 3) -> dict[str, Any]:
+    """The loop ``repeats`` times: live percentiles of the first run, per-solve minimum over
+    the runs (the same deterministic sequence, so each solve is timed ``repeats`` times and
+    another process's interference is filtered out), and the first run's checks."""
+    runs = [closed_loop(mpc_cfg, steps, reference=(i == 0)) for i in range(repeats)]
+    first = runs[0]
+    n = min(len(r.solve_s) for r in runs)
+    best_solve = np.min([r.solve_s[:n] for r in runs], axis=0)
+    best_step = np.min([r.step_s[:n] for r in runs], axis=0)
     return {
-        "solve_us": percentiles_us(solve_s),
-        "step_us": percentiles_us(step_s),
-        "iterations_p50": float(np.median(iters)) if iters else 0.0,
-        "iterations_max": int(max(iters, default=0)),
-        "bound_active_fraction": round(float(np.mean(active)), 3) if active else 0.0,
-        "max_error_rel_fmax": float(max(errors, default=0.0)) / mpc.f_max_n,
-        "failures": failures,
-        "final_roll_rad": round(float(plant.theta[0]), 5),
+        "solve_us": percentiles_us(first.solve_s),
+        "solve_us_min_of_runs": percentiles_us(best_solve),
+        "step_us": percentiles_us(first.step_s),
+        "step_us_min_of_runs": percentiles_us(best_step),
+        "runs": repeats,
+        "iterations_p50": float(np.median(first.iterations)) if first.iterations else 0.0,
+        "iterations_max": int(max(first.iterations, default=0)),
+        "bound_active_fraction": round(float(np.mean(first.active)), 3) if first.active else 0.0,
+        "max_error_rel_fmax": float(max(first.errors_n, default=0.0)) / first.f_max_n,
+        "failures": first.failures,
+        "final_roll_rad": round(first.final_roll_rad, 5),
     }
 
 
 def bench_mpc(args: argparse.Namespace) -> dict[str, Any]:
-    """``mpc_solve_us`` (and step, iterations, error) for H=10 and H=20, configured settings."""
-    stack = load_stack()
-    base = stack.mpc
+    """``mpc_solve_us`` (and step, iterations, error) for H=10 and H=20, configured settings,
+    plus H=20 without move blocking (80 variables) for comparison."""
+    base = load_stack().mpc
     out: dict[str, Any] = {}
     steps = max(200, min(int(args.n), 3000))
-    for h in (10, 20):
-        blocks = _scaled_blocks(base.input_blocks, base.horizon_steps, h)
-        cfg = MpcConfig(
-            mode=base.mode, horizon_steps=h, dt_s=base.dt_s, input_blocks=blocks,
-            thrust_limit_n=base.thrust_limit_n, weights=base.weights, model=base.model,
-            solver=base.solver, crd=base.crd,
-        )  # fmt: skip
-        res = closed_loop(cfg, steps)
-        out[f"mpc_solve_us_h{h}"] = res.pop("solve_us")
-        out[f"mpc_step_us_h{h}"] = res.pop("step_us")
-        out[f"mpc_h{h}"] = {"backend": cfg.solver.backend, "blocks": list(blocks or []), **res}
+    cases: list[tuple[str, int, tuple[int, ...] | None]] = [
+        ("h10", 10, _scaled_blocks(base.input_blocks, base.horizon_steps, 10)),
+        ("h20", 20, _scaled_blocks(base.input_blocks, base.horizon_steps, 20)),
+        ("h20_unblocked", 20, None),
+    ]
+    for name, h, blocks in cases:
+        cfg = msgspec.structs.replace(base, horizon_steps=h, input_blocks=blocks)
+        res = measure(cfg, steps if blocks is not None else steps // 2)
+        out[f"mpc_solve_us_{name}"] = res.pop("solve_us")
+        out[f"mpc_step_us_{name}"] = res.pop("step_us")
+        out[f"mpc_{name}"] = {"backend": cfg.solver.backend, "blocks": list(blocks or []), **res}
     return out
 
 
-def _scaled_blocks(
-    blocks: tuple[int, ...] | None, h_cfg: int, h: int
-) -> tuple[int, ...] | None:
+def _scaled_blocks(blocks: tuple[int, ...] | None, h_cfg: int, h: int) -> tuple[int, ...] | None:
     """The configured move blocks for ``h_cfg`` steps, truncated or extended to ``h`` steps."""
     if blocks is None:
         return None
