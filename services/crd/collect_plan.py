@@ -18,6 +18,8 @@ import numpy as np
 
 from shared.config.crd import CrdCollectConfig
 
+PUSH_GAP_S = 0.2  # between the end of one push and the start of the next
+
 
 @dataclass(frozen=True)
 class PlannedPush:
@@ -76,6 +78,20 @@ def _u(rng: np.random.Generator, lo_hi: tuple[float, float]) -> float:
     return round(float(rng.uniform(lo_hi[0], lo_hi[1])), 4)
 
 
+def _sequential(pushes: list[PlannedPush], duration_s: float) -> tuple[PlannedPush, ...]:
+    """Sorted by start; a push that would overlap the previous one (the plant refuses
+    stacked pushes) starts PUSH_GAP_S after it instead, or is dropped if it no longer fits."""
+    out: list[PlannedPush] = []
+    for p in sorted(pushes, key=lambda p: p.start_s):
+        if out and p.start_s < out[-1].start_s + out[-1].duration_s + PUSH_GAP_S:
+            start = round(out[-1].start_s + out[-1].duration_s + PUSH_GAP_S, 4)
+            if start + p.duration_s > duration_s - 0.05:
+                continue
+            p = PlannedPush(start, p.duration_s, p.force_n)  # noqa: PLW2901
+        out.append(p)
+    return tuple(out)
+
+
 def plan_episode(cfg: CrdCollectConfig, seed: int, index: int) -> EpisodePlan:
     """The plan of episode ``index`` of a collection with ``seed``.
 
@@ -93,7 +109,6 @@ def plan_episode(cfg: CrdCollectConfig, seed: int, index: int) -> EpisodePlan:
         axis = int(rng.integers(0, 2))  # 0: x, 1: y
         force = (magnitude, 0.0, 0.0) if axis == 0 else (0.0, magnitude, 0.0)
         pushes.append(PlannedPush(round(start, 4), duration, force))
-    pushes.sort(key=lambda p: p.start_s)
     return EpisodePlan(
         index=index,
         name=f"episode_{index:04d}",
@@ -103,7 +118,7 @@ def plan_episode(cfg: CrdCollectConfig, seed: int, index: int) -> EpisodePlan:
         duration_s=cfg.duration_s,
         init_xy_m=(_u(rng, cfg.init_x_m), _u(rng, cfg.init_y_m)),
         cmd_vx_m_s=_u(rng, cfg.cmd_vx_m_s),
-        pushes=tuple(pushes),
+        pushes=_sequential(pushes, cfg.duration_s),
         excitation_seed=int(rng.integers(0, 2**31 - 1)),
         excitation_std_n=cfg.excitation_std_n,
         excitation_hold_s=cfg.excitation_hold_s,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 from services.crd.collect_plan import plan_episode
 from shared.cli.collect import excitation_supported
 from shared.config import load_stack
@@ -40,3 +42,11 @@ def test_overrides_are_a_valid_config() -> None:
         assert cfg.robot == plan.robot
         assert len(cfg.scenario.pushes) == len(plan.pushes)
         assert cfg.sim.domain.init_xy_offset_m[1] == (plan.init_xy_m[1],) * 2
+
+
+def test_pushes_never_overlap() -> None:
+    """The plant refuses stacked pushes: a plan's pushes are sequential with a gap."""
+    for i in range(200):
+        pushes = plan_episode(CFG, 0, i).pushes
+        for a, b in itertools.pairwise(pushes):
+            assert b.start_s >= a.start_s + a.duration_s + 0.2 - 1e-9
