@@ -50,3 +50,24 @@ services:
     healthcheck:
       <<: *health
       test: ["CMD", "thrustwalk", "status", "--only", "mpc"]
+
+  recorder:
+    <<: *service
+    command: [recorder]
+    volumes:
+      - ./configs:/app/configs:ro
+      - ./recordings:/app/recordings
+    healthcheck:
+      <<: *health
+      test: ["CMD", "thrustwalk", "status", "--only", "recorder"]
+
+  dashboard:
+    <<: *service
+    command: [dashboard]
+    environment:
+      THRUSTWALK_SET: "lockstep.enabled=false;zenoh.router_endpoint=tcp/router:7447;zenoh.mode=client;dashboard.host=0.0.0.0"
+    ports:
+      - "127.0.0.1:8080:8080"
+    healthcheck:
+      <<: *health
+      test: ["CMD", "thrustwalk", "status", "--only", "dashboard"]

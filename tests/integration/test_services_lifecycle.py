@@ -55,7 +55,8 @@ def test_service_starts_ticks_and_stops(name: str, router_endpoint: str) -> None
                     tick += 5  # MPC-due ticks too
                     pub.put(sample_state(tick))
                     h = health.get(name)
-                    return h is not None and h.handled > 0
+                    # handled messages, or (a renderer idle without viewers) the newest tick seen
+                    return h is not None and (h.handled > 0 or h.extra.get("state_tick", -1) >= 0)
 
                 assert wait_until(handled, 30.0, period_s=0.1), f"{name} handled no state"
             assert child.proc.poll() is None
