@@ -9,7 +9,9 @@ scenario's push; nothing in the loop sends it).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
+from shared.config import CONFIGS_DIR
 from shared.episode import EpisodeSpec
 from shared.experiments.protocol import Controller, Direction, PushProtocol
 
@@ -65,13 +67,16 @@ class PushTrial:
         )
         return (f"scenario.pushes=[{push}]", f"scenario.duration_s={self.episode_s!r}")
 
-    def spec(self, scenario: str, extra: tuple[str, ...] = ()) -> EpisodeSpec:
+    def spec(
+        self, scenario: str, extra: tuple[str, ...] = (), configs_dir: Path = CONFIGS_DIR
+    ) -> EpisodeSpec:
         """The episode to run (``extra``: more ``--set`` overrides, e.g. from the command line)."""
         return EpisodeSpec(
             scenario=scenario,
             controller=self.controller,
             seed=self.seed,
             overrides=(*self.overrides(), *extra),
+            configs_dir=configs_dir,
         )
 
 

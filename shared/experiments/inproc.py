@@ -30,7 +30,7 @@ if TYPE_CHECKING:
     from shared.messages import RobotState
 
 
-class _Chain:
+class Chain:
     """One episode's objects: plant, inbox, and the controller cores the spec names."""
 
     def __init__(self, cfg: StackConfig, controller: str) -> None:
@@ -62,6 +62,11 @@ class _Chain:
         self.gait = build_gait(cfg) if "gait" in services else None
         self.mpc = build_mpc(cfg) if "mpc" in services else None
         self.crd: Any = _build_crd(cfg) if "crd" in services else None
+
+    @property
+    def state(self) -> RobotState:
+        """The plant's current state."""
+        return self.plant.state
 
     def step(self, state: RobotState) -> RobotState:
         """Answer ``state`` the way the services do, then advance the plant one tick."""
@@ -100,6 +105,42 @@ def _build_crd(cfg: StackConfig) -> Any:
     return CrdPredictor(model, params, CrdInference(ckpt))
 
 
+def run_to(
+    chain: Chain, metrics: EpisodeMetrics, end_tick: int, *, stop_on_fall: bool
+) -> tuple[bool, float]:
+    """Step ``chain`` from its current state to ``end_tick`` (adding every new state to
+    ``metrics``); returns (stopped at a fall, wall seconds)."""
+    t_start = time.monotonic()
+    state = chain.state
+    while state.tick < end_tick:
+        state = chain.step(state)
+        metrics.add(state)
+        if stop_on_fall and metrics.fall_time_s is not None:
+            return True, time.monotonic() - t_start
+    return False, time.monotonic() - t_start
+
+
+def summary(
+    spec: EpisodeSpec, cfg: StackConfig, metrics: EpisodeMetrics, chain: Chain, **extra: Any
+) -> dict[str, Any]:
+    """The ``run_episode`` metrics keys, plus ``extra`` (wall times, stopped_on_fall)."""
+    return {
+        "scenario": spec.scenario,
+        "controller": spec.controller,
+        "seed": spec.seed,
+        "duration_s": cfg.scenario.duration_s,
+        **metrics.summary(),
+        **extra,
+        "dropped_commands": chain.drops.total(),
+    }
+
+
+def new_metrics(cfg: StackConfig, keep_trace: bool) -> EpisodeMetrics:
+    """The accumulator ``run_episode`` uses, for ``cfg``'s robot."""
+    stand_m = load_robot_params(cfg.path(cfg.robot_model)).stand.base_height_m
+    return EpisodeMetrics(stand_m, keep_trace=keep_trace)
+
+
 def run_inproc(
     spec: EpisodeSpec, *, keep_trace: bool = False, stop_on_fall: bool = False
 ) -> EpisodeResult:
@@ -110,36 +151,24 @@ def run_inproc(
     """
     cfg = spec.load()
     t0 = time.monotonic()
-    stand_m = load_robot_params(cfg.path(cfg.robot_model)).stand.base_height_m
-    metrics = EpisodeMetrics(stand_m, keep_trace=keep_trace)
-    chain = _Chain(cfg, spec.controller)
-    end_tick = round(cfg.scenario.duration_s * cfg.rates.control_hz)
-    stopped = False
+    metrics = new_metrics(cfg, keep_trace)
+    chain = Chain(cfg, spec.controller)
     try:
-        t_start = time.monotonic()
-        state = chain.plant.state
-        metrics.add(state)
-        while state.tick < end_tick:
-            state = chain.step(state)
-            metrics.add(state)
-            if stop_on_fall and metrics.fall_time_s is not None:
-                stopped = True
-                break
-        wall_s = time.monotonic() - t_start
+        metrics.add(chain.state)
+        end_tick = round(cfg.scenario.duration_s * cfg.rates.control_hz)
+        stopped, wall_s = run_to(chain, metrics, end_tick, stop_on_fall=stop_on_fall)
     finally:
         chain.close()
-    out: dict[str, Any] = {
-        "scenario": spec.scenario,
-        "controller": spec.controller,
-        "seed": spec.seed,
-        "duration_s": cfg.scenario.duration_s,
-        **metrics.summary(),
-        "wall_s": round(wall_s, 3),
-        "rtf": round(metrics.t_s / wall_s, 3) if wall_s > 0 else 0.0,
-        "total_wall_s": round(time.monotonic() - t0, 3),
-        "stopped_on_fall": stopped,
-        "dropped_commands": chain.drops.total(),
-    }
+    out = summary(
+        spec,
+        cfg,
+        metrics,
+        chain,
+        wall_s=round(wall_s, 3),
+        rtf=round(metrics.t_s / wall_s, 3) if wall_s > 0 else 0.0,
+        total_wall_s=round(time.monotonic() - t0, 3),
+        stopped_on_fall=stopped,
+    )
     return EpisodeResult(out, metrics.trace, cfg)
 
 

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Sequence
 from statistics import mean
 
+from shared.config.scenario import PushSpec
+from shared.episode import EpisodeSpec
 from shared.experiments.common import (
     RunOptions,
     controller_result,
@@ -103,29 +106,68 @@ def _run(
     for t in trials:
         by_ctrl.setdefault(t.controller, []).append(t)
     reasons = {
-        c: unavailable(ts[0].spec(protocol.scenario, opts.overrides)) for c, ts in by_ctrl.items()
+        c: unavailable(ts[0].spec(protocol.scenario, opts.overrides, opts.configs_dir))
+        for c, ts in by_ctrl.items()
     }
     runnable = [t for t in trials if reasons[t.controller] is None]
-    jobs = [
-        Job(t.key, t.spec(protocol.scenario, opts.overrides), t.onset_s, keep_trace=trace)
-        for t in runnable
-    ]
-    done = dict(
-        zip(
-            [t.key for t in runnable],
-            run_jobs(
-                jobs,
-                backend=opts.backend,
-                n_jobs=opts.n_jobs,
-                desc=desc,
-                progress=opts.progress,
-            ),
-            strict=True,
-        )
-    )
+    results = _execute(runnable, protocol, opts, desc, trace)
+    done = {t.key: r for t, r in zip(runnable, results, strict=True)}
     return {
         c: (ts, [done[t.key] for t in ts if t.key in done], reasons[c]) for c, ts in by_ctrl.items()
     }
+
+
+def _execute(
+    trials: list[PushTrial], protocol: PushProtocol, opts: RunOptions, desc: str, trace: bool
+) -> list[JobResult]:
+    """inproc: shared prefixes, forked at each onset (forked.py); stack: one run_episode each."""
+    extra = opts.overrides
+    if opts.backend == "stack":
+        jobs = [
+            Job(t.key, t.spec(protocol.scenario, extra, opts.configs_dir), t.onset_s, trace)
+            for t in trials
+        ]
+        return run_jobs(
+            jobs, backend="stack", n_jobs=opts.n_jobs, desc=desc, progress=opts.progress
+        )
+    import tqdm  # noqa: PLC0415
+
+    from shared.experiments.forked import ForkTrial, run_forked  # noqa: PLC0415
+
+    tqdm.tqdm.monitor_interval = 0  # no monitor thread in a process that forks
+    forks = [
+        ForkTrial(
+            key=t.key,
+            spec=t.spec(protocol.scenario, extra, opts.configs_dir),
+            base=EpisodeSpec(
+                scenario=protocol.scenario,
+                controller=t.controller,
+                seed=t.seed,
+                overrides=extra,
+                configs_dir=opts.configs_dir,
+            ),
+            push=PushSpec(start_s=t.onset_s, duration_s=t.duration_s, force_n=t.force_vector_n),
+            episode_s=t.episode_s,
+            keep_trace=trace,
+        )
+        for t in trials
+    ]
+    t0 = time.monotonic()
+    with tqdm.tqdm(total=len(forks), desc=desc, unit="ep", disable=not opts.progress) as bar:
+
+        def done(r: JobResult) -> None:
+            if r.error is not None:
+                bar.write(f"{r.key}: FAILED: {r.error}")
+            bar.update(1)
+
+        out = run_forked(forks, n_jobs=opts.n_jobs, on_done=done)
+    failed = sum(r.error is not None for r in out)
+    print(
+        f"{desc}: {len(out)} episodes ({failed} failed) in {time.monotonic() - t0:.0f} s with "
+        f"{opts.n_jobs} job(s), backend inproc (shared prefix, forked at each onset)",
+        file=sys.stderr,
+    )
+    return out
 
 
 def _controllers(
@@ -146,7 +188,7 @@ def run_e2(
     traces: dict[str, Trace] = {}
     falls: dict[str, float | None] = {}
     for c, (ts, results, reason) in ran.items():
-        specs = [t.spec(protocol.scenario, opts.overrides) for t in ts]
+        specs = [t.spec(protocol.scenario, opts.overrides, opts.configs_dir) for t in ts]
         seeds = [t.seed for t in ts]
         if reason is not None:
             ctrls[c] = skipped(reason, seeds, specs)
@@ -193,7 +235,7 @@ def run_sweep(
     ran = _run(trials, protocol, opts, "eval sweep", trace=False)
     ctrls: dict[str, ControllerResult] = {}
     for c, (ts, results, reason) in ran.items():
-        specs = [t.spec(protocol.scenario, opts.overrides) for t in ts]
+        specs = [t.spec(protocol.scenario, opts.overrides, opts.configs_dir) for t in ts]
         seeds = [t.seed for t in ts]
         if reason is not None:
             ctrls[c] = skipped(reason, seeds, specs)
