@@ -18,6 +18,7 @@ servo:
       joints: [FL_hip_frontal, FL_hip_sagittal, FL_knee, FR_hip_frontal, FR_hip_sagittal, FR_knee,
                RL_hip_frontal, RL_hip_sagittal, RL_knee, RR_hip_frontal, RR_hip_sagittal, RR_knee]
   usb_latency_ms: 1.0           # set the FTDI latency timer to 1 ms (docs/hardware.md)
+  reply_margin_ms: 1.0          # reply timeout = wire time + 2 x latency + margin
   return_delay_time_us: 0       # written to every servo (factory default is 500 us)
   hip_p_gain: 800               # Position P Gain register (ROBOTIS units), factory default 800
   hip_i_gain: 0

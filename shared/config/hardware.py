@@ -57,6 +57,7 @@ class ServoConfig(Config, frozen=True, kw_only=True):
     )
     buses: tuple[ServoBusConfig, ...] = (ServoBusConfig(port="/dev/ttyUSB0", joints=JOINT_NAMES),)
     usb_latency_ms: Positive = 1.0  # the adapter's latency timer; sets the reply timeout
+    reply_margin_ms: Positive = 1.0  # reply timeout = wire time + 2 x latency + this margin
     return_delay_time_us: Annotated[int, msgspec.Meta(ge=0, le=508)] = 0
     hip_p_gain: Register16 = 800
     hip_i_gain: Register16 = 0

@@ -1,0 +1,41 @@
+"""``python -m services.hardware.arm {arm,disarm} [--reason TEXT] [config args]``.
+
+Asks the hardware plant to arm or disarm the thrusters (queryable ``control/arm``) and prints
+its answer; exit code 0 if the plant ends up as asked. (For ``thrustwalk arm`` once the lead
+registers it.)
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from services.hardware.control import ARM, ArmRequest
+from shared.bus import Bus
+from shared.cli.common import add_config_args, load_from_args, setup_logging
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Send one ArmRequest and print the ArmReply."""
+    parser = argparse.ArgumentParser(prog="thrustwalk-arm", description=__doc__)
+    parser.add_argument("action", choices=("arm", "disarm"))
+    parser.add_argument("--reason", default="command line")
+    parser.add_argument("--timeout", type=float, default=3.0, help="seconds to wait")
+    add_config_args(parser)
+    args = parser.parse_args(argv)
+    setup_logging(args.log_level, "arm")
+    cfg = load_from_args(args)
+    want = args.action == "arm"
+    with Bus.open(cfg.zenoh, cfg.robot) as bus:
+        try:
+            reply = bus.request(ARM, ArmRequest(arm=want, reason=args.reason), args.timeout)
+        except (TimeoutError, RuntimeError) as err:
+            print(f"{args.action}: {err}", file=sys.stderr)
+            return 1
+    state = "ARMED" if reply.armed else "disarmed"
+    print(f"{state}{': ' + reply.reason if reply.reason else ''}")
+    return 0 if reply.armed == want else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
