@@ -8,6 +8,7 @@ hand-written ``OUT/findings.md`` (the investigation of the numbers) is included 
 from __future__ import annotations
 
 import json
+import shlex
 from pathlib import Path
 from typing import Any
 
@@ -62,15 +63,15 @@ def _eval_section(r: EvalResult) -> list[str]:
     lines += [f"- check `{k}`: **{'PASS' if v else 'FAIL'}**" for k, v in r.checks.items()]
     lines += [f"- {n}" for n in r.notes]
     lines += [
-        f"- wall time {r.wall_s:.0f} s, backend `{r.backend}`, command `{' '.join(r.command)}`"
+        f"- wall time {r.wall_s:.0f} s, backend `{r.backend}`, command `{shlex.join(r.command)}`"
     ]
     commands = r.protocol.get("commands")
     if isinstance(commands, list) and commands:
         lines += ["", "Steps run:", "", "```", *map(str, commands), "```"]
     lines += ["", *(f"![{r.eval}]({p})" for p in r.plots)]
-    lines += ["", "<details><summary>protocol</summary>", "", "```json"]
-    lines += [json.dumps({k: v for k, v in r.protocol.items() if k != "commands"}, indent=1)]
-    lines += ["```", "</details>"]
+    lines += ["", "<details><summary>protocol</summary>", ""]
+    lines += [f"- `{k}`: `{json.dumps(v)}`" for k, v in r.protocol.items() if k != "commands"]
+    lines += ["", "</details>"]
     return lines
 
 
