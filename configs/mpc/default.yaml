@@ -8,8 +8,17 @@ thrust_limit_n: null       # null: the robot's f_max_n (29.4 N)
 weights:                   # J = 1/2 sum(|th-th_ref|^2_Qth + |w|^2_Qw) + 1/2 sum(|f-f_b|^2_R + |df|^2_S)
   angle: [2000.0, 20.0, 0.0]   # roll, pitch, yaw [1/rad^2]; the props barely act on pitch
   rate: [20.0, 0.2, 0.2]       # body x, y, z [1/(rad/s)^2]
-  thrust: 0.001                # R [1/N^2]
-  thrust_rate: 0.001           # S [1/N^2]
+  # R by measurement (thrustwalk run cat, 20 s; and cat 6 s with 15 N +y push at 2 s for 0.5 s):
+  #   R      cat roll RMSE / max / mean thrust    push max roll / RMSE / mean thrust
+  #   1e-3   0.48 / 3.40 deg / 13.2 N             2.85 / 0.79 deg / 16.1 N
+  #   3e-3   0.29 / 1.44 deg /  7.1 N             3.52 / 0.88 deg / 11.0 N   <- chosen
+  #   1e-2   0.25 / 1.42 deg /  3.6 N             5.22 / 1.28 deg /  7.0 N
+  #   3e-2   0.23 / 1.34 deg /  2.0 N             8.31 / 1.97 deg /  5.8 N
+  #   1e-1   0.27 / 1.76 deg /  0.9 N             -
+  # (no thrust: the cat gait falls at 4.8 s.) Gentler thrust walks the unpushed gait better;
+  # 3e-3 keeps most of that and most of the push response.
+  thrust: 0.003                # R [1/N^2]
+  thrust_rate: 0.001           # S [1/N^2]; S = 1e-2 (with R 1e-2) measured the same roll RMSE
   thrust_bias_n: 0.0
   terminal_scale: 1.0
 model:

@@ -23,7 +23,7 @@ class MpcWeights(Config, frozen=True, kw_only=True):
 
     angle: Axis3 = (2000.0, 20.0, 0.0)  # Qθ per (roll, pitch, yaw) [1/rad²]
     rate: Axis3 = (20.0, 0.2, 0.2)  # Qω per body axis (x, y, z) [1/(rad/s)²]
-    thrust: NonNeg = 1e-3  # R [1/N²]
+    thrust: NonNeg = 3e-3  # R [1/N²]
     thrust_rate: NonNeg = 1e-3  # S on successive commands (f_{-1} = last command) [1/N²]
     thrust_bias_n: NonNeg = 0.0  # R penalises ‖f - bias‖ (idle thrust keeping rotors spinning)
     terminal_scale: NonNeg = 1.0  # multiplies Qθ, Qω at the last step k = H
