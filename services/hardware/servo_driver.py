@@ -96,8 +96,8 @@ class ServoDriver:
             )
             for bus, port in zip(cfg.buses, ports, strict=True)
         ]
-        lo = joint_map.position_ticks(limits_rad[0])
-        hi = joint_map.position_ticks(limits_rad[1])
+        lo = _inward(joint_map, limits_rad[0], limits_rad[1])
+        hi = _inward(joint_map, limits_rad[1], limits_rad[0])
         self.min_ticks, self.max_ticks = np.minimum(lo, hi), np.maximum(lo, hi)
         if (self.min_ticks < 0).any() or (self.max_ticks > POSITION_MAX_TICKS).any():
             bad = [JOINT_NAMES[i] for i in np.flatnonzero((lo < 0) | (hi > POSITION_MAX_TICKS))]
@@ -300,3 +300,11 @@ class ServoDriver:
         for bus in self._buses:
             if bus.port.is_open:
                 bus.port.closePort()
+
+
+def _inward(jm: JointMap, limit_rad: FloatArray, other_rad: FloatArray) -> IntArray:
+    """Pulses of ``limit_rad``, rounded towards ``other_rad`` (never outside the limit)."""
+    ticks = jm.position_ticks(limit_rad)
+    step = np.sign(jm.position_ticks(other_rad) - ticks).astype(np.int64)
+    outside = np.sign(jm.position_rad(ticks) - limit_rad) == -np.sign(other_rad - limit_rad)
+    return np.where(outside & (jm.position_rad(ticks) != limit_rad), ticks + step, ticks)

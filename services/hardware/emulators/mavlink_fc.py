@@ -168,7 +168,7 @@ class FcEmulator:
         mav = self.conn.mav
         boot_ms = int((now - self._t0) * 1000) & 0xFFFFFFFF
         if now >= self._next["HEARTBEAT"]:
-            self._next["HEARTBEAT"] = now + 1.0
+            self._next["HEARTBEAT"] = now + (1.0 if self.counts else 0.1)  # fast until heard
             mode = _M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
             mode |= _M.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0
             mav.heartbeat_send(_M.MAV_TYPE_GROUND_ROVER, _M.MAV_AUTOPILOT_ARDUPILOTMEGA, mode, 0, 4)
