@@ -22,8 +22,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import osqp
-import scipy.sparse as sp
 
 from services.mpc.model import CondensedModel
 from services.mpc.refine import refine
@@ -112,6 +110,11 @@ class OsqpBackend(QpBackend):
         initial_blocks: tuple[FloatArray, FloatArray],
     ) -> None:
         """Set up OSQP once with P from ``initial_blocks`` and q = 0."""
+        # Imported here: osqp pulls in scipy.sparse (seconds of start-up on a loaded machine),
+        # which the default proxsuite backend does not need.
+        import osqp  # noqa: PLC0415
+        import scipy.sparse as sp  # noqa: PLC0415
+
         super().__init__(model, upper_n, settings, initial_blocks)
         px = model.hessian_upper_values(*initial_blocks)
         p = sp.csc_matrix((px, model.csc_indices, model.csc_indptr), shape=(self.n, self.n))
