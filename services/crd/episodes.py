@@ -62,10 +62,17 @@ class Split:
 
 
 def discover(data_dir: Path) -> list[Path]:
-    """The recordings of ``data_dir``, sorted by name."""
+    """The recordings of ``data_dir``, sorted by name.
+
+    In a ``thrustwalk collect`` directory (it has a ``manifest.json``) only the episodes with
+    a sidecar are complete; a recording still being written, or of a failed run, is skipped.
+    """
     if not data_dir.is_dir():
         raise FileNotFoundError(f"data directory {data_dir} does not exist")
-    return sorted(data_dir.glob("*.mcap"))
+    paths = sorted(data_dir.glob("*.mcap"))
+    if (data_dir / "manifest.json").is_file():
+        paths = [p for p in paths if p.with_suffix(".json").is_file()]
+    return paths
 
 
 def _cache_key(path: Path, cfg: CrdDataConfig, dt: float, window: int) -> str:

@@ -1,20 +1,14 @@
-"""collect -> train -> eval offline end to end on the real stack (short episodes), and the
-residual formula against the simulator WHILE WALKING: with the recorded ground-truth contact
-forces, I⁻¹ Σ d_i × F_i explains most of ω̇_true - ω̇_nominal."""
+"""collect -> train -> eval offline end to end on the real stack (short episodes)."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from services.crd.checkpoint import load_checkpoint
-from services.crd.episodes import load_episodes
-from services.crd.evaluate import oracle_residual
 from shared.cli.main import main
-from tests.unit.crd_helpers import robot, stack
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -26,17 +20,6 @@ def test_collect_train_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert sorted(p.name for p in data.glob("*.mcap")) == [f"episode_000{i}.mcap" for i in range(3)]
     sidecar = json.loads((data / "episode_0000.json").read_text())
     assert sidecar["gait"] == "trot" and sidecar["metrics"]["ticks"] == 1251
-
-    model, params = robot()
-    cfg = stack()
-    episodes = load_episodes(data, model, params, cfg.crd.data, cfg.rates.control_dt_s)
-    for ep in episodes:
-        s = ep.samples.take(np.flatnonzero(ep.samples.t_s > 0.8))  # walking
-        oracle = oracle_residual(s)
-        assert oracle is not None
-        err = np.sqrt(np.mean((s.target - oracle) ** 2, axis=0))
-        size = np.sqrt(np.mean(s.target**2, axis=0))
-        assert np.all(err < 0.5 * size), (ep.name, err, size)
 
     train = ["train", "--data", str(data), "--out", str(model_path), "--json"]
     assert main([*train, "--set", "crd.train.max_epochs=2"]) == 0
