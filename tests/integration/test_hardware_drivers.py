@@ -69,7 +69,7 @@ class Bench:
             models = []
             for name in bus.joints:
                 j = index[name]
-                servo = ServoModel(SERVO_CFG.ids[j], model_number, int(start[j]), 0.02, 4000.0)
+                servo = ServoModel(SERVO_CFG.ids[j], model_number, int(start[j]), 0.2, 4000.0)
                 self.servos[name] = servo
                 models.append(servo)
             self.buses.append(DxlBusEmulator(models, tmp / f"dxl{k}").start())
@@ -126,19 +126,25 @@ def test_goals_reach_the_servos_in_pulses_and_come_back_in_radians(bench: Bench)
     assert wait_until(
         lambda: [bench.servos[n].get(tbl.GOAL_POSITION) for n in JOINT_NAMES] == want.tolist(), 5.0
     )
-    positions, velocities, times = [], [], []
-    for _ in range(30):
+    positions, velocities = [], []
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline:
         r = bench.driver.read()
         positions.append(r.position_rad)
         velocities.append(r.velocity_rad_s)
-        times.append(time.monotonic())
+        if np.allclose(r.position_rad, goal, atol=0.002):
+            break
         time.sleep(0.005)
-    assert wait_until(lambda: np.allclose(bench.driver.read().position_rad, goal, atol=0.002), 5.0)
-    # Direction and scale of velocity: it agrees in sign with the motion of the positions.
+    assert positions[-1] == pytest.approx(goal, abs=0.002)
+    # Direction and scale of velocity: the fastest sample of each joint agrees in sign with
+    # the motion (the emulated servos lag with a 0.2 s time constant: many samples per move).
     moved = positions[-1] - positions[0]
-    mean_vel = np.mean(velocities, axis=0)
+    vel = np.array(velocities)
+    fastest = vel[np.argmax(np.abs(vel), axis=0), np.arange(12)]
     big = np.abs(moved) > 0.05
-    assert (np.sign(mean_vel[big]) == np.sign(moved[big])).all()
+    assert big.sum() >= 8
+    assert (np.sign(fastest[big]) == np.sign(moved[big])).all()
+    assert (np.abs(fastest[big]) < 3.0 * np.abs(moved[big]) / 0.2).all()
 
 
 def test_limits_are_enforced_by_the_driver_too(bench: Bench) -> None:
