@@ -177,7 +177,9 @@ class Calibration(Config, frozen=True, kw_only=True):
 
     calibrated: bool = False  # False: placeholder values; the service will not enable torque
     note: str = ""  # who calibrated, when, how
-    joints: dict[str, JointCalibration]
+    joints: dict[str, JointCalibration] = msgspec.field(
+        default_factory=lambda: {name: JointCalibration() for name in JOINT_NAMES}
+    )
     esc: EscCalibration = EscCalibration()
 
     def __post_init__(self) -> None:
@@ -206,7 +208,7 @@ def dump_calibration(cal: Calibration) -> str:
 
 def placeholder_calibration() -> Calibration:
     """Nominal values (zero at mid-range, +1 directions), marked uncalibrated."""
-    return Calibration(joints={name: JointCalibration() for name in JOINT_NAMES})
+    return Calibration()
 
 
 class HardwareConfig(Config, frozen=True, kw_only=True):
