@@ -9,6 +9,8 @@ from typing import Any
 from shared.experiments.results import EvalResult, SweepMetrics
 from shared.metrics import Trace
 
+_AFTER_FALL_S = 0.3  # a fallen trace is drawn this long past its fall
+
 #: One colour per controller, the same in every figure.
 COLORS = {
     "none": "tab:gray",
@@ -53,17 +55,22 @@ def plot_roll(
         for sign in (1, -1):
             ax.axhline(sign * band_deg, color="black", lw=0.8, ls="--")
         ax.plot([], [], color="black", lw=0.8, ls="--", label=f"recovery band ±{band_deg:g}°")
+    peak = 0.0
     for name, tr in traces.items():
-        roll = [math.degrees(r) for r in tr.roll_rad]
-        ax.plot(tr.t_s, roll, color=COLORS.get(name), lw=1.1, label=LABELS.get(name, name))
         fall = (fall_times_s or {}).get(name)
+        end = math.inf if fall is None else fall + _AFTER_FALL_S  # then it lies on its side
+        t = [x for x in tr.t_s if x <= end]
+        roll = [math.degrees(r) for r in tr.roll_rad[: len(t)]]
+        label = LABELS.get(name, name) + ("" if fall is None else f" (fell at {fall:.2f} s)")
+        ax.plot(t, roll, color=COLORS.get(name), lw=1.1, label=label)
         if fall is not None:
             ax.axvline(fall, color=COLORS.get(name), lw=0.8, ls=":")
+        else:
+            peak = max([peak, *map(abs, roll)])
     ax.set_xlabel("sim time [s]")
     ax.set_ylabel("roll [deg]")
-    lim = 4 * band_deg if band_deg else None
-    if lim is not None:
-        ax.set_ylim(-lim, lim)
+    lim = 4 * band_deg if band_deg else min(max(1.4 * peak, 5.0), 60.0)
+    ax.set_ylim(-lim, lim)
     ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper right")

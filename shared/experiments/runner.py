@@ -31,6 +31,7 @@ from shared.metrics import Trace
 Backend = Literal["stack", "inproc"]
 BACKENDS: tuple[Backend, ...] = ("stack", "inproc")
 _ATTEMPTS = 2
+_BACKOFF_S = 5.0  # before the retry: a start-up that timed out under load may just be slow
 
 
 @dataclass(frozen=True)
@@ -81,6 +82,7 @@ def run_job(job: Job, backend: Backend) -> JobResult:
             result = _episode(job, backend)
         except Exception as err:  # the message names the process; reported, then retried
             error = f"{type(err).__name__}: {err}"
+            time.sleep(_BACKOFF_S if attempt < _ATTEMPTS else 0.0)
             continue
         outcome = None
         if job.onset_s is not None and result.trace is not None:
