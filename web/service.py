@@ -31,7 +31,7 @@ from web.signals import Signals
 
 log = logging.getLogger(__name__)
 HEALTH_PANEL_PERIOD_S = 0.5
-CHART_PANEL_WIDTH_PX = 560
+CHART_PANEL_WIDTH_PX = 480
 
 
 class PortBusyError(RuntimeError):
@@ -69,7 +69,7 @@ class DashboardService(ServiceBase):
         self.server = start_server(d.host, d.port)
         try:
             gui = self.server.gui
-            gui.configure_theme(control_width="large", dark_mode=False)
+            gui.configure_theme(control_layout="fixed", control_width="medium", dark_mode=False)
             # shadow maps cost 10x the frame time in software WebGL (headless, VMs, old laptops)
             self.server.scene.configure_default_lights(cast_shadow=False)
             self.server.initial_camera.position = (1.3, -1.5, 0.9)
