@@ -6,7 +6,7 @@ foot_y_m: 0.112                        # feet under the hips (the stand's width)
 foot_x_offset_m: 0.0
 swing_clearance_m: 0.05
 raibert_gain_s: 0.03
-k_pitch: 0.5
-k_roll: 0.5
+k_pitch: 1.0
+k_roll: 1.0
 max_speed_m_s: 0.5
 max_yaw_rate_rad_s: 1.0

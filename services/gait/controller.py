@@ -30,7 +30,7 @@ from services.gait.command import Command, HeadingHold, VelocityFilter, Velocity
 from services.gait.ik import LegIK
 from services.gait.placement import hip_velocities, posture_dz, raibert_placement, tilt_matrix
 from services.gait.schedule import PhaseClock, Timing, leg_phases, stance_flags, swing_progress
-from services.gait.servo_ff import ServoFeedforward, load_weights
+from services.gait.servo_ff import LoadRamp, ServoFeedforward, ramp_targets
 from services.gait.swing import swing_positions
 from shared.config.gait import STAND, GaitConfig, GaitParams
 from shared.config.robot import RobotParams
@@ -83,9 +83,13 @@ class GaitController:
         self._ff = ServoFeedforward(self._ik, params.servo, weight_n, com_x, cfg.max_ff_offset_rad)
         self._ramp = VelocityRamp(cfg.accel_limit_m_s2, cfg.yaw_accel_limit_rad_s2)
         self._vfilt = VelocityFilter(cfg.velocity_filter_tau_s)
+        self._load = LoadRamp()
         self._heading = HeadingHold(cfg.heading_gain_1_s, cfg.max_heading_rate_rad_s)
         self._command = Command()
         self._pending: Command | None = None
+        self._clock: PhaseClock | None = None  # None while standing
+        self._gait: GaitParams | None = None
+        self._start_at_s: float | None = None  # when a pending walk starts (after the preload)
         self.restart(0.0)
 
     # ------------------------------------------------------------------ requests
@@ -95,6 +99,7 @@ class GaitController:
         if not command.is_stand and command.gait not in self._cfg.gaits:
             raise ValueError(f"unknown gait {command.gait!r}; known: {self._cfg.names()}")
         self._pending = command
+        self._start_at_s = None
 
     def restart(self, t_s: float, q_rad: FloatArray | None = None) -> None:
         """Start over at ``t_s`` standing on the feet of ``q_rad`` (default: the stand pose).
@@ -107,12 +112,14 @@ class GaitController:
         self._feet = self._ik.forward(q)
         self._liftoff_h = self._feet.copy()  # lift-off points in the level yaw frame H
         self._stance = np.ones(N_LEGS, dtype=np.bool_)
-        self._clock: PhaseClock | None = None
-        self._gait: GaitParams | None = None
+        self._clock = None
+        self._gait = None
         self._stopping = False
         self._still_cycle = False
         self._t_prev = t_s
         self._walk_at_s = t_s + self._cfg.start_delay_s
+        self._start_at_s = None
+        self._load.reset()
         self._ramp.reset()
         self._vfilt.reset()
         self._heading.reset()
@@ -140,6 +147,7 @@ class GaitController:
         roll, pitch, yaw = (float(a) for a in obs.rpy_rad)
         v_meas = self._vfilt.update(obs.lin_vel_world_m_s, yaw, dt)
         self._advance_schedule(obs.t_s)
+        weights = self._update_load(obs.t_s, dt)
         v_des = self._ramp.update(self._velocity_target(), dt)
         if not self._ramp.is_zero:
             self._still_cycle = False
@@ -158,8 +166,7 @@ class GaitController:
             stance = stance_flags(phases, self._clock.timing)
         self._move_stance_feet(stance, v_feet, dt)
         if walking:
-            lifted = self._stance & ~stance
-            self._liftoff_h[lifted] = self._feet[lifted] @ tilt.T
+            self._lift_off(self._stance & ~stance, phases, v_feet, dt, tilt)
             yaw_rate = float(obs.ang_vel_body_rad_s[2])
             self._move_swing_feet(
                 stance, phases, v_meas=v_meas, yaw_rate_meas=yaw_rate, v_des=v_feet, tilt=tilt
@@ -181,7 +188,7 @@ class GaitController:
         self._q = ik.q_rad
         q_cmd = ik.q_rad
         if self._cfg.servo_feedforward:
-            q_cmd = self._ff.command(ik.q_rad, targets[:, :2], self._load(phases, stance), dt)
+            q_cmd = self._ff.command(ik.q_rad, targets[:, :2], weights, dt)
         self._last = GaitOutput(
             q_rad=q_cmd,
             q_ik_rad=ik.q_rad,
@@ -200,7 +207,11 @@ class GaitController:
         """Advance the phase clock; apply pending switches where they are allowed."""
         if self._clock is None:
             pending = self._pending
-            if pending is not None and not pending.is_stand and t_s >= self._walk_at_s:
+            if pending is not None and not pending.is_stand and self._start_at_s is None:
+                ramp_s = self._cfg.load_ramp_s
+                self._start_at_s = max(self._walk_at_s, t_s + ramp_s)
+            if pending is not None and not pending.is_stand and t_s >= (self._start_at_s or 0.0):
+                self._start_at_s = None
                 self._gait = self._cfg.gaits[pending.gait]
                 self._clock = PhaseClock(Timing.of(self._gait), t_s)
                 self._command, self._pending = pending, None
@@ -249,12 +260,22 @@ class GaitController:
         yaw_lim = self._gait.max_yaw_rate_rad_s
         return np.clip(v, [-lim, -lim, -yaw_lim], [lim, lim, yaw_lim])
 
-    def _load(self, phases: FloatArray, stance: BoolArray) -> FloatArray:
-        """(4,) load weights for the servo feedforward (all ones while standing)."""
-        if self._clock is None:
-            return np.ones(N_LEGS)
-        duty = self._clock.timing.duty_factor
-        return load_weights(phases, stance.astype(np.float64), duty, self._cfg.load_ramp)
+    def _update_load(self, t_s: float, dt: float) -> FloatArray:
+        """(4,) feedforward load weights; before a walk starts, unload its first swing legs."""
+        if self._clock is not None:
+            timing = self._clock.timing
+            phases = leg_phases(self._clock.phase, timing)
+            ramp = self._cfg.load_ramp_s * timing.frequency_hz  # as a share of the cycle
+            target = ramp_targets(phases, timing.duty_factor, ramp)
+            return self._load.update(target, self._cfg.load_ramp_s, dt)
+        pending = self._pending
+        target = np.ones(N_LEGS)
+        ramp_s = self._cfg.load_ramp_s
+        if pending is not None and not pending.is_stand and self._start_at_s is not None:
+            timing = Timing.of(self._cfg.gaits[pending.gait])
+            if t_s >= self._start_at_s - ramp_s - 1e-9:
+                target = ramp_targets(leg_phases(0.0, timing), timing.duty_factor, 0.0)
+        return self._load.update(target, ramp_s, dt)
 
     def _move_stance_feet(self, stance: BoolArray, v_des: FloatArray, dt: float) -> None:
         """Stance feet move by -(v_d + omega_d x p) dt in B and slew to the nominal height."""
@@ -264,6 +285,23 @@ class GaitController:
         rate = self._cfg.height_rate_m_s * dt
         feet[:, 2] += np.clip(self._foot_z - feet[:, 2], -rate, rate)
         self._feet[stance] = feet
+
+    def _lift_off(
+        self, lifted: BoolArray, phases: FloatArray, v_feet: FloatArray, dt: float, tilt: FloatArray
+    ) -> None:
+        """Record the lift-off points (in H) of the legs that entered swing during this tick.
+
+        The foot kept its stance motion from the last tick up to the phase crossing, so the swing
+        curve (which starts with that velocity) continues it without a kink.
+        """
+        if not np.any(lifted) or self._clock is None:
+            return
+        timing = self._clock.timing
+        since_s = swing_progress(phases, timing)[lifted] * timing.swing_s
+        feet = self._feet[lifted].copy()
+        v0 = -hip_velocities(v_feet[:2], float(v_feet[2]), feet[:, :2])
+        feet[:, :2] += v0 * np.clip(dt - since_s, 0.0, None)[:, None]
+        self._liftoff_h[lifted] = feet @ tilt.T
 
     def _reference_xy(self) -> FloatArray:
         """(4, 2) Raibert reference points: the gait's footprint, or the stand's when stopping."""
@@ -304,9 +342,16 @@ class GaitController:
             max_step_m=self._cfg.max_step_m,
         )
         end = np.column_stack((p_d, np.full(N_LEGS, self._foot_z)))
-        tau = swing_progress(phases, timing)
+        start = self._liftoff_h[swing]
+        w = float(v_des[2])
         path_h = swing_positions(
-            self._liftoff_h[swing], end[swing], tau[swing], self._gait.swing_clearance_m
+            start,
+            end[swing],
+            swing_progress(phases, timing)[swing],
+            self._gait.swing_clearance_m,
+            start_vel_m_s=-hip_velocities(v_des[:2], w, start[:, :2]),  # the ground, seen from B
+            end_vel_m_s=-hip_velocities(v_des[:2], w, p_d[swing]),
+            duration_s=timing.swing_s,
         )
         self._feet[swing] = path_h @ tilt
 

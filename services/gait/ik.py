@@ -7,7 +7,11 @@ chain with a 3x3 Jacobian; all four legs share one Pinocchio pass per iteration.
 
 Per leg and iteration, with e = p_target - p(q) and J = dp/dq (m/rad)::
 
-    dq = J^T (J J^T + lambda^2 I)^-1 e            (damped least squares)
+    dq = J^T (J J^T + lambda^2 I)^-1 e,   lambda^2 = damping^2 + |e|^2   (damped least squares)
+
+The error-dependent damping (Sugihara's Levenberg-Marquardt choice) keeps the step small
+where the target is far out of reach, which otherwise makes a straight (singular) leg chatter;
+near a reachable target |e| -> 0 and the step is Gauss-Newton.
 
 A joint sitting on a limit whose step would push it further out is frozen (its column is
 removed) and the step is recomputed, so the iteration is a projected Gauss-Newton: on an
@@ -98,8 +102,8 @@ class LegIK:
 
     def _step(self, jac: FloatArray, err: FloatArray) -> FloatArray:
         """(4, 3) DLS joint steps for leg Jacobians ``jac`` and foot errors ``err``."""
-        lam2 = self._cfg.damping_m**2
-        jjt = jac @ jac.transpose(0, 2, 1) + lam2 * np.eye(3)
+        lam2 = self._cfg.damping_m**2 + np.sum(err * err, axis=1)  # (4,): grows with |e|
+        jjt = jac @ jac.transpose(0, 2, 1) + lam2[:, None, None] * np.eye(3)
         y = np.linalg.solve(jjt, err[:, :, None])
         return np.asarray((jac.transpose(0, 2, 1) @ y)[:, :, 0], dtype=np.float64)
 

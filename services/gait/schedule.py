@@ -85,7 +85,7 @@ class PhaseClock:
     def advance(self, t_s: float) -> bool:
         """Move to sim time ``t_s`` (a step back counts as zero); True if a cycle wrapped."""
         dt = max(t_s - self._t_s, 0.0)
-        self._t_s = t_s
+        self._t_s = max(t_s, self._t_s)
         phase = self.phase + dt * self.timing.frequency_hz
         self.phase = phase % 1.0
         return phase >= 1.0

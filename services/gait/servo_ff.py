@@ -9,9 +9,11 @@ knee, and the legs then cannot carry the body at the commanded speed. So the com
 
 which makes the servo torque equal ``tau_ff`` when the joint follows ``q_des`` exactly.
 ``g`` is the legs' own gravity torque (Pinocchio, base fixed at the identity so gravity is along
--z of B), ``F_i`` the expected ground reaction on stance foot i in B (the robot's weight along
-+z, shared between stance feet by a load weight that ramps in after touch-down and out before
-lift-off, so the command has no step at contact changes), ``J_i`` the foot Jacobian [m/rad],
+-z of B), ``F_i`` the expected ground reaction on stance foot i in B: the robot's weight along
++z split between the loaded feet by per-leg weights that rise from 0 after touch-down and fall
+to 0 before lift-off (:class:`LoadRamp`, :meth:`ServoFeedforward.command`), so the command has
+no step at a contact change (around one, the feedforward carries less than the weight and the
+servos' feedback the rest). ``J_i`` is the foot Jacobian [m/rad],
 and ``qdot_des`` the finite-difference velocity of ``q_des`` between ticks [rad/s].
 The offset is capped per joint and the command kept within the joint limits.
 """
@@ -29,18 +31,32 @@ FloatArray = npt.NDArray[np.float64]
 _NJ = len(JOINTS_PER_LEG)
 
 
-def load_weights(phases: FloatArray, stance: FloatArray, duty: float, ramp: float) -> FloatArray:
-    """(4,) load share weights in [0, 1]: 1 mid-stance, ramping over ``ramp`` of the cycle.
+def ramp_targets(phases: FloatArray, duty: float, ramp: float) -> FloatArray:
+    """(4,) where each leg's load weight is heading: 1 in stance until ``ramp`` (a fraction of
+    the cycle) before lift-off, 0 from then on and through the swing."""
+    return np.asarray(phases < duty - ramp, dtype=np.float64)
 
-    ``phases`` are per-leg phases (stance in [0, duty)); ``stance`` the stance flags as 0/1.
-    ``ramp`` <= 0 gives plain 0/1 weights.
+
+class LoadRamp:
+    """Per-leg feedforward load weights in [0, 1], moved toward targets at a bounded rate.
+
+    With the rate ``1 / ramp_s`` and :func:`ramp_targets`, a loaded leg is unloaded exactly by
+    lift-off and a new stance leg is loaded over ``ramp_s`` after touch-down: the weights, and
+    with them the servo commands, are continuous in time, including at gait starts and stops.
     """
-    if ramp <= 0.0:
-        return np.asarray(stance, dtype=np.float64)
-    up = np.clip(phases / ramp, 0.0, 1.0)
-    down = np.clip((duty - phases) / ramp, 0.0, 1.0)
-    w = np.minimum(up, down) * stance
-    return np.asarray(0.5 - 0.5 * np.cos(np.pi * w), dtype=np.float64)
+
+    def __init__(self) -> None:
+        self.value = np.ones(N_LEGS)
+
+    def reset(self) -> None:
+        """All legs loaded (standing)."""
+        self.value = np.ones(N_LEGS)
+
+    def update(self, target: FloatArray, ramp_s: float, dt_s: float) -> FloatArray:
+        """Move toward ``target`` (4,) by at most ``dt_s / ramp_s``; return the weights."""
+        step = dt_s / ramp_s if ramp_s > 0.0 else 1.0
+        self.value = self.value + np.clip(target - self.value, -step, step)
+        return self.value
 
 
 def vertical_loads(
@@ -85,18 +101,27 @@ class ServoFeedforward:
         self._q_prev = None
 
     def command(
-        self, q_des: FloatArray, feet_xy: FloatArray, load: FloatArray, dt_s: float
+        self,
+        q_des: FloatArray,
+        feet_xy: FloatArray,
+        weights: FloatArray,
+        dt_s: float,
     ) -> FloatArray:
         """(12,) servo targets for kinematic targets ``q_des`` (12,).
 
-        ``feet_xy`` (4, 2) are the feet in B [m], ``load`` (4,) the load weights.
+        ``feet_xy`` (4, 2) are the feet in B [m], ``weights`` (4,) the load weights
+        (:class:`LoadRamp`). The weight is split by :func:`vertical_loads` with these weights and
+        scaled by ``min(1, sum(weights) / 2)`` (two loaded legs carry the robot): the forces are
+        continuous in the weights, also where every weight passes through 0 (the touch-down
+        instant of a trot without double support) and constant through a cross-fade.
         """
         qdot = np.zeros_like(q_des)
         if self._q_prev is not None and dt_s > 0.0:
             qdot = (q_des - self._q_prev) / dt_s
         self._q_prev = q_des.copy()
         jac = self._ik.jacobians(q_des)
-        force_z = vertical_loads(feet_xy, load, self._com_x_m, self._weight_n)  # +z of B
+        scale = min(1.0, float(weights.sum()) / 2.0)
+        force_z = scale * vertical_loads(feet_xy, weights, self._com_x_m, self._weight_n)
         tau = self._ik.leg_gravity(q_des) - (jac[:, 2, :] * force_z[:, None]).reshape(-1)
         offset = np.clip((tau + self._kd * qdot) / self._kp, -self._max_offset, self._max_offset)
         lower = self._ik.lower.reshape(-1)

@@ -82,7 +82,7 @@ class GaitConfig(Config, frozen=True, kw_only=True):
     stand_k_pitch: NonNegative = 0.5  # posture gains while standing
     stand_k_roll: NonNegative = 0.5
     servo_feedforward: bool = True  # offset targets by the expected load / kp (servo_ff.py)
-    load_ramp: Annotated[float, msgspec.Meta(ge=0.0, le=0.25)] = 0.1  # cycle share, load in/out
+    load_ramp_s: NonNegative = 0.03  # feedforward load in after touch-down / out before lift-off
     max_ff_offset_rad: Positive = 0.3  # cap of the feedforward offset per joint
 
     def __post_init__(self) -> None:
