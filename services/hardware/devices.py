@@ -29,7 +29,7 @@ log = logging.getLogger(__name__)
 EMULATOR_MODULE = "services.hardware.emulators"
 _LINK_WAIT_S = 20.0
 #: The emulators answer through the OS scheduler of a possibly busy machine, not a wire.
-EMULATED_REPLY_MARGIN_MS = 10.0
+EMULATED_REPLY_MARGIN_MS = 25.0
 
 
 @dataclass

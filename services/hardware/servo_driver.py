@@ -39,7 +39,7 @@ from shared.layout import JOINT_NAMES, JOINTS_PER_LEG, N_JOINTS
 
 log = logging.getLogger(__name__)
 _HW_POLL_TICKS = 50
-_RETRIES = 3  # configuration reads and writes (not the per-tick sync read / write)
+_RETRIES = 10  # configuration reads, writes and pings (not the per-tick sync read / write)
 _KNEE = JOINTS_PER_LEG.index("knee")
 
 

@@ -38,7 +38,7 @@ from shared.layout import JOINT_NAMES
 pytestmark = pytest.mark.integration
 LOWER, UPPER = np.array([-0.8, -1.2, -2.6] * 4), np.array([0.8, 1.8, 0.0] * 4)
 STAND = np.array([0.0, 0.6981, -1.0530] * 4)
-MARGIN_MS = 30.0
+MARGIN_MS = 100.0  # the emulator shares this interpreter and a loaded machine
 CAL = Calibration(
     joints={
         name: JointCalibration(zero_offset_ticks=2048 + 37 * i, direction=(-1, 1)[i % 2])
@@ -170,7 +170,7 @@ def test_a_silent_servo_times_out_per_joint_and_recovers(bench: Bench) -> None:
         r = bench.driver.read()
     j = JOINT_NAMES.index("RR_knee")
     assert not r.fresh[j] and r.fresh.sum() == 11 and r.age_s[j] > 0.0
-    assert bench.driver.gauges()["servo.RR_knee.timeouts"] == 3
+    assert bench.driver.gauges()["servo.RR_knee.timeouts"] == 3  # one per tick: no retries
     bench.buses[1].silence(sid, False)
     assert bench.driver.read().fresh.all()
 

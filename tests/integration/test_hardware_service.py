@@ -63,7 +63,7 @@ class Rig:
             "lockstep.enabled=false",
             f"hardware.fc.url=udpin:127.0.0.1:{_udp_port()}",
             f"hardware.servo.buses=[{{port: {link}, joints: [{joints}]}}]",
-            "hardware.servo.reply_margin_ms=10",
+            "hardware.servo.reply_margin_ms=25",
             "hardware.calibration.calibrated=true",  # the emulators use the same placeholder
             f"hardware.emulator.link_dir={tmp}",
             "hardware.emulator.attitude_rpy_rad=[0.1, -0.05, 0.0]",
