@@ -10,7 +10,8 @@ cores, the metrics so far); it schedules its push at the onset through the plant
 schedule, exactly as the scenario's push would have been, runs to its end (or its fall) and
 reports. A forked trial equals a fresh ``run_inproc`` of the same spec, metric for metric
 (tests/unit/test_experiments_forked.py), and a fresh run equals the distributed stack
-(tests/integration/test_experiments_eval.py). At most ``n_jobs`` children run at a time.
+(tests/integration/test_experiments_eval.py), both checked with the bit-reproducible OSQP
+backend of the MPC (proxsuite's last bits vary between identical episodes in any runner). At most ``n_jobs`` children run at a time.
 """
 
 from __future__ import annotations

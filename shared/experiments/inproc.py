@@ -8,7 +8,8 @@ calls to the same objects the service shells build (``services.gait.service.buil
 ``Plant`` and ``CommandInbox``), in the order the sim's lockstep loop applies them. Messages
 are the same msgspec structs (JSON float round trips are exact), so the states are identical
 to the distributed run: ``tests/integration/test_experiments_eval.py`` checks that metric
-for metric. What it skips is the transport: no router, no 4-5 processes per episode, and
+for metric (with the OSQP backend: proxsuite's answers vary in their last bits between two
+identical episodes, in any runner). What it skips is the transport: no router, no 4-5 processes per episode, and
 on a loaded 2-core machine that is the difference between ~0.1 and ~0.4 real-time factor.
 
 It exists for the sweep (480 episodes); single evaluations use the real distributed stack.

@@ -1,5 +1,7 @@
 """``thrustwalk eval push`` end to end on the real distributed stack, tiny, and the in-process
-backend against it: the same episodes give the same numbers."""
+backend against it: the same episodes give the same numbers. The MPC runs OSQP here, which is
+bit-reproducible; proxsuite (the default) is not (last-bit differences between identical
+episodes, amplified by the contacts), so with it no two runs of either backend are bit-equal."""
 
 from __future__ import annotations
 
@@ -19,12 +21,13 @@ from shared.experiments.results import PushMetrics, decode
 pytestmark = pytest.mark.integration
 THRUSTWALK = str(Path(sys.executable).parent / "thrustwalk")
 ONSET_S, PUSH_S, WINDOW_S = 0.8, 0.3, 0.5  # a 1.6 s episode
+EXACT = ("mpc.solver.backend=osqp",)
 
 
 def test_eval_push_runs_end_to_end_and_inproc_matches_the_stack(tmp_path: Path) -> None:
     protocol = [f"onset_s={ONSET_S}", f"duration_s={PUSH_S}", f"window_s={WINDOW_S}"]
     argv = [THRUSTWALK, "eval", "push", "--controllers", "none,nominal", "--backend", "stack"]
-    argv += ["--out", str(tmp_path), "--json", "--no-progress", "--jobs", "2"]
+    argv += ["--out", str(tmp_path), "--json", "--no-progress", "--jobs", "2", "--set", EXACT[0]]
     argv += [x for p in protocol for x in ("--protocol-set", p)]
     out = subprocess.run(argv, capture_output=True, text=True, check=False, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
@@ -41,7 +44,7 @@ def test_eval_push_runs_end_to_end_and_inproc_matches_the_stack(tmp_path: Path) 
         assert isinstance(ctrl.metrics, PushMetrics) and ctrl.metrics.n_episodes == 1
         (row,) = ctrl.episodes
         trial = PushTrial(name, 15.0, "+y", 0, ONSET_S, PUSH_S, WINDOW_S)  # type: ignore[arg-type]
-        fresh = run_inproc(trial.spec("push"), keep_trace=True)
+        fresh = run_inproc(trial.spec("push", EXACT), keep_trace=True)
         assert fresh.trace is not None
         verdict = judge_push(
             np.asarray(fresh.trace.t_s),

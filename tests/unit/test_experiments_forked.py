@@ -1,7 +1,10 @@
 """A trial forked from a shared prefix equals the same trial run from the start.
 
 Runs the real cores in this process (no Zenoh): two short nominal-MPC trials whose pushes start
-at different ticks, forked from one prefix, against two fresh ``run_inproc`` episodes.
+at different ticks, forked from one prefix, against two fresh ``run_inproc`` episodes. With the
+OSQP backend, which is bit-reproducible: proxsuite's answers differ in the last bits between two
+identical episodes (~1e-23 N, measured), which the gait's contacts amplify, so with it no two
+runs of any backend are bit-equal (reported to the MPC owner).
 """
 
 from __future__ import annotations
@@ -19,13 +22,14 @@ from shared.experiments.results import config_hash
 from shared.experiments.runner import JobResult
 
 VOLATILE = {"wall_s", "total_wall_s", "rtf", "forked"}
+EXACT = ("mpc.solver.backend=osqp",)
 
 
 def fork_trial(t: PushTrial) -> ForkTrial:
     return ForkTrial(
         key=t.key,
-        spec=t.spec("push"),
-        base=EpisodeSpec(scenario="push", controller=t.controller, seed=t.seed),
+        spec=t.spec("push", EXACT),
+        base=EpisodeSpec(scenario="push", controller=t.controller, seed=t.seed, overrides=EXACT),
         push=PushSpec(start_s=t.onset_s, duration_s=t.duration_s, force_n=t.force_vector_n),
         episode_s=t.episode_s,
     )
@@ -40,11 +44,11 @@ def test_forked_trials_equal_fresh_runs() -> None:
     forked = run_forked([fork_trial(t) for t in trials], n_jobs=2, on_done=done.append)
     assert len(done) == 2 and all(r.error is None for r in forked)
     for t, r in zip(trials, forked, strict=True):
-        fresh = run_inproc(t.spec("push"), stop_on_fall=True)
+        fresh = run_inproc(t.spec("push", EXACT), stop_on_fall=True)
         a = {k: v for k, v in r.metrics.items() if k not in VOLATILE}
         b = {k: v for k, v in fresh.metrics.items() if k not in VOLATILE}
         assert a == b, t.key
-        assert r.config_hash == config_hash(t.spec("push").load())
+        assert r.config_hash == config_hash(t.spec("push", EXACT).load())
         assert r.outcome is not None and r.outcome.max_roll_deg > 0.0
 
 
