@@ -10,6 +10,7 @@ from shared.experiments.results import EvalResult, SweepMetrics
 from shared.metrics import Trace
 
 _AFTER_FALL_S = 0.3  # a fallen trace is drawn this long past its fall
+_WRAP_RAD = math.pi / 2
 
 #: One colour per controller, the same in every figure.
 COLORS = {
@@ -59,8 +60,16 @@ def plot_roll(
     for name, tr in traces.items():
         fall = (fall_times_s or {}).get(name)
         end = math.inf if fall is None else fall + _AFTER_FALL_S  # then it lies on its side
-        t = [x for x in tr.t_s if x <= end]
-        roll = [math.degrees(r) for r in tr.roll_rad[: len(t)]]
+        n = next(
+            (
+                i
+                for i, (x, r) in enumerate(zip(tr.t_s, tr.roll_rad, strict=True))
+                if x > end or abs(r) > _WRAP_RAD
+            ),
+            len(tr.t_s),
+        )  # and past ±90° roll only wraps around ±180°
+        t = tr.t_s[:n]
+        roll = [math.degrees(r) for r in tr.roll_rad[:n]]
         label = LABELS.get(name, name) + ("" if fall is None else f" (fell at {fall:.2f} s)")
         ax.plot(t, roll, color=COLORS.get(name), lw=1.1, label=label)
         if fall is not None:
