@@ -80,6 +80,30 @@ def start_emulators(cfg: StackConfig) -> ProcessGroup:
     return group
 
 
+def servo_ports(cfg: StackConfig) -> list[str]:
+    """The serial device of each servo bus (the emulator links when emulating)."""
+    if cfg.hardware.emulate:
+        return [str(p) for p in emulator_links(cfg)]
+    return [b.port for b in cfg.hardware.servo.buses]
+
+
+def servo_driver(
+    cfg: StackConfig, model: RobotModel, *, joint_map: JointMap | None = None, write: bool
+) -> ServoDriver:
+    """The servo driver for ``cfg`` (not connected); ``joint_map`` defaults to the calibration."""
+    hw = cfg.hardware
+    return ServoDriver(
+        hw.servo,
+        servo_ports(cfg),
+        joint_map or JointMap.from_calibration(hw.calibration, hw.servo.torque_constant_nm_per_a),
+        (model.joint_lower_rad, model.joint_upper_rad),
+        write=write,
+        reply_margin_ms=max(EMULATED_REPLY_MARGIN_MS, hw.servo.reply_margin_ms)
+        if hw.emulate
+        else None,
+    )
+
+
 def open_devices(cfg: StackConfig, model: RobotModel) -> Devices:
     """Connect the servo driver and the FC driver as the config says (module docstring)."""
     hw = cfg.hardware
@@ -89,21 +113,9 @@ def open_devices(cfg: StackConfig, model: RobotModel) -> Devices:
             "`thrustwalk calibrate joints` (or use --set hardware.dry_run=true to look first)"
         )
     emulators = start_emulators(cfg) if hw.emulate else None
-    ports = (
-        [str(p) for p in emulator_links(cfg)] if hw.emulate else [b.port for b in hw.servo.buses]
-    )
     fc = MavlinkFc(hw.fc, hw.calibration.esc.pwm_stop_us, write=not hw.dry_run)
     try:
-        servo = ServoDriver(
-            hw.servo,
-            ports,
-            JointMap.from_calibration(hw.calibration, hw.servo.torque_constant_nm_per_a),
-            (model.joint_lower_rad, model.joint_upper_rad),
-            write=not hw.dry_run,
-            reply_margin_ms=max(EMULATED_REPLY_MARGIN_MS, hw.servo.reply_margin_ms)
-            if hw.emulate
-            else None,
-        )
+        servo = servo_driver(cfg, model, write=not hw.dry_run)
     except Exception:
         if emulators is not None:
             emulators.stop()

@@ -263,6 +263,11 @@ class ServoDriver:
                             )
                         self._hw_error[j] = int(value)
 
+    @property
+    def last_ticks(self) -> IntArray:
+        """Raw Present Position of the last good reading of each joint (calibration tools)."""
+        return np.array(self._raw[2])
+
     def write(self, goal_rad: FloatArray) -> FloatArray:
         """Sync write goal positions, clipped to the configured position limits."""
         ticks: IntArray = np.clip(self.map.position_ticks(goal_rad), self.min_ticks, self.max_ticks)
