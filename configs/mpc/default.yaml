@@ -36,19 +36,21 @@ solver:
   # Measured on the bench's closed loop (H=20, 6 blocks, a new Hessian every solve), each solve
   # timed as the min of 3 replays because other processes shared the 2 cores:
   #   proxsuite dense, eps_abs 1e-7:          p50 36 us, p99 87 us, max error 9e-7 f_max
+  #   proxsuite dense, eps_abs 1e-9:          p50 39 us, p99 89 us, max error 5e-8 f_max
   #   OSQP eps 3e-6, check_termination 5:     p50 60 us, p99 134 us, max error 9e-4 f_max
   #   OSQP eps 1e-4 + refine:                 p50 96 us, p99 174 us, exact (refine is numpy-bound)
   # A new P costs OSQP a sparse KKT re-factorisation (17 us at 24 variables) and proxsuite a
   # dense Cholesky; OSQP also needs ~2x the iterations of the error target.
+  # eps_abs 1e-9: at 1e-7 one solve in 1500 stopped after 1 iteration 9e-4 f_max off (R = 3e-3)
   backend: proxsuite
-  eps_abs: 1.0e-7
+  eps_abs: 1.0e-9
   eps_rel: 0.0
   max_iter: 200
   check_termination: 5     # OSQP: 1 and 5 measured within 10 %; 25 (the default) defeats warm start
   rho: 0.1                 # OSQP
   adaptive_rho: true       # OSQP: fixed rho (0.01-0.1) measured 2-6x more iterations or failures
   # Finish each answer exactly on its active set (services/mpc/refine.py). Useful with OSQP at a
-  # loose eps (1e-4: median 16 iterations, then exact); not needed with proxsuite at 1e-7.
+  # loose eps (1e-4: median 16 iterations, then exact); not needed with proxsuite at 1e-9.
   refine: false
   refine_rounds: 3
   hessian_refresh_rel: 0.0 # rebuild P whenever M or T changes (a stale P costs accuracy)

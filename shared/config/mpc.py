@@ -45,7 +45,7 @@ class MpcSolverConfig(Config, frozen=True, kw_only=True):
     """QP backend and its settings (chosen by measurement, see configs/mpc/default.yaml)."""
 
     backend: Literal["osqp", "proxsuite"] = "proxsuite"
-    eps_abs: Annotated[float, msgspec.Meta(gt=0.0)] = 1e-7
+    eps_abs: Annotated[float, msgspec.Meta(gt=0.0)] = 1e-9
     eps_rel: Annotated[float, msgspec.Meta(ge=0.0)] = 0.0
     max_iter: Annotated[int, msgspec.Meta(gt=0)] = 200
     check_termination: Annotated[int, msgspec.Meta(gt=0)] = 5  # OSQP only
