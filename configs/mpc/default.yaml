@@ -34,7 +34,7 @@ model:
   moment_reference: support
 solver:
   # Measured on the bench's closed loop (H=20, 6 blocks, a new Hessian every solve), each solve
-  # timed as the min of 3 replays because other processes shared the 2 cores:
+  # timed as the min of 3 replays because other processes shared the 2 cores (R = 1e-3 then):
   #   proxsuite dense, eps_abs 1e-7:          p50 36 us, p99 87 us, max error 9e-7 f_max
   #   proxsuite dense, eps_abs 1e-9:          p50 39 us, p99 89 us, max error 5e-8 f_max
   #   OSQP eps 3e-6, check_termination 5:     p50 60 us, p99 134 us, max error 9e-4 f_max
