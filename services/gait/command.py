@@ -53,7 +53,7 @@ class VelocityRamp:
 
     def update(self, target: FloatArray, dt_s: float) -> FloatArray:
         """Move toward ``target`` (3,) by at most rate * ``dt_s``; return the new value."""
-        step = np.clip(target - self.value, -self._rate * dt_s, self._rate * dt_s)
+        step = np.minimum(np.maximum(target - self.value, -self._rate * dt_s), self._rate * dt_s)
         self.value = self.value + step
         return self.value
 

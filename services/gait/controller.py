@@ -21,6 +21,7 @@ whole cycle has passed at zero velocity, then holds every foot in stance.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,7 +105,9 @@ class GaitController:
     def restart(self, t_s: float, q_rad: FloatArray | None = None) -> None:
         """Start over at ``t_s`` standing on the feet of ``q_rad`` (default: the stand pose).
 
-        The last requested command is kept and resumes after ``start_delay_s`` of standing.
+        The last requested command is kept and resumes after ``start_delay_s`` of standing. From
+        a given pose (e.g. held by an e-stop mid-stride) the feedforward load weights continue
+        from where they were and ramp up, and raised feet come down at ``height_rate_m_s``.
         """
         q = self._stand_q if q_rad is None else np.asarray(q_rad, dtype=np.float64)
         self._q = q.copy()
@@ -119,7 +122,8 @@ class GaitController:
         self._t_prev = t_s
         self._walk_at_s = t_s + self._cfg.start_delay_s
         self._start_at_s = None
-        self._load.reset()
+        if q_rad is None:
+            self._load.reset()  # else keep the weights: they ramp up from the held pose's
         self._ramp.reset()
         self._vfilt.reset()
         self._heading.reset()
@@ -137,6 +141,17 @@ class GaitController:
     def last_output(self) -> GaitOutput:
         """The most recent output (after a restart: standing on the restart pose)."""
         return self._last
+
+    def hold_output(self) -> GaitOutput:
+        """The last output made static: its pose, with the load but no velocity feedforward.
+
+        What an e-stop holds; :meth:`restart` from its ``q_ik_rad`` continues without a jump.
+        """
+        last = self._last
+        if not self._cfg.servo_feedforward:
+            return last
+        q_cmd = self._ff.static_command(last.q_ik_rad, last.foot_targets_m[:, :2], self._load.value)
+        return dataclasses.replace(last, q_rad=q_cmd)
 
     # ------------------------------------------------------------------ the tick
 
@@ -188,7 +203,7 @@ class GaitController:
         self._q = ik.q_rad
         q_cmd = ik.q_rad
         if self._cfg.servo_feedforward:
-            q_cmd = self._ff.command(ik.q_rad, targets[:, :2], weights, dt)
+            q_cmd = self._ff.command(ik.q_rad, targets[:, :2], weights, dt, ik.jacobians)
         self._last = GaitOutput(
             q_rad=q_cmd,
             q_ik_rad=ik.q_rad,
@@ -238,8 +253,7 @@ class GaitController:
         """The output for standing still on the current feet and joint angles."""
         q_cmd = self._q.copy()
         if self._cfg.servo_feedforward:
-            q_cmd = self._ff.command(self._q, self._feet[:, :2], np.ones(N_LEGS), 0.0)
-            self._ff.reset()
+            q_cmd = self._ff.static_command(self._q, self._feet[:, :2], self._load.value)
         return GaitOutput(
             q_rad=q_cmd,
             q_ik_rad=self._q.copy(),
@@ -258,7 +272,7 @@ class GaitController:
         v = self._command.velocity()
         lim = self._gait.max_speed_m_s
         yaw_lim = self._gait.max_yaw_rate_rad_s
-        return np.clip(v, [-lim, -lim, -yaw_lim], [lim, lim, yaw_lim])
+        return np.minimum(np.maximum(v, [-lim, -lim, -yaw_lim]), [lim, lim, yaw_lim])
 
     def _update_load(self, t_s: float, dt: float) -> FloatArray:
         """(4,) feedforward load weights; before a walk starts, unload its first swing legs."""
@@ -283,7 +297,7 @@ class GaitController:
         vel = hip_velocities(v_des[:2], float(v_des[2]), feet[:, :2])
         feet[:, :2] -= vel * dt
         rate = self._cfg.height_rate_m_s * dt
-        feet[:, 2] += np.clip(self._foot_z - feet[:, 2], -rate, rate)
+        feet[:, 2] += np.minimum(np.maximum(self._foot_z - feet[:, 2], -rate), rate)
         self._feet[stance] = feet
 
     def _lift_off(
@@ -300,7 +314,7 @@ class GaitController:
         since_s = swing_progress(phases, timing)[lifted] * timing.swing_s
         feet = self._feet[lifted].copy()
         v0 = -hip_velocities(v_feet[:2], float(v_feet[2]), feet[:, :2])
-        feet[:, :2] += v0 * np.clip(dt - since_s, 0.0, None)[:, None]
+        feet[:, :2] += v0 * np.maximum(dt - since_s, 0.0)[:, None]
         self._liftoff_h[lifted] = feet @ tilt.T
 
     def _reference_xy(self) -> FloatArray:

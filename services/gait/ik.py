@@ -46,12 +46,14 @@ class IkResult:
         reachable: (4,) True where the foot error is below ``reach_tol_m``.
         error_m: (4,) remaining foot position error |p_target - p(q)|.
         iterations: Pinocchio passes used.
+        jacobians: (4, 3, 3) foot Jacobians at ``q_rad`` [m/rad] (from the last pass).
     """
 
     q_rad: FloatArray
     reachable: BoolArray
     error_m: FloatArray
     iterations: int
+    jacobians: FloatArray
 
 
 class LegIK:
@@ -133,10 +135,10 @@ class LegIK:
             dq *= np.minimum(1.0, cfg.max_step_rad / np.maximum(np.abs(dq).max(axis=1), 1e-12))[
                 :, None
             ]
-            q_new = np.clip(q + dq, self.lower, self.upper)
+            q_new = np.minimum(np.maximum(q + dq, self.lower), self.upper)
             if np.max(np.abs(q_new - q)) < 1e-9:
                 break
             q = q_new
         reachable = finite & (norm < cfg.reach_tol_m)
         norm = np.where(finite, norm, np.inf)
-        return IkResult(q.reshape(N_JOINTS), reachable, norm, iterations)
+        return IkResult(q.reshape(N_JOINTS), reachable, norm, iterations, jac)

@@ -7,7 +7,8 @@ means for it:
   it waits in lockstep) is answered with the same reply again, without stepping the core; a
   tick lower than the last one is a plant reset, which restarts the schedule from the stand.
 * e-stop (``control/estop`` or ``RobotState.estop``): the joint targets are held at the last
-  command and the schedule is frozen; on release the gait restarts from the held pose.
+  pose (:meth:`GaitController.hold_output`) and the schedule is frozen; on release the gait
+  restarts standing on the held pose.
 * ``control/gait``: a new gait / velocity request, applied at the next cycle boundary.
 """
 
@@ -99,9 +100,9 @@ class GaitLoop:
         return self._last_reply
 
     def _hold(self) -> GaitOutput:
-        """The output to repeat while the e-stop holds: the last one, frozen."""
+        """The output to repeat while the e-stop holds: the last pose, made static."""
         if self._held is None:
-            self._held = self.controller.last_output
+            self._held = self.controller.hold_output()
         return self._held
 
     def _reply(self, tick: int, out: GaitOutput) -> Reply:

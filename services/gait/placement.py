@@ -47,8 +47,10 @@ def tilt_matrix(roll_rad: float, pitch_rad: float) -> FloatArray:
 
 def hip_velocities(v_xy: FloatArray, yaw_rate_rad_s: float, p_ref_xy: FloatArray) -> FloatArray:
     """(4, 2) horizontal velocity of each reference point: ``v + omega_z x p_ref`` [m/s]."""
-    rot = np.stack((-p_ref_xy[:, 1], p_ref_xy[:, 0]), axis=1)  # z x (x, y) = (-y, x)
-    return np.asarray(v_xy[None, :] + yaw_rate_rad_s * rot, dtype=np.float64)
+    out = np.empty_like(p_ref_xy)
+    out[:, 0] = v_xy[0] - yaw_rate_rad_s * p_ref_xy[:, 1]  # z x (x, y) = (-y, x)
+    out[:, 1] = v_xy[1] + yaw_rate_rad_s * p_ref_xy[:, 0]
+    return out
 
 
 def raibert_placement(
@@ -71,7 +73,7 @@ def raibert_placement(
         max_step_m: per-axis bound on ``p_d - p_ref`` [m].
     """
     offset = v_xy * (0.5 * horizon_s) + gain_s * (v_xy - v_des_xy)
-    offset = np.clip(np.broadcast_to(offset, p_ref_xy.shape), -max_step_m, max_step_m)
+    offset = np.minimum(np.maximum(offset, -max_step_m), max_step_m)
     return np.asarray(p_ref_xy + offset, dtype=np.float64)
 
 
@@ -91,4 +93,4 @@ def posture_dz(
     gain = np.array([-k_pitch, k_roll], dtype=np.float64)
     e = np.array([pitch_rad, roll_rad], dtype=np.float64)
     dz = p_xy @ (gain * e)
-    return np.asarray(np.clip(dz, -max_dz_m, max_dz_m), dtype=np.float64)
+    return np.asarray(np.minimum(np.maximum(dz, -max_dz_m), max_dz_m), dtype=np.float64)

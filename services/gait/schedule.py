@@ -65,7 +65,7 @@ def swing_progress(phases: FloatArray, timing: Timing) -> FloatArray:
     """(4,) progress through the swing, 0 at lift-off and 1 at touch-down (0 in stance)."""
     duty = timing.duty_factor
     tau = (phases - duty) / (1.0 - duty)
-    return np.asarray(np.clip(tau, 0.0, 1.0), dtype=np.float64)
+    return np.asarray(np.minimum(np.maximum(tau, 0.0), 1.0), dtype=np.float64)
 
 
 class PhaseClock:

@@ -55,7 +55,7 @@ class LoadRamp:
     def update(self, target: FloatArray, ramp_s: float, dt_s: float) -> FloatArray:
         """Move toward ``target`` (4,) by at most ``dt_s / ramp_s``; return the weights."""
         step = dt_s / ramp_s if ramp_s > 0.0 else 1.0
-        self.value = self.value + np.clip(target - self.value, -step, step)
+        self.value = self.value + np.minimum(np.maximum(target - self.value, -step), step)
         return self.value
 
 
@@ -72,7 +72,7 @@ def vertical_loads(
     b = np.array([total_n, total_n * com_x_m])
     awa = (a * weights) @ a.T + 1e-9 * np.eye(2)
     f = weights * (a.T @ np.linalg.solve(awa, b))
-    f = np.clip(f, 0.0, None)
+    f = np.maximum(f, 0.0)
     total = float(f.sum())
     return np.asarray(f * (total_n / total) if total > 0.0 else f, dtype=np.float64)
 
@@ -95,6 +95,8 @@ class ServoFeedforward:
         self._com_x_m = com_x_m
         self._max_offset = max_offset_rad
         self._q_prev: FloatArray | None = None
+        self._lower = ik.lower.reshape(-1)
+        self._upper = ik.upper.reshape(-1)
 
     def reset(self) -> None:
         """Forget the previous target (no velocity term on the next call)."""
@@ -106,24 +108,47 @@ class ServoFeedforward:
         feet_xy: FloatArray,
         weights: FloatArray,
         dt_s: float,
+        jacobians: FloatArray | None = None,
     ) -> FloatArray:
-        """(12,) servo targets for kinematic targets ``q_des`` (12,).
+        """(12,) servo targets for kinematic targets ``q_des`` (12,), with the velocity term.
 
         ``feet_xy`` (4, 2) are the feet in B [m], ``weights`` (4,) the load weights
-        (:class:`LoadRamp`). The weight is split by :func:`vertical_loads` with these weights and
-        scaled by ``min(1, sum(weights) / 2)`` (two loaded legs carry the robot): the forces are
-        continuous in the weights, also where every weight passes through 0 (the touch-down
-        instant of a trot without double support) and constant through a cross-fade.
+        (:class:`LoadRamp`); ``dt_s`` the time since the previous call (its ``q_des`` gives the
+        velocity; none on the first call after :meth:`reset`). ``jacobians`` (4, 3, 3) at
+        ``q_des``, if the caller has them (the IK does), saves a Pinocchio pass.
         """
         qdot = np.zeros_like(q_des)
         if self._q_prev is not None and dt_s > 0.0:
             qdot = (q_des - self._q_prev) / dt_s
         self._q_prev = q_des.copy()
-        jac = self._ik.jacobians(q_des)
+        return self._targets(q_des, feet_xy, weights, qdot, jacobians)
+
+    def static_command(
+        self, q_des: FloatArray, feet_xy: FloatArray, weights: FloatArray
+    ) -> FloatArray:
+        """(12,) servo targets holding ``q_des`` still under the load (no velocity term)."""
+        return self._targets(q_des, feet_xy, weights, np.zeros_like(q_des), None)
+
+    def _targets(
+        self,
+        q_des: FloatArray,
+        feet_xy: FloatArray,
+        weights: FloatArray,
+        qdot: FloatArray,
+        jacobians: FloatArray | None,
+    ) -> FloatArray:
+        """``q_des + (tau_ff + kd qdot) / kp``, capped and within the limits.
+
+        The weight is split by :func:`vertical_loads` with ``weights`` and scaled by
+        ``min(1, sum(weights) / 2)`` (two loaded legs carry the robot): the forces are
+        continuous in the weights, also where every weight passes through 0 (the touch-down
+        instant of a trot without double support) and constant through a cross-fade.
+        """
+        jac = self._ik.jacobians(q_des) if jacobians is None else jacobians
         scale = min(1.0, float(weights.sum()) / 2.0)
         force_z = scale * vertical_loads(feet_xy, weights, self._com_x_m, self._weight_n)
         tau = self._ik.leg_gravity(q_des) - (jac[:, 2, :] * force_z[:, None]).reshape(-1)
-        offset = np.clip((tau + self._kd * qdot) / self._kp, -self._max_offset, self._max_offset)
-        lower = self._ik.lower.reshape(-1)
-        upper = self._ik.upper.reshape(-1)
-        return np.asarray(np.clip(q_des + offset, lower, upper), dtype=np.float64)
+        offset = (tau + self._kd * qdot) / self._kp
+        offset = np.minimum(np.maximum(offset, -self._max_offset), self._max_offset)
+        q = np.minimum(np.maximum(q_des + offset, self._lower), self._upper)
+        return np.asarray(q, dtype=np.float64)

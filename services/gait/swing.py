@@ -24,13 +24,13 @@ FloatArray = npt.NDArray[np.float64]
 
 def blend(tau: FloatArray) -> FloatArray:
     """Minimum-jerk blend s(tau) on [0, 1] (tau is clipped)."""
-    t = np.clip(tau, 0.0, 1.0)
+    t = np.minimum(np.maximum(tau, 0.0), 1.0)
     return np.asarray(t**3 * (10.0 + t * (-15.0 + 6.0 * t)), dtype=np.float64)
 
 
 def bump(tau: FloatArray) -> FloatArray:
     """Height profile b(tau) = 16 tau^2 (1 - tau)^2, 0 at both ends and 1 at tau = 1/2."""
-    t = np.clip(tau, 0.0, 1.0)
+    t = np.minimum(np.maximum(tau, 0.0), 1.0)
     return np.asarray(16.0 * t**2 * (1.0 - t) ** 2, dtype=np.float64)
 
 
@@ -49,7 +49,7 @@ def swing_positions(
     ``start_vel_m_s`` and ``end_vel_m_s`` (n, 2) are the horizontal velocities at the ends,
     ``duration_s`` the swing duration T (it scales them into the unit-time curve).
     """
-    t = np.clip(tau, 0.0, 1.0)[:, None]
+    t = np.minimum(np.maximum(tau, 0.0), 1.0)[:, None]
     t2, t3 = t * t, t * t * t
     h00 = 2.0 * t3 - 3.0 * t2 + 1.0
     h10 = t3 - 2.0 * t2 + t

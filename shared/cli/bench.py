@@ -19,6 +19,7 @@ BENCHES: dict[str, str] = {
     "sim": "shared.benchmarks.sim:bench_sim",
     "crd": "shared.benchmarks.crd:bench_crd",
     "mpc": "shared.benchmarks.mpc:bench_mpc",
+    "gait": "shared.benchmarks.gait:bench_gait",
 }
 
 
