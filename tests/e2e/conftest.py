@@ -113,6 +113,9 @@ def page(stack: Stack) -> Iterator[Any]:
             pg.set_default_timeout(PAGE_TIMEOUT_MS)
             pg.goto(stack.url)
             pg.get_by_role("button", name="Push").wait_for()
+            # viser's "software WebGL" toast would cover part of every screenshot
+            for close in pg.locator(".mantine-Notification-closeButton").all():
+                close.click(force=True)
             yield pg
         finally:
             browser.close()

@@ -5,11 +5,14 @@
 * Clicking Push with 15 N along +y makes the sim apply exactly (0, 15, 0) N (the state's push
   field), and the base's y velocity responds.
 * Switching the controller mode in the page shows up in MpcDiagnostics.
+* ``thrustwalk push`` prints the sim's accept (and applies it) or refusal (exit 1).
 * Screenshots go to artifacts/ (gitignored) as test artifacts.
 """
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 from typing import Any
 
@@ -17,7 +20,7 @@ import pytest
 
 from shared.launcher import wait_until
 from shared.messages import RobotState
-from tests.e2e.conftest import ARTIFACTS, Stack
+from tests.e2e.conftest import ARTIFACTS, ROBOT, Stack
 
 pytestmark = pytest.mark.e2e
 PUSH = (0.0, 15.0, 0.0)
@@ -109,3 +112,30 @@ def test_controller_mode_switch_reaches_the_mpc(page: Any, stack: Stack) -> None
         assert last.mode_used == mode, last
         print(f"mode {mode} reached the MPC {time.monotonic() - t0:.1f} s after the click")
     page.screenshot(path=str(ARTIFACTS / "dashboard.png"))
+
+
+def _push_cli(stack: Stack, force: str, duration: str) -> subprocess.CompletedProcess[str]:
+    cmd = [sys.executable, "-m", "shared.cli.main", "push", "--force", force]
+    cmd += [
+        "--duration",
+        duration,
+        "--robot",
+        ROBOT,
+        "--set",
+        f"zenoh.router_endpoint={stack.endpoint}",
+    ]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
+
+
+def test_push_cli_prints_the_sims_accept_or_refusal(stack: Stack) -> None:
+    with stack.lock:
+        t0 = stack.states[-1].t_s
+    done = _push_cli(stack, "0,-10,0", "0.3")
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert done.stdout.startswith("accepted"), done.stdout
+    assert wait_until(
+        lambda: any(s.push_force_world_n == (0.0, -10.0, 0.0) for s in _states_since(stack, t0)),
+        60.0,
+    )
+    refused = _push_cli(stack, "0,500,0", "0.3")  # far above the sim's push limit
+    assert refused.returncode == 1 and refused.stdout.startswith("refused"), refused.stdout
