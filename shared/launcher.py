@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from typing import TextIO
 
 #: Where each process's code lives: ``python -m MODULE``. Everything else is ``services.NAME``.
-MODULES: dict[str, str] = {"dashboard": "web"}
+MODULES: dict[str, str] = {"dashboard": "web", "rerun": "web.rerun_bridge"}
 
 
 def module_for(name: str) -> str:

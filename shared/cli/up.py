@@ -23,6 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--lockstep", action="store_true", help="lockstep clock instead of realtime (the default)"
     )
     parser.add_argument("--no-router", action="store_true", help="join an already running router")
+    parser.add_argument(
+        "--rerun", action="store_true", help="also stream to a rerun web viewer on loopback"
+    )
     parser.add_argument("--alive-timeout", type=float, default=90.0, help="seconds to come up")
 
 
@@ -44,6 +47,9 @@ def run(args: argparse.Namespace) -> int:
         args.overrides = ["lockstep.enabled=false", *args.overrides]
     try:
         cfg = load_from_args(args)
+        if args.rerun and "rerun" not in cfg.services:
+            args.overrides = [*args.overrides, f"services=[{','.join((*cfg.services, 'rerun'))}]"]
+            cfg = load_from_args(args)
     except ConfigError as err:
         log.error("%s", err)
         return 2
@@ -71,6 +77,9 @@ def run(args: argparse.Namespace) -> int:
                 if "dashboard" in cfg.processes:
                     d = cfg.dashboard
                     log.info("dashboard at http://%s:%d", d.host, d.port)
+                if "rerun" in cfg.processes:
+                    d = cfg.dashboard
+                    log.info("rerun viewer at http://%s:%d", d.host, d.rerun_web_port)
             reported: set[str] = set()
             while not stop.wait(0.2):
                 for name, rc in group.exited():
