@@ -64,11 +64,19 @@ class QpBackend(ABC):
         self.upper = np.full(self.n, upper_n)
         self.lower = np.zeros(self.n)
         self.settings = settings
-        self.p_dense = model.hessian_dense(*initial_blocks)
+        self._blocks = initial_blocks
+        self._p_dense: FloatArray | None = None
+
+    @property
+    def p_dense(self) -> FloatArray:
+        """The current P as a dense array (built on first use after each change)."""
+        if self._p_dense is None:
+            self._p_dense = self.model.hessian_dense(*self._blocks)
+        return self._p_dense
 
     def set_hessian(self, w_theta: FloatArray, w_omega: FloatArray) -> None:
         """Replace P by the one built from these blocks (takes effect at the next solve)."""
-        self.p_dense = self.model.hessian_dense(w_theta, w_omega)
+        self._blocks, self._p_dense = (w_theta, w_omega), None
 
     @abstractmethod
     def solve(self, q: FloatArray) -> QpResult:
