@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 from services.hardware.control import ARM, ArmRequest
 from shared.bus import Bus
@@ -26,12 +27,19 @@ def main(argv: list[str] | None = None) -> int:
     setup_logging(args.log_level, "arm")
     cfg = load_from_args(args)
     want = args.action == "arm"
+    deadline = time.monotonic() + args.timeout
     with Bus.open(cfg.zenoh, cfg.robot) as bus:
-        try:
-            reply = bus.request(ARM, ArmRequest(arm=want, reason=args.reason), args.timeout)
-        except (TimeoutError, RuntimeError) as err:
-            print(f"{args.action}: {err}", file=sys.stderr)
-            return 1
+        while True:  # a fresh session may not have found the plant's queryable yet
+            try:
+                reply = bus.request(ARM, ArmRequest(arm=want, reason=args.reason), 0.5)
+                break
+            except TimeoutError as err:
+                if time.monotonic() > deadline:
+                    print(f"{args.action}: {err}", file=sys.stderr)
+                    return 1
+            except RuntimeError as err:
+                print(f"{args.action}: {err}", file=sys.stderr)
+                return 1
     state = "ARMED" if reply.armed else "disarmed"
     print(f"{state}{': ' + reply.reason if reply.reason else ''}")
     return 0 if reply.armed == want else 1

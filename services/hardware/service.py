@@ -75,6 +75,10 @@ class HardwareService(ServiceBase):
             raise
         if self.hw.dry_run:
             log.warning("DRY RUN: reading the devices, writing nothing")
+        if cfg.scenario.pushes:
+            log.warning(
+                "scenario pushes are not applied on hardware (%d ignored)", len(cfg.scenario.pushes)
+            )
         self.tick = 0
         self.counters = {"overruns": 0, "skipped_ticks": 0}
         self._closed = False

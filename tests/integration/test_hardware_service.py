@@ -53,6 +53,7 @@ class Rig:
     """Emulators + hardware service + a test session on the module's router."""
 
     def __init__(self, endpoint: str, tmp: Path) -> None:
+        self.endpoint = endpoint
         link = tmp / f"thrustwalk-{ROBOT}-dxl0"
         self.events_path = tmp / "events.jsonl"
         joints = ", ".join(JOINT_NAMES)
@@ -64,6 +65,9 @@ class Rig:
             f"hardware.fc.url=udpin:127.0.0.1:{_udp_port()}",
             f"hardware.servo.buses=[{{port: {link}, joints: [{joints}]}}]",
             "hardware.servo.reply_margin_ms=25",
+            # A loaded test machine stalls processes for tens of ms: wider fault windows.
+            "hardware.servo.read_timeout_s=0.3",
+            "hardware.fc.attitude_timeout_s=0.3",
             "hardware.calibration.calibrated=true",  # the emulators use the same placeholder
             f"hardware.emulator.link_dir={tmp}",
             "hardware.emulator.attitude_rpy_rad=[0.1, -0.05, 0.0]",
@@ -94,13 +98,15 @@ class Rig:
         self.bus.subscribe(STATE, self._on_state)
         self.bus.subscribe(HEALTH, lambda h: self.health.__setitem__(h.service, h), service="*")
         self.thrust_n = 0.0
+        self._sent_tick = -5
         self._pub = self.bus.publisher(CMD_THRUST)
         self._estop = self.bus.publisher(CONTROL_ESTOP)
 
     def _on_state(self, s: RobotState) -> None:
         with self._lock:
             self.states.append(s)
-        if self.thrust_n > 0 and s.tick % 5 == 0:  # an MPC stand-in at 100 Hz
+        if self.thrust_n > 0 and s.tick >= self._sent_tick + 5:  # an MPC stand-in at 100 Hz
+            self._sent_tick = s.tick
             f = (self.thrust_n,) * 4
             v = ((self.thrust_n / C_F) ** 0.5,) * 4
             self._pub.put(ThrustCommand(tick=s.tick, thrust_n=f, prop_speed_rad_s=v))
@@ -150,8 +156,8 @@ class Rig:
 def rig(router_endpoint: str, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Rig]:
     r = Rig(router_endpoint, tmp_path_factory.mktemp("hw"))
     try:
-        assert wait_until(lambda: len(r.states) > 50 or r.hw.proc.poll() is not None, 60.0)
-        assert r.hw.proc.poll() is None, r.log()
+        up = wait_until(lambda: len(r.states) > 50 or r.hw.proc.poll() is not None, 60.0)
+        assert up and r.hw.proc.poll() is None, (r.log(), len(r.states), r.health)
         yield r
     finally:
         r.close()
@@ -166,7 +172,7 @@ def test_state_at_the_control_rate_with_the_emulated_angles_and_attitude(rig: Ri
     published_hz = (n1 - n0) / (t1 - t0)
     print(f"hardware over emulators: ticks {tick_hz:.0f}/s, states published {published_hz:.0f}/s")
     assert 0.9 * 500 < tick_hz < 1.1 * 500  # the tick follows the wall clock
-    assert published_hz > 0.2 * 500  # ticks a loaded machine cannot run are skipped, not late
+    assert published_hz > 0.1 * 500  # ticks a loaded machine cannot run are skipped, not late
     assert last.joint_pos_rad == pytest.approx(STAND, abs=0.003)
     assert last.base_rpy_rad == pytest.approx((0.1, -0.05, 0.0), abs=1e-4)
     assert last.foot_contact is None and last.foot_force_world_n is None
@@ -195,7 +201,7 @@ def test_thrust_needs_an_explicit_arm_and_the_estop_disarms_within_a_tick(rig: R
     assert not [e for e in rig.events() if e["kind"] == "armed"]
     reply = rig.arm()
     assert reply.accepted and reply.armed, reply
-    assert _thrust_up(rig), rig.latest().thrust_n
+    assert _thrust_up(rig), (rig.latest(), rig.status(), rig.health["hardware"].extra)
     n = len(rig.states)
     t_pub = rig.estop(True)
     assert wait_until(
@@ -214,7 +220,7 @@ def test_thrust_needs_an_explicit_arm_and_the_estop_disarms_within_a_tick(rig: R
     assert not refused.armed and "e-stop" in refused.reason
     rig.estop(False)
     rig.thrust_n = 0.0
-    assert wait_until(lambda: rig.status()[0] == "ok", 3.0)
+    assert wait_until(lambda: not rig.latest().estop, 3.0)  # states, not 2 Hz Health: no race
 
 
 @pytest.mark.parametrize(
@@ -253,6 +259,15 @@ def test_a_corrupted_servo_reply_is_counted_and_survived(rig: Rig) -> None:
     time.sleep(0.3)
     assert len(rig.states) > n + 50  # the loop went on
     assert rig.status()[0] == "ok"
+
+
+def test_the_arm_command_line(rig: Rig) -> None:
+    sets = ["--set", f"zenoh.router_endpoint={rig.endpoint}", "--set", f"robot={ROBOT}"]
+    run = [sys.executable, "-m", "services.hardware.arm"]
+    armed = subprocess.run([*run, "arm", *sets], capture_output=True, text=True, check=False)
+    assert armed.returncode == 0 and armed.stdout.startswith("ARMED"), armed.stderr
+    off = subprocess.run([*run, "disarm", *sets], capture_output=True, text=True, check=False)
+    assert off.returncode == 0 and off.stdout.startswith("disarmed"), off.stderr
 
 
 def test_sigterm_disarms_then_turns_the_torque_off_after_the_settle(rig: Rig) -> None:

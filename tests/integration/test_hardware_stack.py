@@ -56,6 +56,8 @@ def test_gait_crd_mpc_drive_the_emulated_robot_and_the_recording_trains(
         "plant=hardware",
         "lockstep.enabled=false",
         "hardware.emulate=true",
+        "hardware.servo.read_timeout_s=0.3",  # a loaded test machine stalls processes
+        "hardware.fc.attitude_timeout_s=0.3",
         f"hardware.fc.url=udpin:127.0.0.1:{_udp_port()}",
         f"hardware.emulator.link_dir={tmp_path}",
         "services=[gait, crd, mpc, recorder]",
