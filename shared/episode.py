@@ -34,6 +34,10 @@ CONTROLLER_SERVICES: dict[str, tuple[str, ...]] = {
 }
 
 
+#: The liveliness name of the runner's state listener; the plant waits for it (no missed ticks).
+OBSERVER = "episode"
+
+
 class EpisodeError(RuntimeError):
     """The episode could not run to its end; the message says which process and why."""
 
@@ -55,6 +59,7 @@ class EpisodeSpec:
         services = list(CONTROLLER_SERVICES[self.controller])
         sets = [
             "lockstep.enabled=true",
+            f"lockstep.observers=[{OBSERVER}]",
             f"zenoh.router_endpoint={router_endpoint}",
             f"sim.seed={self.seed}",
             f"mpc.mode={self.controller}",
@@ -122,6 +127,7 @@ def run_episode(
                     metrics.add(s)
 
             bus.subscribe(STATE, on_state)
+            bus.declare_alive(OBSERVER)
             for name in cfg.services:
                 group.start_service(name, argv)
             not_alive = bus.wait_alive(
@@ -149,7 +155,12 @@ def run_episode(
             time.sleep(0.2)  # the last states in flight
     finally:
         group.stop()
+    expected_ticks = round(cfg.scenario.duration_s * cfg.rates.control_hz) + 1
     with lock:
+        if metrics.ticks != expected_ticks:
+            raise EpisodeError(
+                f"the state listener saw {metrics.ticks} of {expected_ticks} ticks: metrics invalid"
+            )
         out: dict[str, Any] = {
             "scenario": spec.scenario,
             "controller": spec.controller,

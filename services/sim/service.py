@@ -145,7 +145,7 @@ class SimService(ServiceBase):
     def _await_services(self) -> None:
         """Block until every scheduled and configured service holds its liveliness token."""
         cfg, stop = self.ctx.cfg, self.ctx.stop
-        need = {d.service for d in self.due} | set(cfg.services)
+        need = {d.service for d in self.due} | set(cfg.services) | set(cfg.lockstep.observers)
         if not need:
             return
         missing = self.ctx.bus.wait_alive(need, cfg.lockstep.startup_timeout_s, abort=stop.is_set)
