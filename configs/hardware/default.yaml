@@ -53,6 +53,7 @@ safety:
   max_joint_speed_rad_s: 2.0    # goal positions are rate limited (also the start-up ramp)
   soft_limit_margin_rad: 0.02
   shutdown_settle_s: 1.0        # after disarming, hold the pose this long, then torque off
+  max_thrust_n: null            # per prop cap below f_max (e.g. 3.0 for a first armed run)
 emulator:
   link_dir: /tmp
   servo_time_constant_s: 0.02

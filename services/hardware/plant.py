@@ -72,13 +72,17 @@ class HardwarePlant:
             drops=drops,
             lockstep=False,
         )
+        cap = hw.safety.max_thrust_n
+        v_cap = self.esc.v_max_rad_s
+        if cap is not None:
+            v_cap = min(v_cap, float(self.esc.speed_for_thrust(cap)))
         self.supervisor = Supervisor(
             hw.safety,
             joint_lower_rad=model.joint_lower_rad,
             joint_upper_rad=model.joint_upper_rad,
             control_dt_s=self.dt_s,
             initial_goal_rad=first.position_rad,
-            v_max_rad_s=self.esc.v_max_rad_s,
+            v_max_rad_s=v_cap,
         )
         self._lag = 1.0 - math.exp(-self.dt_s / params.thruster.time_constant_s)
         self.prop_speed = np.zeros(4)

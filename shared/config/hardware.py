@@ -119,6 +119,7 @@ class HardwareSafetyConfig(Config, frozen=True, kw_only=True):
     max_joint_speed_rad_s: Positive = 2.0  # goal positions move at most this fast
     soft_limit_margin_rad: NonNegative = 0.02  # inside the URDF limits
     shutdown_settle_s: NonNegative = 1.0  # disarmed, holding, before torque off
+    max_thrust_n: Annotated[float, msgspec.Meta(gt=0.0)] | None = None  # cap; None: f_max
 
 
 class EmulatorConfig(Config, frozen=True, kw_only=True):

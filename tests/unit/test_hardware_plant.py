@@ -148,6 +148,26 @@ def test_thrust_commands_do_nothing_until_armed() -> None:
     assert state.thrust_n == pytest.approx((10.0,) * 4, rel=0.1)  # ESC table + motor lag
 
 
+def test_the_thrust_cap_for_first_runs_holds_whatever_the_mpc_asks() -> None:
+    model, params = load_robot(cfg())
+    capped = msgspec.structs.replace(
+        cfg(),
+        hardware=msgspec.structs.replace(
+            cfg().hardware,
+            safety=msgspec.structs.replace(cfg().hardware.safety, max_thrust_n=3.0),
+        ),
+    )
+    fc = FakeFc()
+    plant = HardwarePlant(
+        capped, params=params, model=model, servo=FakeServos(), fc=fc, drops=DropCounter()
+    )
+    arm(plant, tick=0)
+    for tick in range(300):
+        plant.inbox.on_thrust(thrust(tick, f=20.0), tick)
+        state = plant.step(tick)
+    assert max(state.thrust_n) == pytest.approx(3.0, rel=0.02)
+
+
 def test_estop_zeroes_thrust_and_freezes_the_pose_on_the_next_tick() -> None:
     plant, servos, fc, _ = make()
     arm(plant, tick=0)
