@@ -1,22 +1,26 @@
 """The gait core: schedule -> foot targets -> joint targets, one control tick at a time.
 
 Pure (no I/O, no clock): each :meth:`GaitController.step` takes the plant's sim time and base
-attitude/velocity and returns the joint position targets and the schedule.
+attitude/velocity and returns the joint position targets and the schedule. When which gait
+runs is :class:`.sequencer.Sequencer`'s business; this module moves the feet.
 
 Foot targets are foot-sphere centres in the body frame B. Per leg:
 
-* stance: the foot moves backward in B at the commanded velocity,
-  ``dp/dt = -(v_d + omega_d x p)``, at the nominal height (``-(body_height - foot_radius)``);
-  these feet carry the body forward, like position-controlled servos do on the hardware.
+* stance: the foot moves backward in B, ``dp/dt = -(v + omega x p)``, and slews to the nominal
+  height ``-(body_height - foot_radius)``; these feet carry the body, as the position-controlled
+  servos do on the hardware. ``v`` is the ramped command plus ``stance_speed_gain (v_d - v_meas)``,
+  ``omega`` the commanded yaw rate plus the heading hold's correction.
 * swing: from where the foot lifted off to the Raibert point ``p_d`` at the nominal height
-  (:mod:`.placement`), along :mod:`.swing`'s curve; ``p_d`` is re-evaluated every tick.
+  (:mod:`.placement`), along :mod:`.swing`'s curve in the level yaw frame H (touch-down is placed
+  relative to gravity, not tilted with the body); ``p_d`` is re-evaluated every tick.
 * every foot: plus the posture correction ``dz`` (:mod:`.placement`) from pitch and roll.
 
+The footprint (Raibert's ``p_ref``) is the hips' rectangle shifted in x to centre it on the CoM
+(so a trot's diagonals cross under it) at the gait's width ``foot_y_m``.
+
 Feet are integrated from their own previous target, never snapped to a reference, so a gait
-or velocity switch cannot make the joint targets jump. Switches take effect at a cycle
-boundary (:class:`.schedule.PhaseClock`); from ``stand`` they start a cycle at once. A request
-to stand ramps the velocity to zero, keeps stepping (onto the nominal stand footprint) until a
-whole cycle has passed at zero velocity, then holds every foot in stance.
+or velocity switch cannot make the joint targets jump. Joint targets are the IK solution plus
+the servo feedforward (:mod:`.servo_ff`), whose load weights ramp (:class:`.servo_ff.LoadRamp`).
 """
 
 from __future__ import annotations
@@ -30,10 +34,11 @@ import numpy.typing as npt
 from services.gait.command import Command, HeadingHold, VelocityFilter, VelocityRamp
 from services.gait.ik import LegIK
 from services.gait.placement import hip_velocities, posture_dz, raibert_placement, tilt_matrix
-from services.gait.schedule import PhaseClock, Timing, leg_phases, stance_flags, swing_progress
-from services.gait.servo_ff import LoadRamp, ServoFeedforward, ramp_targets
+from services.gait.schedule import leg_phases, stance_flags, swing_progress
+from services.gait.sequencer import Sequencer
+from services.gait.servo_ff import LoadRamp, ServoFeedforward
 from services.gait.swing import swing_positions
-from shared.config.gait import STAND, GaitConfig, GaitParams
+from shared.config.gait import STAND, GaitConfig
 from shared.config.robot import RobotParams
 from shared.layout import LEG_SIDE, N_LEGS
 from shared.robot import RobotModel
@@ -86,11 +91,7 @@ class GaitController:
         self._vfilt = VelocityFilter(cfg.velocity_filter_tau_s)
         self._load = LoadRamp()
         self._heading = HeadingHold(cfg.heading_gain_1_s, cfg.max_heading_rate_rad_s)
-        self._command = Command()
-        self._pending: Command | None = None
-        self._clock: PhaseClock | None = None  # None while standing
-        self._gait: GaitParams | None = None
-        self._start_at_s: float | None = None  # when a pending walk starts (after the preload)
+        self._seq = Sequencer(cfg)
         self.restart(0.0)
 
     # ------------------------------------------------------------------ requests
@@ -99,8 +100,7 @@ class GaitController:
         """Ask for ``command``; it takes effect at the next cycle boundary (at once if standing)."""
         if not command.is_stand and command.gait not in self._cfg.gaits:
             raise ValueError(f"unknown gait {command.gait!r}; known: {self._cfg.names()}")
-        self._pending = command
-        self._start_at_s = None
+        self._seq.request(command)
 
     def restart(self, t_s: float, q_rad: FloatArray | None = None) -> None:
         """Start over at ``t_s`` standing on the feet of ``q_rad`` (default: the stand pose).
@@ -115,27 +115,19 @@ class GaitController:
         self._feet = self._ik.forward(q)
         self._liftoff_h = self._feet.copy()  # lift-off points in the level yaw frame H
         self._stance = np.ones(N_LEGS, dtype=np.bool_)
-        self._clock = None
-        self._gait = None
-        self._stopping = False
-        self._still_cycle = False
         self._t_prev = t_s
-        self._walk_at_s = t_s + self._cfg.start_delay_s
-        self._start_at_s = None
+        self._seq.restart(t_s)
         if q_rad is None:
             self._load.reset()  # else keep the weights: they ramp up from the held pose's
         self._ramp.reset()
         self._vfilt.reset()
         self._heading.reset()
-        if not self._command.is_stand:
-            self._pending = self._pending or self._command
-        self._command = Command()
         self._last = self._standing_output()
 
     @property
     def gait_name(self) -> str:
-        """The gait in use (``stand`` while standing or starting)."""
-        return self._command.gait if self._clock is not None else STAND
+        """The gait stepping now (``stand`` once every foot holds, or before the first step)."""
+        return self._seq.gait_name
 
     @property
     def last_output(self) -> GaitOutput:
@@ -161,24 +153,25 @@ class GaitController:
         self._t_prev = obs.t_s
         roll, pitch, yaw = (float(a) for a in obs.rpy_rad)
         v_meas = self._vfilt.update(obs.lin_vel_world_m_s, yaw, dt)
-        self._advance_schedule(obs.t_s)
-        weights = self._update_load(obs.t_s, dt)
-        v_des = self._ramp.update(self._velocity_target(), dt)
-        if not self._ramp.is_zero:
-            self._still_cycle = False
-        walking = self._clock is not None and self._gait is not None
+        seq = self._seq
+        seq.advance(obs.t_s)
+        weights = self._load.update(seq.load_target(obs.t_s), self._cfg.load_ramp_s, dt)
+        v_des = self._ramp.update(seq.velocity_target(), dt)
+        seq.note_velocity(self._ramp.is_zero)
+        clock = seq.clock
+        walking = clock is not None
         tilt = tilt_matrix(roll, pitch)
         v_feet = v_des.copy()  # what the stance feet execute: v_d plus the heading correction
         if walking:
             v_feet[:2] += self._cfg.stance_speed_gain * (v_des[:2] - v_meas)
         v_feet[2] += self._heading.update(yaw, float(v_des[2]), dt, walking)
 
-        if self._clock is None:
+        if clock is None:
             phases = np.zeros(N_LEGS)
             stance = np.ones(N_LEGS, dtype=np.bool_)
         else:
-            phases = leg_phases(self._clock.phase, self._clock.timing)
-            stance = stance_flags(phases, self._clock.timing)
+            phases = leg_phases(clock.phase, clock.timing)
+            stance = stance_flags(phases, clock.timing)
         self._move_stance_feet(stance, v_feet, dt)
         if walking:
             self._lift_off(self._stance & ~stance, phases, v_feet, dt, tilt)
@@ -218,37 +211,6 @@ class GaitController:
 
     # ------------------------------------------------------------------ pieces
 
-    def _advance_schedule(self, t_s: float) -> None:
-        """Advance the phase clock; apply pending switches where they are allowed."""
-        if self._clock is None:
-            pending = self._pending
-            if pending is not None and not pending.is_stand and self._start_at_s is None:
-                ramp_s = self._cfg.load_ramp_s
-                self._start_at_s = max(self._walk_at_s, t_s + ramp_s)
-            if pending is not None and not pending.is_stand and t_s >= (self._start_at_s or 0.0):
-                self._start_at_s = None
-                self._gait = self._cfg.gaits[pending.gait]
-                self._clock = PhaseClock(Timing.of(self._gait), t_s)
-                self._command, self._pending = pending, None
-                self._stopping = False
-            elif pending is not None and pending.is_stand:
-                self._command, self._pending = pending, None
-            return
-        if not self._clock.advance(t_s):
-            return
-        if self._stopping and self._still_cycle:
-            self._clock, self._gait, self._stopping = None, None, False
-            return
-        self._still_cycle = True
-        pending, self._pending = self._pending, None
-        if pending is None:
-            return
-        self._command = pending
-        self._stopping = pending.is_stand
-        if not pending.is_stand:
-            self._gait = self._cfg.gaits[pending.gait]
-            self._clock.switch(Timing.of(self._gait))
-
     def _standing_output(self) -> GaitOutput:
         """The output for standing still on the current feet and joint angles."""
         q_cmd = self._q.copy()
@@ -264,32 +226,6 @@ class GaitController:
             reachable=np.ones(N_LEGS, dtype=np.bool_),
             cmd_vel=np.zeros(3),
         )
-
-    def _velocity_target(self) -> FloatArray:
-        """(3,) the velocity the ramp heads for: the command within the gait's limits."""
-        if self._stopping or self._gait is None:
-            return np.zeros(3)
-        v = self._command.velocity()
-        lim = self._gait.max_speed_m_s
-        yaw_lim = self._gait.max_yaw_rate_rad_s
-        return np.minimum(np.maximum(v, [-lim, -lim, -yaw_lim]), [lim, lim, yaw_lim])
-
-    def _update_load(self, t_s: float, dt: float) -> FloatArray:
-        """(4,) feedforward load weights; before a walk starts, unload its first swing legs."""
-        if self._clock is not None:
-            timing = self._clock.timing
-            phases = leg_phases(self._clock.phase, timing)
-            ramp = self._cfg.load_ramp_s * timing.frequency_hz  # as a share of the cycle
-            target = ramp_targets(phases, timing.duty_factor, ramp)
-            return self._load.update(target, self._cfg.load_ramp_s, dt)
-        pending = self._pending
-        target = np.ones(N_LEGS)
-        ramp_s = self._cfg.load_ramp_s
-        if pending is not None and not pending.is_stand and self._start_at_s is not None:
-            timing = Timing.of(self._cfg.gaits[pending.gait])
-            if t_s >= self._start_at_s - ramp_s - 1e-9:
-                target = ramp_targets(leg_phases(0.0, timing), timing.duty_factor, 0.0)
-        return self._load.update(target, ramp_s, dt)
 
     def _move_stance_feet(self, stance: BoolArray, v_des: FloatArray, dt: float) -> None:
         """Stance feet move by -(v_d + omega_d x p) dt in B and slew to the nominal height."""
@@ -308,9 +244,10 @@ class GaitController:
         The foot kept its stance motion from the last tick up to the phase crossing, so the swing
         curve (which starts with that velocity) continues it without a kink.
         """
-        if not np.any(lifted) or self._clock is None:
+        clock = self._seq.clock
+        if not np.any(lifted) or clock is None:
             return
-        timing = self._clock.timing
+        timing = clock.timing
         since_s = swing_progress(phases, timing)[lifted] * timing.swing_s
         feet = self._feet[lifted].copy()
         v0 = -hip_velocities(v_feet[:2], float(v_feet[2]), feet[:, :2])
@@ -319,10 +256,11 @@ class GaitController:
 
     def _reference_xy(self) -> FloatArray:
         """(4, 2) Raibert reference points: the gait's footprint, or the stand's when stopping."""
-        if self._stopping or self._gait is None:
+        gait = self._seq.gait
+        if self._seq.stopping or gait is None:
             return np.asarray(self._stand_feet[:, :2], dtype=np.float64)
-        x = self._footprint_x + self._gait.foot_x_offset_m
-        y = np.asarray(LEG_SIDE, dtype=np.float64) * self._gait.foot_y_m
+        x = self._footprint_x + gait.foot_x_offset_m
+        y = np.asarray(LEG_SIDE, dtype=np.float64) * gait.foot_y_m
         return np.column_stack((x, y))
 
     def _move_swing_feet(
@@ -340,11 +278,12 @@ class GaitController:
         The curve lives in the level yaw frame H (``tilt`` maps B to H), so the touch-down point
         is placed relative to gravity, not tilted with the body; the result is mapped to B.
         """
-        assert self._clock is not None and self._gait is not None
+        clock, gait = self._seq.clock, self._seq.gait
+        assert clock is not None and gait is not None
         swing = ~stance
         if not np.any(swing):
             return
-        timing = self._clock.timing
+        timing = clock.timing
         horizon = timing.stance_s if self._cfg.raibert_horizon == "stance" else timing.period_s
         ref = self._reference_xy()
         p_d = raibert_placement(
@@ -352,7 +291,7 @@ class GaitController:
             hip_velocities(v_meas, yaw_rate_meas, ref),
             hip_velocities(v_des[:2], float(v_des[2]), ref),
             horizon_s=horizon,
-            gain_s=self._gait.raibert_gain_s,
+            gain_s=gait.raibert_gain_s,
             max_step_m=self._cfg.max_step_m,
         )
         end = np.column_stack((p_d, np.full(N_LEGS, self._foot_z)))
@@ -362,7 +301,7 @@ class GaitController:
             start,
             end[swing],
             swing_progress(phases, timing)[swing],
-            self._gait.swing_clearance_m,
+            gait.swing_clearance_m,
             start_vel_m_s=-hip_velocities(v_des[:2], w, start[:, :2]),  # the ground, seen from B
             end_vel_m_s=-hip_velocities(v_des[:2], w, p_d[swing]),
             duration_s=timing.swing_s,
@@ -371,6 +310,7 @@ class GaitController:
 
     def _posture_gains(self) -> tuple[float, float]:
         """(k_pitch, k_roll) of the gait in use, or the stand gains."""
-        if self._gait is None:
+        gait = self._seq.gait
+        if gait is None:
             return self._cfg.stand_k_pitch, self._cfg.stand_k_roll
-        return self._gait.k_pitch, self._gait.k_roll
+        return gait.k_pitch, gait.k_roll
