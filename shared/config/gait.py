@@ -5,7 +5,8 @@ from ``configs/gaits/service.yaml`` into :attr:`GaitConfig.gaits`. The name ``st
 gait file: it is the built-in mode "every leg in stance at the nominal pose".
 
 Frames: foot references are in the body frame B (x forward, y left, z up, origin at the base
-link origin). Phases are fractions of one gait cycle.
+link origin); velocity commands in the body's yaw frame. Phases are fractions of one gait cycle.
+Defaults here equal the shipped YAML; the YAML is what runs.
 """
 
 from __future__ import annotations
@@ -40,8 +41,8 @@ class GaitParams(Config, frozen=True, kw_only=True):
     foot_x_offset_m: float = 0.0  # shift of the footprint, which is centred on the CoM in x
     swing_clearance_m: Positive = 0.05  # apex of the swing above the lift-off/touch-down line
     raibert_gain_s: NonNegative = 0.03  # k in p_d = p_ref + v T/2 + k (v - v_d)
-    k_pitch: NonNegative = 0.5  # posture correction gains [1/rad] (dz = lever * k * angle)
-    k_roll: NonNegative = 0.5
+    k_pitch: NonNegative = 1.0  # posture correction gains [1/rad] (dz = lever * k * angle)
+    k_roll: NonNegative = 1.0
     max_speed_m_s: Positive = 0.5  # |v_d| is clamped to this (per axis)
     max_yaw_rate_rad_s: Positive = 1.0
 
@@ -55,7 +56,7 @@ class GaitParams(Config, frozen=True, kw_only=True):
 class IkConfig(Config, frozen=True, kw_only=True):
     """Damped-least-squares IK per leg (services/gait/ik.py)."""
 
-    damping_m: Positive = 0.005  # lambda in (J J^T + lambda^2 I); Jacobian is in m/rad
+    damping_m: Positive = 0.005  # lambda^2 = damping^2 + |e|^2 in (J J^T + lambda^2 I), J in m/rad
     max_iters: Annotated[int, msgspec.Meta(ge=1)] = 20  # per tick, warm-started
     tol_m: Positive = 1e-5  # stop when every leg's foot error is below this
     reach_tol_m: Positive = 1e-3  # a leg is "reachable" when its final error is below this
@@ -79,8 +80,8 @@ class GaitConfig(Config, frozen=True, kw_only=True):
     raibert_horizon: Literal["stance", "period"] = "stance"  # what T is in v T / 2
     max_step_m: Positive = 0.12  # |p_d - p_ref| cap, per axis, B
     max_dz_m: Positive = 0.03  # |posture correction| cap per foot
-    stand_k_pitch: NonNegative = 0.5  # posture gains while standing
-    stand_k_roll: NonNegative = 0.5
+    stand_k_pitch: NonNegative = 1.0  # posture gains while standing
+    stand_k_roll: NonNegative = 1.0
     servo_feedforward: bool = True  # offset targets by the expected load / kp (servo_ff.py)
     load_ramp_s: NonNegative = 0.03  # feedforward load in after touch-down / out before lift-off
     max_ff_offset_rad: Positive = 0.3  # cap of the feedforward offset per joint
