@@ -8,15 +8,17 @@ from pathlib import Path
 
 import pytest
 
+from shared.cli.main import main
 from shared.config.hardware import load_calibration
 from shared.layout import JOINT_NAMES
 
 pytestmark = pytest.mark.integration
-THRUSTWALK = str(Path(sys.executable).parent / "thrustwalk")
 TRUE_OFFSETS = {name: 1950 + 17 * i for i, name in enumerate(JOINT_NAMES)}
 
 
-def test_calibrate_joints_recovers_the_zero_offsets(tmp_path: Path) -> None:
+def test_calibrate_joints_recovers_the_zero_offsets(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     link = tmp_path / "thrustwalk-cal-dxl0"
     common = [
         "--set", "robot=cal",
@@ -39,37 +41,17 @@ def test_calibrate_joints_recovers_the_zero_offsets(tmp_path: Path) -> None:
     try:
         assert emu.stdout is not None and emu.stdout.readline().startswith("READY")
         out = tmp_path / "calibration.yaml"
-        run = subprocess.run(
-            [
-                THRUSTWALK,
-                "calibrate",
-                "joints",
-                "--pose",
-                "stand",
-                "--write",
-                "--out",
-                str(out),
-                *common,
-            ],
-            capture_output=True,
-            text=True,
-            timeout=120,
-            check=False,
+        code = main(
+            ["calibrate", "joints", "--pose", "stand", "--write", "--out", str(out), *common]
         )
-        assert run.returncode == 0, run.stdout + run.stderr
+        assert code == 0, capsys.readouterr()
         cal = load_calibration(out)
         assert cal.calibrated and "stand pose" in cal.note
         got = {n: j.zero_offset_ticks for n, j in cal.joints.items()}
-        assert all(abs(got[n] - TRUE_OFFSETS[n]) <= 1 for n in JOINT_NAMES), (got, run.stdout)
-        check = subprocess.run(
-            [THRUSTWALK, "calibrate", "check", "--seconds", "0.6", *common],
-            capture_output=True,
-            text=True,
-            timeout=120,
-            check=False,
-        )
-        assert check.returncode == 0, check.stderr
-        assert check.stdout.splitlines()[0].split() == list(JOINT_NAMES)
+        assert all(abs(got[n] - TRUE_OFFSETS[n]) <= 1 for n in JOINT_NAMES), got
+        capsys.readouterr()
+        assert main(["calibrate", "check", "--seconds", "0.6", *common]) == 0
+        assert capsys.readouterr().out.splitlines()[0].split() == list(JOINT_NAMES)
     finally:
         emu.terminate()
         emu.wait(10.0)

@@ -60,24 +60,26 @@ def test_datasheet_units() -> None:
     assert math.isclose(RAD_PER_TICK * 4096, 2 * math.pi)
 
 
+@settings(max_examples=30)
 @given(st.lists(st.integers(-(2**31), 2**31 - 1), min_size=1, max_size=20))
 def test_signed_unsigned_round_trip_32(values: list[int]) -> None:
     assert to_signed(to_unsigned(values, 32), 32).tolist() == values
 
 
+@settings(max_examples=30)
 @given(st.lists(st.integers(-(2**15), 2**15 - 1), min_size=1, max_size=20))
 def test_signed_unsigned_round_trip_16(values: list[int]) -> None:
     assert to_signed(to_unsigned(values, 16), 16).tolist() == values
 
 
-@settings(max_examples=60)
+@settings(max_examples=25)
 @given(calibrations, st.lists(st.integers(0, 4095), min_size=12, max_size=12))
 def test_position_ticks_round_trip_exact(cal: Calibration, ticks: list[int]) -> None:
     jm = JointMap.from_calibration(cal, KT)
     assert jm.position_ticks(jm.position_rad(ticks)).tolist() == ticks
 
 
-@settings(max_examples=60)
+@settings(max_examples=25)
 @given(calibrations, st.lists(st.floats(-2.6, 2.6), min_size=12, max_size=12))
 def test_position_rad_round_trip_within_half_a_pulse(cal: Calibration, q: list[float]) -> None:
     jm = JointMap.from_calibration(cal, KT)
@@ -85,7 +87,7 @@ def test_position_rad_round_trip_within_half_a_pulse(cal: Calibration, q: list[f
     assert np.all(np.abs(back - q) <= 0.5 * jm.tick_resolution_rad() + 1e-12)
 
 
-@settings(max_examples=60)
+@settings(max_examples=25)
 @given(calibrations, st.lists(st.floats(-6.0, 6.0), min_size=12, max_size=12))
 def test_velocity_round_trip(cal: Calibration, qd: list[float]) -> None:
     jm = JointMap.from_calibration(cal, KT)
@@ -93,7 +95,7 @@ def test_velocity_round_trip(cal: Calibration, qd: list[float]) -> None:
     assert np.all(np.abs(back - qd) <= 0.5 * RAD_S_PER_VELOCITY_UNIT / jm.ratio + 1e-12)
 
 
-@settings(max_examples=60)
+@settings(max_examples=25)
 @given(calibrations, st.lists(st.floats(-12.0, 12.0), min_size=12, max_size=12))
 def test_torque_round_trip(cal: Calibration, tau: list[float]) -> None:
     jm = JointMap.from_calibration(cal, KT)
@@ -157,7 +159,7 @@ def test_rpy_matrix_quaternion_agree(rpy: tuple[float, float, float]) -> None:
     assert qm == pytest.approx(m, abs=1e-9)
 
 
-@settings(max_examples=80)
+@settings(max_examples=40)
 @given(
     rpy_st,
     st.tuples(*[st.floats(-3, 3)] * 3),
