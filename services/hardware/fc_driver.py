@@ -60,7 +60,7 @@ class MavlinkFc:
         self._sent = np.full(N_PROPS, stop_us, dtype=np.int64)
         self._last_send = -_INF
         self._last_request = -_INF
-        self.counts = {"sent": 0, "suppressed": 0, "received": 0, "requests": 0}
+        self.counts = {"sent": 0, "suppressed": 0, "received": 0, "requests": 0, "send_errors": 0}
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._receive, name="mavlink-rx", daemon=True)
 
@@ -104,8 +104,14 @@ class MavlinkFc:
         if not self.write_enabled:
             self.counts["suppressed"] += 1
             return
-        with self._send_lock:
-            fn(self._conn.mav)
+        try:
+            with self._send_lock:
+                fn(self._conn.mav)
+        except OSError as err:  # the link went away: the staleness check faults the plant
+            self.counts["send_errors"] += 1
+            if self.counts["send_errors"] == 1:
+                log.error("flight controller: send failed: %s", err)
+            return
         self.counts["sent"] += 1
 
     def _receive(self) -> None:

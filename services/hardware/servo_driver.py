@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import logging
 import struct
+import termios
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -39,6 +40,8 @@ from shared.layout import JOINT_NAMES, JOINTS_PER_LEG, N_JOINTS
 
 log = logging.getLogger(__name__)
 _HW_POLL_TICKS = 50
+_IO_ERRORS = (OSError, termios.error)  # pyserial raises both when an adapter goes away
+_REOPEN_S = 1.0  # a failed port is reopened this often
 _RETRIES = 10  # configuration reads, writes and pings (not the per-tick sync read / write)
 _KNEE = JOINTS_PER_LEG.index("knee")
 
@@ -53,6 +56,7 @@ class _Bus:
     joints: list[int]
     reader: GroupSyncRead | None = None
     writer: GroupSyncWrite | None = None
+    broken_since: float | None = None  # monotonic time of the last I/O error
 
 
 @dataclass
@@ -113,6 +117,7 @@ class ServoDriver:
         self._counters = [_JointCounters() for _ in range(N_JOINTS)]
         self._next_hw_poll = 0
         self.suppressed_writes = 0
+        self.io_errors = 0
 
     # -- start-up -------------------------------------------------------------------------
 
@@ -202,14 +207,21 @@ class ServoDriver:
         """Sync read all buses (module docstring); failed joints keep their last values."""
         t0 = time.monotonic()
         fresh = np.zeros(N_JOINTS, dtype=bool)
-        for bus in self._buses:
+        live = [bus for bus in self._buses if self._usable(bus)]
+        for bus in live:
             assert bus.reader is not None, "connect() first"
-            if bus.reader.txPacket() != COMM_SUCCESS:
-                bus.port.is_using = False
-        for bus in self._buses:
-            for sid, j in zip(bus.ids, bus.joints, strict=True):
-                data, result, err = self.ph.readRx(bus.port, sid, tbl.STATE_BLOCK.size)
-                self._take(j, data, result, err, fresh)
+            try:
+                if bus.reader.txPacket() != COMM_SUCCESS:
+                    bus.port.is_using = False
+            except _IO_ERRORS as exc:
+                self._io_error(bus, exc)
+        for bus in live:
+            try:
+                for sid, j in zip(bus.ids, bus.joints, strict=True):
+                    data, result, err = self.ph.readRx(bus.port, sid, tbl.STATE_BLOCK.size)
+                    self._take(j, data, result, err, fresh)
+            except _IO_ERRORS as exc:
+                self._io_error(bus, exc)
         now = time.monotonic()
         for ok in np.flatnonzero(fresh):
             self._counters[ok].last_ok_s = now
@@ -227,6 +239,32 @@ class ServoDriver:
             hw_error=self._hw_error.copy(),
             bus_time_s=now - t0,
         )
+
+    def _io_error(self, bus: _Bus, err: Exception) -> None:
+        """A port that fails (adapter unplugged): its joints go stale; reopen it later."""
+        self.io_errors += 1
+        if bus.broken_since is None:
+            log.error("%s: %s; its joints are stale until it reopens", bus.port.port_name, err)
+            bus.broken_since = time.monotonic()
+        bus.port.is_using = False
+
+    def _usable(self, bus: _Bus) -> bool:
+        """True unless the port failed; a failed port is reopened every ``_REOPEN_S``."""
+        if bus.broken_since is None:
+            return True
+        if time.monotonic() - bus.broken_since < _REOPEN_S:
+            return False
+        bus.broken_since = time.monotonic()
+        try:
+            if bus.port.is_open:
+                bus.port.closePort()
+            ok = bool(bus.port.setBaudRate(bus.baudrate))
+        except _IO_ERRORS:
+            return False
+        if ok:
+            log.warning("%s: reopened", bus.port.port_name)
+            bus.broken_since = None
+        return ok
 
     def _take(self, j: int, data: list[int], result: int, err: int, fresh: np.ndarray) -> None:
         counters = self._counters[j]
@@ -276,10 +314,13 @@ class ServoDriver:
             bus.writer.clearParam()
             for sid, j in zip(bus.ids, bus.joints, strict=True):
                 bus.writer.addParam(sid, list(int(ticks[j]).to_bytes(4, "little")))
-            if self.write_enabled:
-                bus.writer.txPacket()
-            else:
+            if not self.write_enabled:
                 self.suppressed_writes += 1
+            elif self._usable(bus):
+                try:
+                    bus.writer.txPacket()
+                except _IO_ERRORS as exc:
+                    self._io_error(bus, exc)
         return self.map.position_rad(ticks)
 
     def set_torque(self, enabled: bool) -> None:
@@ -292,7 +333,10 @@ class ServoDriver:
 
     def gauges(self) -> dict[str, float]:
         """``servo.<joint>.{timeouts,corrupt,status_errors,hw_error}`` and write suppression."""
-        out: dict[str, float] = {"servo.suppressed_writes": float(self.suppressed_writes)}
+        out: dict[str, float] = {
+            "servo.suppressed_writes": float(self.suppressed_writes),
+            "servo.io_errors": float(self.io_errors),
+        }
         for j, (name, c) in enumerate(zip(JOINT_NAMES, self._counters, strict=True)):
             out[f"servo.{name}.timeouts"] = float(c.timeouts)
             out[f"servo.{name}.corrupt"] = float(c.corrupt)

@@ -175,6 +175,21 @@ def test_a_silent_servo_times_out_per_joint_and_recovers(bench: Bench) -> None:
     assert bench.driver.read().fresh.all()
 
 
+def test_an_unplugged_adapter_makes_its_joints_stale_and_is_reopened(bench: Bench) -> None:
+    old = bench.buses[1]
+    servos = list(old.servos.values())
+    old.close()  # the pty goes away: reads on that port fail with an I/O error
+    for _ in range(3):
+        r = bench.driver.read()
+        bench.driver.write(STAND)
+    right = [j for j, n in enumerate(JOINT_NAMES) if n[1] == "R"]
+    assert not r.fresh[right].any() and r.fresh.sum() == 6
+    assert bench.driver.gauges()["servo.io_errors"] >= 1
+    assert old.link is not None
+    bench.buses[1] = DxlBusEmulator(servos, old.link).start()  # plugged back in
+    assert wait_until(lambda: bool(bench.driver.read().fresh.all()), 5.0, period_s=0.2)
+
+
 def test_a_hardware_error_is_reported_per_joint(bench: Bench) -> None:
     servo = bench.servos["FL_hip_sagittal"]
     with bench.buses[0].lock:
