@@ -17,21 +17,15 @@ from __future__ import annotations
 
 import logging
 import struct
-import termios
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from dynamixel_sdk import (
-    COMM_RX_TIMEOUT,
-    COMM_SUCCESS,
-    GroupSyncRead,
-    GroupSyncWrite,
-    Protocol2PacketHandler,
-)
+from dynamixel_sdk import COMM_RX_TIMEOUT, COMM_SUCCESS, Protocol2PacketHandler
 
 from services.hardware import dxl_table as tbl
+from services.hardware.dxl_line import IO_ERRORS, DxlLine
 from services.hardware.dxl_port import PacedPortHandler
 from services.hardware.interfaces import DeviceError, FloatArray, IntArray, JointReading
 from services.hardware.units import POSITION_MAX_TICKS, JointMap
@@ -40,23 +34,7 @@ from shared.layout import JOINT_NAMES, JOINTS_PER_LEG, N_JOINTS
 
 log = logging.getLogger(__name__)
 _HW_POLL_TICKS = 50
-_IO_ERRORS = (OSError, termios.error)  # pyserial raises both when an adapter goes away
-_REOPEN_S = 1.0  # a failed port is reopened this often
-_RETRIES = 10  # configuration reads, writes and pings (not the per-tick sync read / write)
 _KNEE = JOINTS_PER_LEG.index("knee")
-
-
-@dataclass
-class _Bus:
-    """One serial line, its servos (IDs) and their joint indices."""
-
-    port: PacedPortHandler
-    baudrate: int
-    ids: list[int]
-    joints: list[int]
-    reader: GroupSyncRead | None = None
-    writer: GroupSyncWrite | None = None
-    broken_since: float | None = None  # monotonic time of the last I/O error
 
 
 @dataclass
@@ -92,8 +70,9 @@ class ServoDriver:
         index = {name: i for i, name in enumerate(JOINT_NAMES)}
         margin = cfg.reply_margin_ms if reply_margin_ms is None else reply_margin_ms
         self._buses = [
-            _Bus(
+            DxlLine(
                 port=PacedPortHandler(port, cfg.usb_latency_ms, margin),
+                ph=self.ph,
                 baudrate=bus.baudrate,
                 ids=[cfg.ids[index[j]] for j in bus.joints],
                 joints=[index[j] for j in bus.joints],
@@ -117,36 +96,13 @@ class ServoDriver:
         self._counters = [_JointCounters() for _ in range(N_JOINTS)]
         self._next_hw_poll = 0
         self.suppressed_writes = 0
-        self.io_errors = 0
 
     # -- start-up -------------------------------------------------------------------------
 
     def connect(self) -> None:
         """Open the ports, ping and check every servo, configure (unless dry run)."""
         for bus in self._buses:
-            if not bus.port.setBaudRate(bus.baudrate):
-                raise DeviceError(f"{bus.port.port_name}: cannot open at {bus.baudrate} baud")
-            for sid, j in zip(bus.ids, bus.joints, strict=True):
-                for _ in range(_RETRIES):
-                    model, result, _err = self.ph.ping(bus.port, sid)
-                    if result == COMM_SUCCESS:
-                        break
-                if result != COMM_SUCCESS:
-                    raise DeviceError(
-                        f"{JOINT_NAMES[j]} (id {sid}) on {bus.port.port_name}: no answer to "
-                        f"ping ({self.ph.getTxRxResult(result)})"
-                    )
-                if model != self.cfg.model_number:
-                    raise DeviceError(
-                        f"{JOINT_NAMES[j]} (id {sid}): model number {model}, expected "
-                        f"{self.cfg.model_number} (servo.model_number)"
-                    )
-            bus.reader = GroupSyncRead(
-                bus.port, self.ph, tbl.STATE_BLOCK.address, tbl.STATE_BLOCK.size
-            )
-            for sid in bus.ids:
-                bus.reader.addParam(sid)
-            bus.writer = GroupSyncWrite(bus.port, self.ph, tbl.GOAL_POSITION.address, 4)
+            bus.open(self.cfg.model_number)
         if self.write_enabled:
             self._configure()
         log.info("servos: %d found on %d bus(es)", N_JOINTS, len(self._buses))
@@ -166,7 +122,7 @@ class ServoDriver:
         }
         for bus in self._buses:
             for sid, j in zip(bus.ids, bus.joints, strict=True):
-                stale = [f for f, want in eeprom.items() if self._read(bus, sid, f) != want(j)]
+                stale = [f for f, want in eeprom.items() if bus.read_field(sid, f) != want(j)]
                 if stale:
                     self._write(bus, sid, tbl.TORQUE_ENABLE, 0)
                     for f in stale:
@@ -174,32 +130,13 @@ class ServoDriver:
                 knee = j % len(JOINTS_PER_LEG) == _KNEE
                 for f, (hip, kn) in gains.items():
                     self._write(bus, sid, f, kn if knee else hip)
-                self._write(bus, sid, tbl.GOAL_POSITION, self._read(bus, sid, tbl.PRESENT_POSITION))
+                self._write(bus, sid, tbl.GOAL_POSITION, bus.read_field(sid, tbl.PRESENT_POSITION))
 
-    def _read(self, bus: _Bus, sid: int, f: tbl.Field) -> int:
-        fn = {1: self.ph.read1ByteTxRx, 2: self.ph.read2ByteTxRx, 4: self.ph.read4ByteTxRx}
-        for _ in range(_RETRIES):
-            value, result, err = fn[f.size](bus.port, sid, f.address)
-            if result == COMM_SUCCESS:
-                break
-        if result != COMM_SUCCESS or err & ~tbl.ERROR_ALERT:
-            raise DeviceError(f"id {sid}: reading address {f.address} failed ({result}, {err})")
-        return int(value)
-
-    def _write(self, bus: _Bus, sid: int, f: tbl.Field, value: int) -> None:
-        if not self.write_enabled:
+    def _write(self, bus: DxlLine, sid: int, f: tbl.Field, value: int) -> None:
+        if self.write_enabled:
+            bus.write_field(sid, f, value)
+        else:
             self.suppressed_writes += 1
-            return
-        fn = {1: self.ph.write1ByteTxRx, 2: self.ph.write2ByteTxRx, 4: self.ph.write4ByteTxRx}
-        for _ in range(_RETRIES):  # writes are idempotent: a lost status is retried
-            result, err = fn[f.size](bus.port, sid, f.address, value & ((1 << (8 * f.size)) - 1))
-            if result == COMM_SUCCESS:
-                break
-        if result != COMM_SUCCESS or err & ~tbl.ERROR_ALERT:
-            raise DeviceError(
-                f"id {sid}: writing {value} to address {f.address} failed "
-                f"({self.ph.getTxRxResult(result)}, {self.ph.getRxPacketError(err)})"
-            )
 
     # -- every tick -----------------------------------------------------------------------
 
@@ -207,21 +144,21 @@ class ServoDriver:
         """Sync read all buses (module docstring); failed joints keep their last values."""
         t0 = time.monotonic()
         fresh = np.zeros(N_JOINTS, dtype=bool)
-        live = [bus for bus in self._buses if self._usable(bus)]
+        live = [bus for bus in self._buses if bus.usable()]
         for bus in live:
             assert bus.reader is not None, "connect() first"
             try:
                 if bus.reader.txPacket() != COMM_SUCCESS:
                     bus.port.is_using = False
-            except _IO_ERRORS as exc:
-                self._io_error(bus, exc)
+            except IO_ERRORS as exc:
+                bus.failed(exc)
         for bus in live:
             try:
                 for sid, j in zip(bus.ids, bus.joints, strict=True):
                     data, result, err = self.ph.readRx(bus.port, sid, tbl.STATE_BLOCK.size)
                     self._take(j, data, result, err, fresh)
-            except _IO_ERRORS as exc:
-                self._io_error(bus, exc)
+            except IO_ERRORS as exc:
+                bus.failed(exc)
         now = time.monotonic()
         for ok in np.flatnonzero(fresh):
             self._counters[ok].last_ok_s = now
@@ -239,32 +176,6 @@ class ServoDriver:
             hw_error=self._hw_error.copy(),
             bus_time_s=now - t0,
         )
-
-    def _io_error(self, bus: _Bus, err: Exception) -> None:
-        """A port that fails (adapter unplugged): its joints go stale; reopen it later."""
-        self.io_errors += 1
-        if bus.broken_since is None:
-            log.error("%s: %s; its joints are stale until it reopens", bus.port.port_name, err)
-            bus.broken_since = time.monotonic()
-        bus.port.is_using = False
-
-    def _usable(self, bus: _Bus) -> bool:
-        """True unless the port failed; a failed port is reopened every ``_REOPEN_S``."""
-        if bus.broken_since is None:
-            return True
-        if time.monotonic() - bus.broken_since < _REOPEN_S:
-            return False
-        bus.broken_since = time.monotonic()
-        try:
-            if bus.port.is_open:
-                bus.port.closePort()
-            ok = bool(bus.port.setBaudRate(bus.baudrate))
-        except _IO_ERRORS:
-            return False
-        if ok:
-            log.warning("%s: reopened", bus.port.port_name)
-            bus.broken_since = None
-        return ok
 
     def _take(self, j: int, data: list[int], result: int, err: int, fresh: np.ndarray) -> None:
         counters = self._counters[j]
@@ -316,11 +227,11 @@ class ServoDriver:
                 bus.writer.addParam(sid, list(int(ticks[j]).to_bytes(4, "little")))
             if not self.write_enabled:
                 self.suppressed_writes += 1
-            elif self._usable(bus):
+            elif bus.usable():
                 try:
                     bus.writer.txPacket()
-                except _IO_ERRORS as exc:
-                    self._io_error(bus, exc)
+                except IO_ERRORS as exc:
+                    bus.failed(exc)
         return self.map.position_rad(ticks)
 
     def set_torque(self, enabled: bool) -> None:
@@ -335,7 +246,7 @@ class ServoDriver:
         """``servo.<joint>.{timeouts,corrupt,status_errors,hw_error}`` and write suppression."""
         out: dict[str, float] = {
             "servo.suppressed_writes": float(self.suppressed_writes),
-            "servo.io_errors": float(self.io_errors),
+            "servo.io_errors": float(sum(b.io_errors for b in self._buses)),
         }
         for j, (name, c) in enumerate(zip(JOINT_NAMES, self._counters, strict=True)):
             out[f"servo.{name}.timeouts"] = float(c.timeouts)
@@ -347,8 +258,7 @@ class ServoDriver:
     def close(self) -> None:
         """Close every port that was opened."""
         for bus in self._buses:
-            if bus.port.is_open:
-                bus.port.closePort()
+            bus.close()
 
 
 def _inward(jm: JointMap, limit_rad: FloatArray, other_rad: FloatArray) -> IntArray:
