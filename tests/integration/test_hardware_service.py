@@ -253,11 +253,10 @@ def test_a_corrupted_servo_reply_is_counted_and_survived(rig: Rig) -> None:
         h = rig.health["hardware"]
         return sum(v for k, v in h.extra.items() if k.endswith(".corrupt"))
 
-    before, n = corrupt(), len(rig.states)
+    before, tick = corrupt(), rig.latest().tick
     rig.inject("corrupt 5")
     assert wait_until(lambda: corrupt() >= before + 5, 5.0)
-    time.sleep(0.3)
-    assert len(rig.states) > n + 50  # the loop went on
+    assert wait_until(lambda: rig.latest().tick > tick + 250, 5.0)  # the loop went on
     assert rig.status()[0] == "ok"
 
 
