@@ -60,6 +60,22 @@ def unavailable(spec: EpisodeSpec) -> str | None:
     return None
 
 
+def model_info(spec: EpisodeSpec) -> dict[str, str] | None:
+    """The CRD checkpoint a crd episode loads: path, model_id and file SHA-256 (None: not crd)."""
+    if spec.controller != "crd":
+        return None
+    import hashlib  # noqa: PLC0415
+
+    from services.crd.checkpoint import load_checkpoint, resolve_checkpoint_path  # noqa: PLC0415
+
+    cfg = spec.load()
+    path = resolve_checkpoint_path(cfg.crd.checkpoint, Path(cfg.configs_dir))
+    if not path.is_file():
+        return {"path": str(path), "model_id": "missing", "sha256": ""}
+    sha = hashlib.sha256(path.read_bytes()).hexdigest()
+    return {"path": str(path), "model_id": load_checkpoint(path).model_id, "sha256": sha[:16]}
+
+
 def controller_result(
     metrics: Metrics | None,
     seeds: Sequence[int],

@@ -12,7 +12,14 @@ from dataclasses import dataclass
 from statistics import mean
 
 from shared.episode import EpisodeSpec
-from shared.experiments.common import RunOptions, controller_result, envelope, skipped, unavailable
+from shared.experiments.common import (
+    RunOptions,
+    controller_result,
+    envelope,
+    model_info,
+    skipped,
+    unavailable,
+)
 from shared.experiments.protocol import Controller, GaitProtocol
 from shared.experiments.results import ControllerResult, EvalResult, GaitMetrics
 from shared.experiments.runner import Job, JobResult, run_jobs
@@ -123,6 +130,7 @@ def run_gait(
         rs = [results[f"{n}/s{sp.seed}"] for sp in ss]
         rows = [_row(sp.seed, r) for sp, r in zip(ss, rs, strict=True)]
         ctrls[n] = controller_result(gait_metrics(rs), seeds, rs, rows)
+        ctrls[n].model = model_info(ss[0])
         if rs[0].trace is not None:
             traces[n] = rs[0].trace
             falls[n] = rs[0].metrics.get("fall_time_s")

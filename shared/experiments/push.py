@@ -14,6 +14,7 @@ from shared.experiments.common import (
     controller_result,
     envelope,
     gait_period_s,
+    model_info,
     skipped,
     unavailable,
 )
@@ -195,6 +196,7 @@ def run_e2(
             continue
         rows = [trial_row(t, r) for t, r in zip(ts, results, strict=True)]
         ctrls[c] = controller_result(push_metrics(results), seeds, results, rows)
+        ctrls[c].model = model_info(specs[0])
         first = results[0]
         if first.trace is not None and ts[0].onset_s == trials[0].onset_s:
             traces[c], falls[c] = first.trace, first.metrics.get("fall_time_s")
@@ -243,6 +245,7 @@ def run_sweep(
         pairs = list(zip(ts, results, strict=True))
         rows = [trial_row(t, r) for t, r in pairs]
         ctrls[c] = controller_result(sweep_metrics(pairs), seeds, results, rows)
+        ctrls[c].model = model_info(specs[0])
     g = protocol.sweep
     title = (
         f"Push sweep: {len(g.forces_n)} forces {min(g.forces_n):g}-{max(g.forces_n):g} N x "

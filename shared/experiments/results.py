@@ -97,6 +97,7 @@ class ControllerResult(msgspec.Struct, kw_only=True):
     config_hash: str
     episodes: list[dict[str, JSON]] = msgspec.field(default_factory=list)
     error: str | None = None
+    model: dict[str, str] | None = None  # the CRD checkpoint run: path, model_id, sha256
 
 
 class EvalResult(msgspec.Struct, kw_only=True):

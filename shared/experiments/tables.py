@@ -122,6 +122,15 @@ def rows(result: EvalResult) -> tuple[Row, list[Row]]:
     return head, out
 
 
+def models(result: EvalResult) -> list[str]:
+    """One line per CRD checkpoint the result ran."""
+    return [
+        f"{name}: CRD model {m['model_id']} ({m['path']}, sha256 {m['sha256']})"
+        for name, c in result.controllers.items()
+        if (m := c.model) is not None
+    ]
+
+
 def errors(result: EvalResult) -> list[str]:
     """One line per controller that failed, entirely or in some episodes."""
     return [f"{name}: {c.error}" for name, c in result.controllers.items() if c.error]
@@ -133,6 +142,7 @@ def markdown(result: EvalResult) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(r) + " |" for r in body]
     lines += ["", *(f"- **failed** {e}" for e in errors(result))] if errors(result) else []
+    lines += ["", *(f"- {m}" for m in models(result))] if models(result) else []
     return "\n".join(lines)
 
 
@@ -144,6 +154,7 @@ def text_summary(result: EvalResult) -> str:
     lines = [result.title]
     lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=False)) for r in table]
     lines += [f"FAILED {e}" for e in errors(result)]
+    lines += models(result)
     lines += [f"check {k}: {'PASS' if v else 'FAIL'}" for k, v in result.checks.items()]
     lines += [*result.notes, f"wall time {result.wall_s:.0f} s ({result.backend} backend)"]
     return "\n".join(lines)
