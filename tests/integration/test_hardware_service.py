@@ -52,7 +52,7 @@ def _udp_port() -> int:
 class Rig:
     """Emulators + hardware service + a test session on the module's router."""
 
-    def __init__(self, endpoint: str, tmp: Path) -> None:
+    def __init__(self, endpoint: str, tmp: Path, *extra: str) -> None:
         self.endpoint = endpoint
         link = tmp / f"thrustwalk-{ROBOT}-dxl0"
         self.events_path = tmp / "events.jsonl"
@@ -73,6 +73,7 @@ class Rig:
             "hardware.emulator.attitude_rpy_rad=[0.1, -0.05, 0.0]",
             "hardware.emulator.wobble_rad=0.0",
             f"hardware.safety.shutdown_settle_s={SETTLE_S}",
+            *extra,
         ]
         argv = [a for s in sets for a in ("--set", s)]
         self.emu_log = (tmp / "emulators.log").open("w")
@@ -119,11 +120,13 @@ class Rig:
         with self._lock:
             return self.states[t_index:]
 
-    def inject(self, line: str) -> None:
+    def inject(self, line: str) -> str:
         assert self.emu.stdin is not None and self.emu.stdout is not None
         self.emu.stdin.write(line + "\n")
         self.emu.stdin.flush()
-        assert self.emu.stdout.readline().strip() == f"OK {line}"
+        answer = self.emu.stdout.readline().strip()
+        assert answer.startswith("OK "), answer
+        return answer.removeprefix("OK ")
 
     def events(self) -> list[dict[str, Any]]:
         return [json.loads(x) for x in self.events_path.read_text().splitlines() if x]

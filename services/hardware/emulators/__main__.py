@@ -10,7 +10,9 @@ for torque, arming and output changes (tests read it). ``--control-stdin`` takes
 injections, one per line (answered ``OK ...`` or ``ERR ...`` on stdout)::
 
     silence fc on|off            silence servo ID on|off        corrupt N
-    hwerror ID BITS              refuse_arm on|off
+    hwerror ID BITS              refuse_arm on|off              counts
+
+(``counts`` answers ``OK {json}``: instructions per bus, MAVLink messages received by the FC.)
 """
 
 from __future__ import annotations
@@ -118,6 +120,9 @@ class Emulators:
                     servo.set_hardware_error(int(bits))
             case ["refuse_arm", _]:
                 self.fc.refuse_arm = on
+            case ["counts"]:
+                counts = {"buses": [dict(b.counts) for b in self.buses], "fc": self.fc.counts}
+                return f"OK {json.dumps(counts)}"
             case _:
                 return f"ERR {line.strip()}"
         return f"OK {line.strip()}"
