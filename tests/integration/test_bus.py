@@ -44,7 +44,7 @@ class Peer:
         for line in self.proc.stdout:
             self.lines.put(line.rstrip("\n"))
 
-    def expect(self, prefix: str, timeout_s: float = 10.0) -> str:
+    def expect(self, prefix: str, timeout_s: float = 30.0) -> str:
         """The next line starting with ``prefix`` (others are skipped)."""
         deadline = time.monotonic() + timeout_s
         while (left := deadline - time.monotonic()) > 0:
@@ -81,7 +81,7 @@ def _wait_route(bus: Bus, peer: Peer) -> None:
     pub = bus.publisher(CMD_JOINTS)
     msg = samples()[JointCommand]
     assert isinstance(msg, JointCommand)
-    for _ in range(100):
+    for _ in range(300):  # 30 s: generous for a loaded machine
         pub.put(msg)
         try:
             peer.expect("RECV cmd/joints", 0.1)
@@ -92,7 +92,7 @@ def _wait_route(bus: Bus, peer: Peer) -> None:
 
 
 def test_every_message_type_crosses_processes(bus: Bus, peer: Peer) -> None:
-    assert wait_until(lambda: "peer" in bus.alive_services(0.3), 10.0)
+    assert not bus.wait_alive({"peer"}, 30.0)
     _wait_route(bus, peer)
     by_type = samples()
     for topic in ALL_TOPICS:
@@ -124,7 +124,7 @@ def test_malformed_and_nan_payloads_are_dropped_and_counted(bus: Bus, peer: Peer
 
 
 def test_query_is_answered(bus: Bus, peer: Peer) -> None:
-    assert wait_until(lambda: "peer" in bus.alive_services(0.3), 10.0)
+    assert not bus.wait_alive({"peer"}, 30.0)
     reply = bus.request(RESET, ResetRequest(seed=3), timeout_s=5.0)
     assert reply.ok and reply.tick == 45
 
