@@ -21,7 +21,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="thrustwalk-arm", description=__doc__)
     parser.add_argument("action", choices=("arm", "disarm"))
     parser.add_argument("--reason", default="command line")
-    parser.add_argument("--timeout", type=float, default=3.0, help="seconds to wait")
+    parser.add_argument("--timeout", type=float, default=5.0, help="seconds to wait")
     add_config_args(parser)
     args = parser.parse_args(argv)
     setup_logging(args.log_level, "arm")
@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     with Bus.open(cfg.zenoh, cfg.robot) as bus:
         while True:  # a fresh session may not have found the plant's queryable yet
             try:
-                reply = bus.request(ARM, ArmRequest(arm=want, reason=args.reason), 0.5)
+                reply = bus.request(ARM, ArmRequest(arm=want, reason=args.reason), 1.0)
                 break
             except TimeoutError as err:
                 if time.monotonic() > deadline:

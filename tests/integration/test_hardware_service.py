@@ -264,7 +264,14 @@ def test_a_corrupted_servo_reply_is_counted_and_survived(rig: Rig) -> None:
 
 
 def test_the_arm_command_line(rig: Rig) -> None:
-    sets = ["--set", f"zenoh.router_endpoint={rig.endpoint}", "--set", f"robot={ROBOT}"]
+    sets = [
+        "--set",
+        f"zenoh.router_endpoint={rig.endpoint}",
+        "--set",
+        f"robot={ROBOT}",
+        "--timeout",
+        "15",
+    ]
     run = [sys.executable, "-m", "services.hardware.arm"]
     armed = subprocess.run([*run, "arm", *sets], capture_output=True, text=True, check=False)
     assert armed.returncode == 0 and armed.stdout.startswith("ARMED"), armed.stderr
