@@ -12,6 +12,7 @@ a controller.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import threading
 import time
@@ -32,6 +33,11 @@ from web.signals import Signals
 log = logging.getLogger(__name__)
 HEALTH_PANEL_PERIOD_S = 0.5
 CHART_PANEL_WIDTH_PX = 480
+
+
+def redraw_due(sim_t: float, last_t: float, period_s: float) -> bool:
+    """Whether ``period_s`` of sim time passed since ``last_t`` (or time went backwards)."""
+    return sim_t - last_t >= period_s * 0.999 or sim_t < last_t
 
 
 class PortBusyError(RuntimeError):
@@ -91,20 +97,29 @@ class DashboardService(ServiceBase):
             raise
         self.frames = 0
         self.dropped = 0
-        self._last_tick = -1
+        self._scene_t = self._chart_t = -math.inf  # sim time of the last scene / chart draw
         self._next_chart = self._next_health = 0.0
         log.info("dashboard at http://%s:%d", d.host, d.port)
 
     def render(self, now: float) -> None:
-        """One frame: the scene if the state is new, and charts and health when due."""
+        """One frame: the scene and the charts when due, on both clocks; health twice a second.
+
+        Due means ``1 / rate`` has passed on the wall clock (the loop's pacing) AND in sim
+        time: when the plant runs slower than real time (a loaded machine in lockstep), the
+        page is redrawn at the rate of the sim, not of the wall, and costs less CPU exactly
+        when CPU is short. A sim time going backwards (reset, replay restart) redraws at once.
+        """
         s = self.signals.state.get()
-        if s is not None and s.tick != self._last_tick:
+        sim_t = s.t_s if s is not None else None
+        if s is not None and redraw_due(s.t_s, self._scene_t, 1.0 / self.ctx.cfg.dashboard.render_hz):
             with self.server.atomic():
                 self.scene.update(s, self.signals.crd.get())
-            self._last_tick = s.tick
-        if now >= self._next_chart:
+            self._scene_t = s.t_s
+        chart_period = 1.0 / max(self.charts.refresh_hz, 0.1)
+        if now >= self._next_chart and (sim_t is None or redraw_due(sim_t, self._chart_t, chart_period)):
             self.charts.update()
-            self._next_chart = now + 1.0 / max(self.charts.refresh_hz, 0.1)
+            self._next_chart = now + chart_period
+            self._chart_t = sim_t if sim_t is not None else self._chart_t
         if now >= self._next_health:
             self.health.update()
             self._next_health = now + HEALTH_PANEL_PERIOD_S
@@ -130,10 +145,11 @@ class DashboardService(ServiceBase):
                 self.render(now)
 
     def health_extra(self) -> dict[str, float]:
-        """Clients connected, frames drawn and dropped, newest state tick."""
+        """Clients connected, chart refresh rate, frames drawn and dropped, newest state tick."""
         s = self.signals.state.get()
         return {
             "clients": float(len(self.server.get_clients())),
+            "chart_hz": self.charts.refresh_hz,
             "frames": float(self.frames),
             "dropped_frames": float(self.dropped),
             "state_tick": float(s.tick) if s is not None else -1.0,

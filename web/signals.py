@@ -19,8 +19,8 @@ from dataclasses import dataclass
 from shared.bus import Bus, Latest
 from shared.config import StackConfig
 from shared.layout import N_LEGS
-from shared.messages import CrdPrediction, GaitPhase, Health, MpcDiagnostics, RobotState
-from shared.topics import CRD_PREDICTION, GAIT_PHASE, HEALTH, MPC_DIAGNOSTICS, STATE
+from shared.messages import CrdPrediction, Health, MpcDiagnostics, RobotState
+from shared.topics import CRD_PREDICTION, HEALTH, MPC_DIAGNOSTICS, STATE
 from web.ring import Ring
 
 DEG = 180.0 / math.pi
@@ -59,7 +59,6 @@ class Signals:
         self.state: Latest[RobotState] = Latest()
         self.mpc: Latest[MpcDiagnostics] = Latest()
         self.crd: Latest[CrdPrediction] = Latest()
-        self.gait = bus.latest(GAIT_PHASE)
         self._lock = threading.Lock()
         self._health: dict[str, ServiceHealth] = {}
         self._alive: dict[str, bool] = {}
@@ -131,8 +130,3 @@ class Signals:
         """How many control ticks the newest CRD prediction lags the newest state."""
         s, c = self.state.get(), self.crd.get()
         return None if s is None or c is None else s.tick - c.tick
-
-    @property
-    def latest_gait(self) -> GaitPhase | None:
-        """The newest gait phase."""
-        return self.gait.get()

@@ -16,7 +16,8 @@ class DashboardConfig(Config, frozen=True, kw_only=True):
     """Where the dashboard listens and how fast it redraws (never faster than it can drop).
 
     The 3D scene redraws at ``render_hz`` and the charts at ``chart_hz`` (changeable in the page
-    up to ``render_hz``), both from the newest values only. ``history_s`` bounds the chart
+    up to ``render_hz``), both from the newest values only, and never faster in sim time than
+    that (a plant slower than real time is drawn at its own pace). ``history_s`` bounds the chart
     ring buffers and the largest time window. The rerun bridge serves gRPC on ``rerun_grpc_port``
     and its web viewer on ``rerun_web_port``, both on ``host``.
     """
@@ -30,7 +31,7 @@ class DashboardConfig(Config, frozen=True, kw_only=True):
     chart_decimation: Annotated[int, msgspec.Meta(ge=1)] = 5  # keep every Nth state for charts
     thrust_arrow_m_per_n: Annotated[float, msgspec.Meta(gt=0.0)] = 0.02
     push_arrow_m_per_n: Annotated[float, msgspec.Meta(gt=0.0)] = 0.02
-    nice: Annotated[int, msgspec.Meta(ge=0, le=19)] = 5  # lower CPU priority than control
+    nice: Annotated[int, msgspec.Meta(ge=0, le=19)] = 10  # CPU priority below the controllers'
     rerun_grpc_port: Port = 9876
     rerun_web_port: Port = 9090
     rerun_hz: Hz = 50.0

@@ -22,7 +22,7 @@ from web.health_panel import control_summary, service_rows
 from web.ring import Ring
 from web.robot_view import axis_angle, matrix_to_quat, quat_mul
 from web.scene import prob_color
-from web.service import PortBusyError, start_server
+from web.service import PortBusyError, redraw_due, start_server
 from web.signals import CRD_COLS, MPC_COLS, STATE_COLS, ServiceHealth, Signals
 
 
@@ -168,3 +168,10 @@ def test_busy_port_fails_loudly() -> None:
         port = s.getsockname()[1]
         with pytest.raises(PortBusyError, match=str(port)):
             start_server("127.0.0.1", port)
+
+
+def test_redraws_are_paced_in_sim_time_too() -> None:
+    assert redraw_due(1.0, -math.inf, 0.05)
+    assert not redraw_due(1.02, 1.0, 0.05)  # a slow plant: not yet 50 ms of sim time
+    assert redraw_due(1.05, 1.0, 0.05)
+    assert redraw_due(0.1, 1.0, 0.05)  # reset or replay restart

@@ -1,0 +1,121 @@
+"""The dashboard never slows control: lockstep RTF with the page open vs without it.
+
+Each trial runs the real lockstep stack (router, gait, MPC, sim) for a short trot. In the
+"open" trials the dashboard runs too, with a Chromium page connected before the sim starts and
+chart refresh at its maximum (``chart_hz = render_hz``). RTF = sim time / wall time of the state
+stream. Trials alternate (closed, open, closed, open, ...) so that a change in machine load hits
+both sides; the medians are compared. Numbers are printed for the report (``-s``).
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import threading
+import time
+from typing import Any
+
+import pytest
+from playwright.sync_api import sync_playwright
+
+from shared.bus import Bus
+from shared.config.zenoh import ZenohConfig
+from shared.launcher import ProcessGroup, free_port, wait_for_tcp, wait_until
+from shared.messages import RobotState
+from shared.topics import HEALTH, STATE
+from tests.e2e.conftest import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, PAGE_TIMEOUT_MS
+
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]
+ROBOT = "rtf"
+SIM_S = 6.0
+PAIRS = int(os.environ.get("THRUSTWALK_RTF_PAIRS", "3"))
+MAX_DROP = 0.10
+
+
+def _argv(endpoint: str, port: int, services: str) -> list[str]:
+    out = ["--scenario", "trot"]
+    for s in (
+        f"zenoh.router_endpoint={endpoint}",
+        f"robot={ROBOT}",
+        "lockstep.enabled=true",
+        f"scenario.duration_s={SIM_S}",
+        f"services=[{services}]",
+        f"dashboard.port={port}",
+        "dashboard.render_hz=20",
+        "dashboard.chart_hz=20",  # the page's refresh slider starts at its maximum
+    ):
+        out += ["--set", s]
+    return out
+
+
+def trial(with_dashboard: bool, browser: Any) -> float:
+    """One lockstep run; its RTF from the state stream."""
+    endpoint, port = f"tcp/127.0.0.1:{free_port()}", free_port()
+    services = "gait,mpc,dashboard" if with_dashboard else "gait,mpc"
+    argv = _argv(endpoint, port, services)
+    group = ProcessGroup(out=None)
+    stamps: list[tuple[float, float]] = []
+    lock = threading.Lock()
+
+    def on_state(s: RobotState) -> None:
+        with lock:
+            stamps.append((s.t_s, time.monotonic()))
+
+    page = None
+    try:
+        group.start_service("router", argv)
+        wait_for_tcp(endpoint, 30.0)
+        with Bus.open(ZenohConfig(router_endpoint=endpoint), ROBOT) as bus:
+            bus.subscribe(STATE, on_state)
+            health = bus.latest(HEALTH, service="dashboard")
+            names = services.split(",")
+            for name in names:
+                group.start_service(name, argv)
+            assert not bus.wait_alive(set(names), 180.0, abort=lambda: bool(group.exited()))
+            if with_dashboard:
+                page = browser.new_page(viewport={"width": 1280, "height": 800})
+                page.set_default_timeout(PAGE_TIMEOUT_MS)
+                page.goto(f"http://127.0.0.1:{port}")
+                page.get_by_role("button", name="Push").wait_for()
+                assert wait_until(
+                    lambda: (
+                        (h := health.get()) is not None
+                        and h.extra.get("clients") == 1.0
+                        and h.extra.get("chart_hz") == 20.0
+                    ),
+                    60.0,
+                ), health.get()
+            group.start_service("sim", argv)
+            assert wait_until(lambda: group.children["sim"].proc.poll() is not None, 600.0)
+            assert group.children["sim"].proc.returncode == 0, list(group.children["sim"].tail)
+            if page is not None:
+                page.screenshot(path=str(ARTIFACTS / "dashboard_rtf.png"))
+    finally:
+        if page is not None:
+            page.close()
+        group.stop()
+    with lock:
+        (t0, w0), (t1, w1) = stamps[0], stamps[-1]
+    assert t1 >= SIM_S - 0.01, f"the run ended at {t1} s"
+    return (t1 - t0) / (w1 - w0)
+
+
+def test_dashboard_open_costs_less_than_10_percent_of_lockstep_rtf() -> None:
+    ARTIFACTS.mkdir(exist_ok=True)
+    closed: list[float] = []
+    opened: list[float] = []
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        try:
+            for _ in range(PAIRS):
+                closed.append(trial(False, browser))
+                opened.append(trial(True, browser))
+                print(f"rtf closed {closed[-1]:.3f}  open {opened[-1]:.3f}  load {os.getloadavg()}")
+        finally:
+            browser.close()
+    base, with_page = statistics.median(closed), statistics.median(opened)
+    drop = 1.0 - with_page / base
+    print(
+        f"median RTF without dashboard {base:.3f}, with page open {with_page:.3f}: drop {drop:.1%}"
+    )
+    assert drop < MAX_DROP, (closed, opened)
