@@ -54,7 +54,7 @@ class LockstepConfig(Config, frozen=True, kw_only=True):
 
     enabled: bool = True
     reply_timeout_s: float = 10.0
-    startup_timeout_s: float = 60.0
+    startup_timeout_s: float = 120.0  # imports under load (torch, pinocchio) can take a minute
     resend_after_s: float = 0.5  # republish state(k) while waiting, covers discovery races
     # Non-service processes the plant also waits for (their liveliness), e.g. the episode
     # runner's state listener, so that nobody misses tick 0.
