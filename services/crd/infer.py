@@ -20,10 +20,12 @@ import numpy.typing as npt
 
 from services.crd.checkpoint import Checkpoint
 from services.crd.layout import sharing_layout
+from shared.features import FEATURE_SLOTS
 from shared.layout import N_LEGS
 
 FloatArray = npt.NDArray[np.float64]
 AnyFloat = npt.NDArray[np.floating[Any]]
+THRUST_SLOT = FEATURE_SLOTS["thrust"][0].start
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,12 +72,27 @@ class CrdInference:
         self._sign = layout.input_signs().reshape(s, ell, -1).astype(dtype)
         self._force_mult = layout.force_signs() * float(a["force_scale"])
         self._force_mult_list: list[list[float]] = self._force_mult.tolist()
+        self._flat: tuple[list[AnyFloat], ...] | None = None
+        if s == 1:  # 2-D views of the same buffers
+            self._flat = (
+                [a[0] for a in self._act],
+                [w[0] for w in self._w],
+                [p[0] for p in self._pre],
+                [v[0] for v in self._views],
+            )
 
     def _logits(self, features: AnyFloat) -> AnyFloat:
         """(4, 4) raw head outputs: force (3, before scaling and mirroring) + contact logit."""
         x = np.asarray(features).reshape(self._sign.shape)
         np.multiply(x, self._sign, out=self._views[0], casting="same_kind")
         last = len(self._w) - 1
+        if self._flat is not None:  # one subnet: 2-D np.dot dispatches ~2 µs faster
+            acts, weights, pres, views = self._flat
+            for k, w in enumerate(weights):
+                np.dot(acts[k], w, out=pres[k])
+                if k < last:
+                    np.maximum(pres[k], 0.0, out=views[k + 1])
+            return self._pre[last].reshape(N_LEGS, 4)
         for k, w in enumerate(self._w):
             np.matmul(self._act[k], w, out=self._pre[k])
             if k < last:
@@ -109,6 +126,42 @@ class CrdInference:
         force, contact = self.forward_batch(features)
         torque = np.cross(lever_m, force * contact[..., None]).sum(axis=1)
         return force, contact, np.einsum("nij,nj->ni", inertia_inv, torque)
+
+    def thrust_jacobian(
+        self, features: AnyFloat, lever_m: AnyFloat, inertia_inv: AnyFloat
+    ) -> FloatArray:
+        """(3, 4) ∂ω̇_res/∂f_i [rad/s² per N]: how the residual moves with leg i's thrust slot.
+
+        Forward-mode differentiation through each leg's MLP (its thrust feature only reaches
+        its own F_i and C_i): ∂(C_i F_i)/∂f_i = C_i' F_i + C_i F_i', then I⁻¹ (d_i × ·). The
+        residual's thrust dependence is large (friction at the stance feet opposes the
+        props): a controller that treats ω̇_res as independent of its thrust needs this to
+        linearise ω̇ ≈ (B + J) f + (ω̇_res - J f_applied) instead (models/README.md).
+        """
+        w_sign = self._sign
+        x = np.asarray(features, dtype=np.float64).reshape(w_sign.shape) * w_sign
+        tangent = np.zeros_like(x)
+        tangent[..., THRUST_SLOT] = w_sign[..., THRUST_SLOT]
+        ones = np.ones((*x.shape[:-1], 1))
+        h = np.concatenate([x, ones], axis=-1)
+        t = np.concatenate([tangent, 0.0 * ones], axis=-1)  # no bias in the tangent
+        last = len(self._w) - 1
+        for k, w in enumerate(self._w):
+            w64 = w.astype(np.float64)
+            pre, dpre = np.matmul(h, w64), np.matmul(t, w64)
+            if k < last:
+                mask = pre > 0.0
+                h = np.concatenate([pre * mask, ones], axis=-1)
+                t = np.concatenate([dpre * mask, 0.0 * ones], axis=-1)
+            else:
+                h, t = pre, dpre
+        out, dout = h.reshape(N_LEGS, 4), t.reshape(N_LEGS, 4)
+        force, dforce = out[:, :3] * self._force_mult, dout[:, :3] * self._force_mult
+        c = 1.0 / (1.0 + np.exp(-out[:, 3]))
+        dc = c * (1.0 - c) * dout[:, 3]
+        deff = dc[:, None] * force + c[:, None] * dforce  # (4, 3) d(C_i F_i)/d f_i
+        torque = np.cross(np.asarray(lever_m, dtype=np.float64), deff)  # (4, 3) per leg
+        return np.asarray(np.asarray(inertia_inv, dtype=np.float64) @ torque.T)
 
     def predict(
         self, features: AnyFloat, lever_m: AnyFloat, inertia_inv: AnyFloat

@@ -163,7 +163,7 @@ def train_network(
     scale = torch.as_tensor(scale_np, dtype=torch.float32)
     tr, va = to_tensors(train), to_tensors(val)
     params = [p for p in net.parameters() if p.requires_grad]
-    opt = torch.optim.Adam(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
+    opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
     gen = torch.Generator().manual_seed(cfg.seed)
     best = _evaluate(net, va, scale, cfg.alpha, use_contact)["total"]
     result = TrainResult(copy.deepcopy(net), 0, best)

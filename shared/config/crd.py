@@ -35,13 +35,13 @@ class CrdNetConfig(Config, frozen=True, kw_only=True):
 
 
 class CrdTrainConfig(Config, frozen=True, kw_only=True):
-    """Optimisation: L = (1 - alpha) L_GRF + alpha L_contact, Adam, early stopping on val."""
+    """Optimisation: L = (1 - alpha) L_GRF + alpha L_contact, AdamW, early stopping on val."""
 
     seed: Annotated[int, msgspec.Meta(ge=0)] = 0
     alpha: Fraction = 0.1
     lr: Positive = 1e-3
     lr_min: NonNegative = 1e-5  # cosine decay from lr to lr_min over max_epochs
-    weight_decay: NonNegative = 0.0
+    weight_decay: NonNegative = 0.0  # AdamW (decoupled)
     batch_size: Annotated[int, msgspec.Meta(ge=1)] = 512
     max_epochs: Annotated[int, msgspec.Meta(ge=1)] = 60
     patience: Annotated[int, msgspec.Meta(ge=1)] = 10  # epochs without val improvement

@@ -158,3 +158,23 @@ def test_metadata_is_plain_json(tmp_path: Path) -> None:
     with np.load(path, allow_pickle=False) as z:
         meta = json.loads(z["__meta__"].tobytes())
     assert meta["format"] == "thrustwalk-crd" and meta["net"]["sharing"] == "shared"
+
+
+@pytest.mark.parametrize("sharing", MODES)
+def test_thrust_jacobian_matches_finite_differences(sharing: Sharing) -> None:
+    net = _net(sharing).double()
+    ckpt = _ckpt(net)
+    ckpt.arrays = {k: v.astype(np.float64) for k, v in ckpt.arrays.items()}
+    inf = CrdInference(ckpt, dtype=np.float64)
+    x, d, i = _inputs(1, seed=4)
+    jac = inf.thrust_jacobian(x[0], d[0], i[0])
+    h = 1e-6
+    for leg in range(4):
+        up, down = x[0].copy(), x[0].copy()
+        up[leg, 20] += h
+        down[leg, 20] -= h
+        fd = (
+            np.asarray(inf.predict(up, d[0], i[0]).residual_rad_s2)
+            - np.asarray(inf.predict(down, d[0], i[0]).residual_rad_s2)
+        ) / (2 * h)
+        np.testing.assert_allclose(jac[:, leg], fd, rtol=1e-5, atol=1e-7)
