@@ -4,7 +4,7 @@ Each trial runs the real lockstep stack (router, gait, MPC, sim) for a short tro
 "open" trials the dashboard runs too, with a Chromium page connected before the sim starts and
 chart refresh at its maximum (``chart_hz = render_hz``). RTF = sim time / wall time of the state
 stream. Trials alternate (closed, open, closed, open, ...) so that a change in machine load hits
-both sides; the medians are compared. Numbers are printed for the report (``-s``).
+both sides; the median of the per-pair ratios is compared (``THRUSTWALK_RTF_PAIRS`` pairs). Numbers are printed for the report (``-s``).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from tests.e2e.conftest import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, PAGE_TIMEOUT_
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 ROBOT = "rtf"
 SIM_S = 6.0
-PAIRS = int(os.environ.get("THRUSTWALK_RTF_PAIRS", "3"))
+PAIRS = int(os.environ.get("THRUSTWALK_RTF_PAIRS", "5"))
 MAX_DROP = 0.10
 
 
@@ -113,9 +113,11 @@ def test_dashboard_open_costs_less_than_10_percent_of_lockstep_rtf() -> None:
                 print(f"rtf closed {closed[-1]:.3f}  open {opened[-1]:.3f}  load {os.getloadavg()}")
         finally:
             browser.close()
-    base, with_page = statistics.median(closed), statistics.median(opened)
-    drop = 1.0 - with_page / base
+    # adjacent trials share the machine's load: compare within pairs, then take the median
+    ratios = [o / c for c, o in zip(closed, opened, strict=True)]
+    drop = 1.0 - statistics.median(ratios)
     print(
-        f"median RTF without dashboard {base:.3f}, with page open {with_page:.3f}: drop {drop:.1%}"
+        f"RTF without dashboard {closed}, with the page open {opened}: "
+        f"median per-pair drop {drop:.1%} ({PAIRS} pairs)"
     )
     assert drop < MAX_DROP, (closed, opened)
