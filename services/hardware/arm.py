@@ -28,8 +28,8 @@ def main(argv: list[str] | None = None) -> int:
     cfg = load_from_args(args)
     want = args.action == "arm"
     deadline = time.monotonic() + args.timeout
-    with Bus.open(cfg.zenoh, cfg.robot) as bus:
-        while True:  # a fresh session may not have found the plant's queryable yet
+    while True:  # a fresh session may not reach the plant yet: retry, on a new session too
+        with Bus.open(cfg.zenoh, cfg.robot) as bus:
             try:
                 reply = bus.request(ARM, ArmRequest(arm=want, reason=args.reason), 1.0)
                 break

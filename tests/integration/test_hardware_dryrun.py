@@ -20,8 +20,7 @@ def test_dry_run_publishes_real_readings_and_writes_nothing(
 ) -> None:
     rig = Rig(router_endpoint, tmp_path, "hardware.dry_run=true")
     try:
-        assert wait_until(lambda: len(rig.states) > 20 or rig.hw.proc.poll() is not None, 60.0)
-        assert rig.hw.proc.poll() is None, rig.log()
+        assert rig.wait_up(), rig.log()
         rig.thrust_n = 8.0
         reply = rig.bus.request(ARM, ArmRequest(arm=True, reason="dry"), 3.0)
         assert reply.armed and "dry run" in reply.reason

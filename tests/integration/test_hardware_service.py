@@ -76,6 +76,12 @@ class Rig:
             *extra,
         ]
         argv = [a for s in sets for a in ("--set", s)]
+        self.states: list[RobotState] = []
+        self.health: dict[str, Health] = {}
+        self._lock = threading.Lock()
+        self.thrust_n = 0.0
+        self._sent_tick = -5
+        self._open_bus()  # the test's session first, then the processes (as the sim tests do)
         self.emu_log = (tmp / "emulators.log").open("w")
         self.emu = subprocess.Popen(
             [
@@ -91,17 +97,32 @@ class Rig:
         assert self.emu.stdout.readline().startswith("READY")
         self.group = ProcessGroup(out=None)
         self.hw = self.group.start_service("hardware", argv)
-        self.bus_cm = Bus.open(ZenohConfig(router_endpoint=endpoint), ROBOT)
+
+    def _open_bus(self) -> None:
+        self.bus_cm = Bus.open(ZenohConfig(router_endpoint=self.endpoint), ROBOT)
         self.bus = self.bus_cm.__enter__()
-        self.states: list[RobotState] = []
-        self.health: dict[str, Health] = {}
-        self._lock = threading.Lock()
         self.bus.subscribe(STATE, self._on_state)
         self.bus.subscribe(HEALTH, lambda h: self.health.__setitem__(h.service, h), service="*")
-        self.thrust_n = 0.0
-        self._sent_tick = -5
         self._pub = self.bus.publisher(CMD_THRUST)
         self._estop = self.bus.publisher(CONTROL_ESTOP)
+
+    def reconnect(self) -> None:
+        """A new test session: once in a while two peers never find each other (see report)."""
+        self.bus_cm.__exit__(None, None, None)
+        self._open_bus()
+
+    def wait_up(self) -> bool:
+        """States arriving (one session retry), and the service still running."""
+
+        def flowing(timeout_s: float) -> bool:
+            return wait_until(
+                lambda: len(self.states) > 50 or self.hw.proc.poll() is not None, timeout_s
+            )
+
+        if not flowing(20.0) and self.hw.proc.poll() is None:
+            self.reconnect()
+            flowing(40.0)
+        return len(self.states) > 50 and self.hw.proc.poll() is None
 
     def _on_state(self, s: RobotState) -> None:
         with self._lock:
@@ -159,8 +180,7 @@ class Rig:
 def rig(router_endpoint: str, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Rig]:
     r = Rig(router_endpoint, tmp_path_factory.mktemp("hw"))
     try:
-        up = wait_until(lambda: len(r.states) > 50 or r.hw.proc.poll() is not None, 60.0)
-        assert up and r.hw.proc.poll() is None, (r.log(), len(r.states), r.health)
+        assert r.wait_up(), (r.log(), len(r.states), r.health)
         yield r
     finally:
         r.close()
@@ -274,9 +294,9 @@ def test_the_arm_command_line(rig: Rig) -> None:
     ]
     run = [sys.executable, "-m", "services.hardware.arm"]
     armed = subprocess.run([*run, "arm", *sets], capture_output=True, text=True, check=False)
-    assert armed.returncode == 0 and armed.stdout.startswith("ARMED"), armed.stderr
+    assert armed.returncode == 0 and armed.stdout.startswith("ARMED"), (armed.stderr, rig.log())
     off = subprocess.run([*run, "disarm", *sets], capture_output=True, text=True, check=False)
-    assert off.returncode == 0 and off.stdout.startswith("disarmed"), off.stderr
+    assert off.returncode == 0 and off.stdout.startswith("disarmed"), (off.stderr, rig.log())
 
 
 def test_sigterm_disarms_then_turns_the_torque_off_after_the_settle(rig: Rig) -> None:
