@@ -44,6 +44,13 @@ services:
       <<: *health
       test: ["CMD", "thrustwalk", "status", "--only", "gait"]
 
+  crd:
+    <<: *service
+    command: [crd]
+    healthcheck:
+      <<: *health
+      test: ["CMD", "thrustwalk", "status", "--only", "crd"]
+
   mpc:
     <<: *service
     command: [mpc]

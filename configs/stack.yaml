@@ -2,7 +2,7 @@
 # service's section. A string ending in .yaml is an include (relative to configs/).
 robot: husky
 plant: sim          # the one place that picks sim or hardware
-services: [gait, mpc, recorder, dashboard]
+services: [gait, crd, mpc, recorder, dashboard]
 rates:
   physics_hz: 1000   # PyBullet step (DESIGN.md: 1 kHz physics)
   control_hz: 500    # RobotState / JointCommand
