@@ -13,7 +13,7 @@ from services.crd.train import train_network
 from shared.config.crd import CrdNetConfig, CrdTrainConfig
 from tests.unit.crd_helpers import synthetic_samples
 
-NET = CrdNetConfig()
+NET = CrdNetConfig(hidden=(32, 64))  # the properties under test do not depend on width
 QUICK = CrdTrainConfig(max_epochs=2, batch_size=256, patience=5)
 
 
