@@ -17,3 +17,4 @@ mpc: mpc/default.yaml
 crd: crd/default.yaml
 sim: sim/default.yaml
 scenario: scenarios/stand.yaml
+hardware: hardware/default.yaml
