@@ -111,12 +111,16 @@ class DashboardService(ServiceBase):
         """
         s = self.signals.state.get()
         sim_t = s.t_s if s is not None else None
-        if s is not None and redraw_due(s.t_s, self._scene_t, 1.0 / self.ctx.cfg.dashboard.render_hz):
+        if s is not None and redraw_due(
+            s.t_s, self._scene_t, 1.0 / self.ctx.cfg.dashboard.render_hz
+        ):
             with self.server.atomic():
                 self.scene.update(s, self.signals.crd.get())
             self._scene_t = s.t_s
         chart_period = 1.0 / max(self.charts.refresh_hz, 0.1)
-        if now >= self._next_chart and (sim_t is None or redraw_due(sim_t, self._chart_t, chart_period)):
+        if now >= self._next_chart and (
+            sim_t is None or redraw_due(sim_t, self._chart_t, chart_period)
+        ):
             self.charts.update()
             self._next_chart = now + chart_period
             self._chart_t = sim_t if sim_t is not None else self._chart_t
