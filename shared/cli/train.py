@@ -84,11 +84,12 @@ def run(args: argparse.Namespace) -> int:
             on_epoch=on_epoch,
         )
     except (FileNotFoundError, ValueError, CheckpointError) as err:
-        print(f"train: {err}", file=sys.stderr)
-        return 1
-    finally:
         bar_data.close()
         bar_train.close()
+        print(f"\ntrain: {err}", file=sys.stderr)
+        return 1
+    bar_data.close()
+    bar_train.close()
     summary = _summary(result.meta)
     if args.json:
         print(json.dumps(summary))
