@@ -1,7 +1,7 @@
 """Browser-test fixtures: the real stack on a private router, and a headless Debian Chromium.
 
-The stack runs on the wall clock (realtime, like ``thrustwalk up``): router, sim, gait, MPC and
-the dashboard, on free ports, under a private robot name. Chromium is Debian's (``apt-get
+The stack runs on the wall clock (realtime, like ``thrustwalk up``): router, sim, gait, CRD,
+MPC and the dashboard, on free ports, under a private robot name. Chromium is Debian's (``apt-get
 install chromium``) driven by Playwright; nothing is downloaded. Software WebGL on a loaded
 2-core machine is slow, so page timeouts are generous.
 """
@@ -36,7 +36,7 @@ CHROMIUM_ARGS = [
 ARTIFACTS = Path(__file__).resolve().parents[2] / "artifacts"
 ROBOT = "e2e"
 PAGE_TIMEOUT_MS = 180_000
-SERVICES = ("gait", "mpc", "dashboard")
+SERVICES = ("gait", "crd", "mpc", "dashboard")
 
 
 @dataclass

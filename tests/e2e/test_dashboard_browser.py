@@ -51,12 +51,11 @@ def _states_since(stack: Stack, t0: float) -> list[RobotState]:
 
 def test_page_shows_the_robot_and_live_charts(page: Any, stack: Stack) -> None:
     assert wait_until(lambda: _client(page)["robot_links"] >= 20, 120.0), _client(page)
-    # every chart fed from the state has data (the CRD chart waits for a CRD service)
     ok = wait_until(
-        lambda: (c := _client(page))["plots"] == 5 and sorted(c["points"])[1] > 20, 180.0, 1.0
+        lambda: (c := _client(page))["plots"] == 5 and min(c["points"]) > 20, 180.0, 1.0
     )
     client = _client(page)
-    assert ok, client
+    assert ok, (client["points"], client)
     assert client["triangles"] > 1000, client  # the URDF's meshes were drawn
     page.screenshot(path=str(ARTIFACTS / "dashboard_loaded.png"))
 
@@ -96,24 +95,6 @@ def stack_dt(stack: Stack) -> float:
     return (b.t_s - a.t_s) / max(b.tick - a.tick, 1)
 
 
-def test_controller_mode_switch_reaches_the_mpc(page: Any, stack: Stack) -> None:
-    for mode in ("none", "nominal"):
-        t0 = time.monotonic()
-        page.get_by_label("controller").click(force=True)
-        page.get_by_role("option", name=mode, exact=True).click(force=True)
-
-        def seen(mode: str = mode) -> bool:
-            with stack.lock:
-                return bool(stack.mpc) and stack.mpc[-1].mode_requested == mode
-
-        assert wait_until(seen, 60.0), f"MpcDiagnostics never showed mode {mode}"
-        with stack.lock:
-            last = stack.mpc[-1]
-        assert last.mode_used == mode, last
-        print(f"mode {mode} reached the MPC {time.monotonic() - t0:.1f} s after the click")
-    page.screenshot(path=str(ARTIFACTS / "dashboard.png"))
-
-
 def _push_cli(stack: Stack, force: str, duration: str) -> subprocess.CompletedProcess[str]:
     cmd = [sys.executable, "-m", "shared.cli.main", "push", "--force", force]
     cmd += [
@@ -139,3 +120,24 @@ def test_push_cli_prints_the_sims_accept_or_refusal(stack: Stack) -> None:
     )
     refused = _push_cli(stack, "0,500,0", "0.3")  # far above the sim's push limit
     assert refused.returncode == 1 and refused.stdout.startswith("refused"), refused.stdout
+
+
+def test_controller_mode_switch_reaches_the_mpc(page: Any, stack: Stack) -> None:
+    page.screenshot(path=str(ARTIFACTS / "dashboard.png"))
+    for mode in ("none", "crd", "nominal"):
+        t0 = time.monotonic()
+        page.get_by_label("controller").click(force=True)
+        page.get_by_role("option", name=mode, exact=True).click(force=True)
+
+        def seen(mode: str = mode) -> bool:
+            with stack.lock:
+                return bool(stack.mpc) and stack.mpc[-1].mode_requested == mode
+
+        assert wait_until(seen, 60.0), f"MpcDiagnostics never showed mode {mode}"
+        with stack.lock:
+            last = stack.mpc[-1]
+        # crd may fall back to nominal when its prediction is late (realtime on a loaded
+        # machine); the MPC then says why
+        assert last.mode_used == mode or (mode == "crd" and last.fallback_reason), last
+        print(f"mode {mode} reached the MPC {time.monotonic() - t0:.1f} s after the click")
+    page.screenshot(path=str(ARTIFACTS / "dashboard_modes.png"))
