@@ -36,7 +36,8 @@ def plot_offline(
         ax.plot(t_s, crd[:, k], color="tab:red", lw=1.0, alpha=0.85, label="nominal + CRD")
         ax.set_ylabel(f"{AXES[k]} ω̇ [rad/s²]")
         ax.set_title(
-            f"{AXES[k]}: RMSE nominal {rmse_nominal[k]:.2f}, CRD {rmse_crd[k]:.2f} rad/s²",
+            f"{AXES[k]}: RMSE over all held-out episodes: nominal {rmse_nominal[k]:.2f}, "
+            f"nominal + CRD {rmse_crd[k]:.2f} rad/s²",
             fontsize=9,
             loc="left",
         )
