@@ -70,10 +70,12 @@ def model_info(spec: EpisodeSpec) -> dict[str, str] | None:
 
     cfg = spec.load()
     path = resolve_checkpoint_path(cfg.crd.checkpoint, Path(cfg.configs_dir))
+    repo = Path(cfg.configs_dir).resolve().parent
+    shown = str(path.relative_to(repo)) if path.is_relative_to(repo) else str(path)
     if not path.is_file():
-        return {"path": str(path), "model_id": "missing", "sha256": ""}
+        return {"path": shown, "model_id": "missing", "sha256": ""}
     sha = hashlib.sha256(path.read_bytes()).hexdigest()
-    return {"path": str(path), "model_id": load_checkpoint(path).model_id, "sha256": sha[:16]}
+    return {"path": shown, "model_id": load_checkpoint(path).model_id, "sha256": sha[:16]}
 
 
 def controller_result(

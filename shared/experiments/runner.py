@@ -6,8 +6,8 @@
   states (verified by tests/integration/test_experiments_eval.py); the sweep's default, since
   on this 2-core machine it is 2-4x faster and it can stop an episode at its fall.
 
-A job that fails is retried once (the distributed stack can lose a discovery race) and then
-reported with its error, never dropped. A stack episode whose observer saw fewer states than
+A job that fails is retried twice (on a loaded machine the distributed stack's start-up can
+miss ``lockstep.startup_timeout_s``) and then reported with its error, never dropped. A stack episode whose observer saw fewer states than
 the plant published is such a failure: its metrics would be wrong, not just incomplete.
 """
 
@@ -30,8 +30,8 @@ from shared.metrics import Trace
 
 Backend = Literal["stack", "inproc"]
 BACKENDS: tuple[Backend, ...] = ("stack", "inproc")
-_ATTEMPTS = 2
-_BACKOFF_S = 5.0  # before the retry: a start-up that timed out under load may just be slow
+_ATTEMPTS = 3
+_BACKOFF_S = 10.0  # before a retry: a start-up that timed out under load may just be slow
 
 
 @dataclass(frozen=True)
