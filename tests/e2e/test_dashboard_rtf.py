@@ -71,7 +71,8 @@ def trial(with_dashboard: bool, browser: Any) -> float:
             names = services.split(",")
             for name in names:
                 group.start_service(name, argv)
-            assert not bus.wait_alive(set(names), 180.0, abort=lambda: bool(group.exited()))
+            missing = bus.wait_alive(set(names), 180.0, abort=lambda: bool(group.exited()))
+            assert not missing, {n: list(c.tail)[-8:] for n, c in group.children.items()}
             if with_dashboard:
                 page = browser.new_page(viewport={"width": 1280, "height": 800})
                 page.set_default_timeout(PAGE_TIMEOUT_MS)
