@@ -13,7 +13,7 @@ train:
   weight_decay: 0.0
   batch_size: 512
   max_epochs: 60
-  patience: 10           # early stopping on the validation loss
+  patience: 25           # early stopping on val (noisy: 10 stopped at epoch 16, 25 found 24)
   grad_clip: 10.0
   split: [0.7, 0.15, 0.15]   # train / val / test, by episode, stratified by gait
   split_seed: 0

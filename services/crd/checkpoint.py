@@ -15,6 +15,7 @@ target scale, metrics, commands) is the model's provenance.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import json
 import zipfile
@@ -58,6 +59,16 @@ class Checkpoint:
     def sharing(self) -> Any:
         """The sharing mode string."""
         return self.meta["net"]["sharing"]
+
+
+def weights_digest(arrays: dict[str, npt.NDArray[np.float32]]) -> str:
+    """sha256 of the arrays (names, shapes, float32 bytes), hex: tells two models apart."""
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name], dtype=np.float32)
+        h.update(f"{name}:{a.shape}\n".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
 
 
 def save_checkpoint(path: Path, ckpt: Checkpoint) -> None:

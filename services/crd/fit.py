@@ -19,7 +19,12 @@ import msgspec
 import numpy as np
 import torch
 
-from services.crd.checkpoint import Checkpoint, load_checkpoint, save_checkpoint
+from services.crd.checkpoint import (
+    Checkpoint,
+    load_checkpoint,
+    save_checkpoint,
+    weights_digest,
+)
 from services.crd.core import load_robot
 from services.crd.dataset import target_window_ticks
 from services.crd.episodes import Episode, Split, data_hash, load_episodes, select, split_episodes
@@ -91,7 +96,6 @@ def fit(
     net = result.net
     dhash = data_hash(episodes)
     meta: dict[str, Any] = {
-        "model_id": f"crd-{dhash[:8]}-s{crd.train.seed}",
         "feature_layout_version": FEATURE_LAYOUT_VERSION,
         "feature_names": list(FEATURE_NAMES),
         "net": {"hidden": list(net.hidden), "sharing": net.sharing},
@@ -128,7 +132,9 @@ def fit(
         },
         "command": ["thrustwalk", *sys.argv[1:]],
     }
-    ckpt = Checkpoint(network_arrays(net), meta)
+    arrays = network_arrays(net)
+    meta["model_id"] = f"crd-{dhash[:8]}-s{crd.train.seed}-{weights_digest(arrays)[:6]}"
+    ckpt = Checkpoint(arrays, meta)
     meta["test_metrics"] = evaluate(CrdInference(ckpt), test_s, cfg.rates.control_per_mpc)
     save_checkpoint(out, ckpt)
     return FitResult(out, meta)

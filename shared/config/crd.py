@@ -44,7 +44,7 @@ class CrdTrainConfig(Config, frozen=True, kw_only=True):
     weight_decay: NonNegative = 0.0  # AdamW (decoupled)
     batch_size: Annotated[int, msgspec.Meta(ge=1)] = 512
     max_epochs: Annotated[int, msgspec.Meta(ge=1)] = 60
-    patience: Annotated[int, msgspec.Meta(ge=1)] = 10  # epochs without val improvement
+    patience: Annotated[int, msgspec.Meta(ge=1)] = 25  # epochs without val improvement
     grad_clip: Positive = 10.0
     split: tuple[Fraction, Fraction, Fraction] = (0.7, 0.15, 0.15)  # train/val/test episodes
     split_seed: Annotated[int, msgspec.Meta(ge=0)] = 0
