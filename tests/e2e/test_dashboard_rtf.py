@@ -101,6 +101,18 @@ def trial(with_dashboard: bool, browser: Any) -> float:
     return (t1 - t0) / (w1 - w0)
 
 
+def measured(with_dashboard: bool, browser: Any, attempts: int = 2) -> float:
+    """``trial``, retried once if the stack fails to come up (this test measures, not starts)."""
+    for attempt in range(attempts):
+        try:
+            return trial(with_dashboard, browser)
+        except AssertionError as err:
+            if attempt == attempts - 1:
+                raise
+            print(f"trial failed to run, retrying: {str(err)[:300]}")
+    raise AssertionError("unreachable")
+
+
 def test_dashboard_open_costs_less_than_10_percent_of_lockstep_rtf() -> None:
     ARTIFACTS.mkdir(exist_ok=True)
     closed: list[float] = []
@@ -109,8 +121,8 @@ def test_dashboard_open_costs_less_than_10_percent_of_lockstep_rtf() -> None:
         browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         try:
             for _ in range(PAIRS):
-                closed.append(trial(False, browser))
-                opened.append(trial(True, browser))
+                closed.append(measured(False, browser))
+                opened.append(measured(True, browser))
                 print(f"rtf closed {closed[-1]:.3f}  open {opened[-1]:.3f}  load {os.getloadavg()}")
         finally:
             browser.close()
