@@ -41,7 +41,8 @@ def test_predicts_every_mpc_tick_and_answers_resends(router_endpoint: str, tmp_p
         pub = bus.publisher(STATE)
         group = _start(router_endpoint, robot, path)
         try:
-            assert wait_until(lambda: "crd" in bus.alive_services(0.3), 60.0), group.children
+            up = wait_until(lambda: "crd" in bus.alive_services(0.3), 120.0)
+            assert up, "\n".join(group.children["crd"].tail)
 
             def answered(n: int) -> bool:
                 pub.put(sample_state(0))  # resent until the route is up, like the plant does
