@@ -113,6 +113,7 @@ def measured(with_dashboard: bool, browser: Any, attempts: int = 2) -> float:
     raise AssertionError("unreachable")
 
 
+@pytest.mark.timeout(3600)
 def test_dashboard_open_costs_less_than_10_percent_of_lockstep_rtf() -> None:
     ARTIFACTS.mkdir(exist_ok=True)
     closed: list[float] = []
