@@ -41,15 +41,16 @@ def test_predicts_every_mpc_tick_and_answers_resends(router_endpoint: str, tmp_p
         pub = bus.publisher(STATE)
         group = _start(router_endpoint, robot, path)
         try:
-            up = wait_until(lambda: "crd" in bus.alive_services(0.3), 120.0)
-            assert up, "\n".join(group.children["crd"].tail)
 
             def answered(n: int) -> bool:
                 pub.put(sample_state(0))  # resent until the route is up, like the plant does
                 with lock:
                     return len(got) >= n
 
-            assert wait_until(lambda: answered(1), 20.0, period_s=0.2)
+            # answered, not liveliness: a liveliness query on a fresh router sometimes never
+            # sees the token although the service is up (its log says so)
+            up = wait_until(lambda: answered(1), 120.0, period_s=0.2)
+            assert up, "\n".join(group.children["crd"].tail)
             for tick in (1, 2, 3, 4, 5, 5, 6, 10):  # 5 twice: a lockstep resend
                 pub.put(sample_state(tick))
             assert wait_until(lambda: sum(p.tick == 10 for p in got) == 1, 10.0)
