@@ -42,23 +42,35 @@ class Steps:
 
     commands: list[str] = field(default_factory=list)
 
-    def cli(self, args: list[str], *, output: Path | None = None, capture: bool = False) -> str:
-        """Run ``thrustwalk ARGS`` (skipped when ``output`` exists); stdout if ``capture``."""
+    def cli(
+        self,
+        args: list[str],
+        *,
+        output: Path | None = None,
+        capture: bool = False,
+        attempts: int = 1,
+    ) -> str:
+        """Run ``thrustwalk ARGS`` (skipped when ``output`` exists); stdout if ``capture``.
+
+        ``attempts`` > 1 re-runs a failed command (``collect`` resumes: only the episodes that
+        failed run again); every attempt is listed.
+        """
         text = "thrustwalk " + " ".join(_quote(a) for a in args)
         if output is not None and output.exists():
             self.commands.append(f"{text}   # reused: {output} exists")
             return ""
-        self.commands.append(text)
-        print(f"eval transfer: {text}", file=sys.stderr)
-        proc = subprocess.run(
-            [sys.executable, "-m", "shared.cli.main", *args],
-            stdout=subprocess.PIPE if capture else None,
-            text=True,
-            check=False,
-        )
-        if proc.returncode != 0:
-            raise RuntimeError(f"`{text}` exited with code {proc.returncode}")
-        return proc.stdout or ""
+        for attempt in range(1, attempts + 1):
+            self.commands.append(text if attempt == 1 else f"{text}   # attempt {attempt}")
+            print(f"eval transfer: {text}", file=sys.stderr)
+            proc = subprocess.run(
+                [sys.executable, "-m", "shared.cli.main", *args],
+                stdout=subprocess.PIPE if capture else None,
+                text=True,
+                check=False,
+            )
+            if proc.returncode == 0:
+                return proc.stdout or ""
+        raise RuntimeError(f"`{text}` exited with code {proc.returncode}, {attempts} attempts")
 
 
 def _quote(arg: str) -> str:
@@ -96,7 +108,7 @@ def run_transfer(
         (held_dir, protocol.heldout_episodes, protocol.heldout_seed),
     ):
         args = ["collect", "--episodes", str(n), "--out", str(d), "--seed", str(seed), *jobs]
-        steps.cli([*args, *_sets(dom), *_sets(opts.overrides)])
+        steps.cli([*args, *_sets(dom), *_sets(opts.overrides)], attempts=3)
     stripped = strip_directory(train_dir, nolabel_dir)
     steps.commands.append(
         f"# strip contact labels: {train_dir} -> {nolabel_dir} "
