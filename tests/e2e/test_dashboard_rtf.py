@@ -88,7 +88,7 @@ def trial(with_dashboard: bool, browser: Any) -> float:
                 ), health.get()
             group.start_service("sim", argv)
             assert wait_until(lambda: group.children["sim"].proc.poll() is not None, 600.0)
-            assert group.children["sim"].proc.returncode == 0, list(group.children["sim"].tail)
+            assert group.children["sim"].proc.returncode == 0, list(group.children["sim"].tail)[-3:]
             if page is not None:
                 page.screenshot(path=str(ARTIFACTS / "dashboard_rtf.png"))
     finally:
@@ -109,7 +109,8 @@ def measured(with_dashboard: bool, browser: Any, attempts: int = 2) -> float:
         except AssertionError as err:
             if attempt == attempts - 1:
                 raise
-            print(f"trial failed to run, retrying: {str(err)[:300]}")
+            kind = "with" if with_dashboard else "without"
+            print(f"trial {kind} dashboard failed to run, retrying: {str(err)[:400]}")
     raise AssertionError("unreachable")
 
 
