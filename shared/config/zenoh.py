@@ -22,9 +22,21 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
     mode: Literal["peer", "client"] = "peer"
     listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
     router_config: str = "zenoh/router.json5"  # relative to the configs directory
-    # Zenoh's low-latency unicast transport (no batching thread, QoS off): ~4x lower round trip
-    # here (65 vs 270 us p50). Every process of one network must agree, the router included.
-    lowlatency: bool = True
+    # Zenoh's low-latency unicast transport (no batching thread, QoS off). Off by default: with
+    # peers it loses routes (zenoh 1.10.2: one peer's liveliness token never reached another in
+    # 3 of 5 loopback trials through a router, see docs/architecture.md "Transport"), and here
+    # peer + default transport measured 377-457 us RTT p50 against 586-669 us for client +
+    # lowlatency.
+    # Only allowed in client mode, where every hop is a client-router link. Every process of one
+    # network must agree, the router included.
+    lowlatency: bool = False
+
+    def __post_init__(self) -> None:
+        if self.lowlatency and self.mode == "peer":
+            raise ValueError(
+                "zenoh.lowlatency needs zenoh.mode=client: with peers the low-latency transport "
+                "loses peer-to-peer routes (zenoh 1.10.2)"
+            )
 
     def apply_transport(self, conf: Any) -> None:
         """Set the transport options every process (router included) must share."""
