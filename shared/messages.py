@@ -120,6 +120,12 @@ class CrdPrediction(Msg, frozen=True, kw_only=True):
     residual_ang_acc_rad_s2: Vec3  # B: I^-1 sum_i C_i (d_i x F_i)
     model_id: str
     infer_us: NonNeg
+    # d(residual)/d(thrust_i) [rad/s^2 per N], 3x4 row-major (axis x, y, z; prop FL, FR, RL,
+    # RR): how the residual moves with each leg's thrust input, so the MPC can linearise the
+    # learned model in its decision variable. Zeros: not computed.
+    residual_thrust_jacobian: Annotated[
+        tuple[float, ...], msgspec.Meta(min_length=3 * N_PROPS, max_length=3 * N_PROPS)
+    ] = (0.0,) * (3 * N_PROPS)
 
 
 class MpcDiagnostics(Msg, frozen=True, kw_only=True):

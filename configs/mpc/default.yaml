@@ -59,3 +59,10 @@ crd:
   lockstep_wait_s: 2.0     # lockstep: wall-clock wait for crd(k) before answering nominal
   residual_limit_rad_s2: 200.0
   moment_reference: com    # the model the CRD residual is trained against (shared.thrust_model)
+  # omega_dot ~ (M + J) f + (res - J f_applied), J = d res / d thrust from the network: without
+  # it the residual acts as a thrust-independent disturbance and the loop falls (models/README.md)
+  linearize_thrust: true
+excitation:                # random thrust on top of the command, for `thrustwalk collect` only
+  std_n: 0.0               # off; collect sets crd.collect.excitation_std_n
+  hold_s: 0.05
+  seed: 0

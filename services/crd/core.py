@@ -3,7 +3,8 @@
 Per due state: forward kinematics of the measured joints (feet, props, CoM, inertia, BODY
 frame), the 21-d per-leg features of :mod:`shared.features`, the lever arms d_i, then the numpy
 network. ``infer_us`` in the message is the network + physics layer only (what
-``crd_infer_us`` benchmarks); ``last_total_us`` includes the kinematics and features.
+``crd_infer_us`` benchmarks); ``last_total_us`` includes the kinematics, features and the
+thrust Jacobian of the residual (forward-mode through the network, for the MPC's linearisation).
 """
 
 from __future__ import annotations
@@ -20,12 +21,22 @@ from shared.features import contact_lever_arms, leg_features
 from shared.messages import CrdPrediction, RobotState
 from shared.robot import RobotModel
 
+_NO_JAC = (0.0,) * 12
+
 
 class CrdPredictor:
     """Builds the network inputs from a state and runs the network."""
 
-    def __init__(self, model: RobotModel, params: RobotParams, inference: CrdInference) -> None:
+    def __init__(
+        self,
+        model: RobotModel,
+        params: RobotParams,
+        inference: CrdInference,
+        jacobian: bool = True,
+    ) -> None:
+        """``jacobian``: also compute ∂ω̇_res/∂f (CrdPrediction.residual_thrust_jacobian)."""
         self.model = model
+        self.jacobian = jacobian
         self.inference = inference
         self._radius = params.contact.foot_radius_m
         self.last_total_us = 0.0
@@ -40,7 +51,10 @@ class CrdPredictor:
         t1 = time.perf_counter()
         p = self.inference.predict(features, lever, inertia_inv)
         t2 = time.perf_counter()
-        self.last_total_us = (t2 - t0) * 1e6
+        jac = (
+            self.inference.thrust_jacobian(features, lever, inertia_inv) if self.jacobian else None
+        )
+        self.last_total_us = (time.perf_counter() - t0) * 1e6
         return CrdPrediction(
             tick=state.tick,
             force_body_n=p.force_body_n,
@@ -48,6 +62,7 @@ class CrdPredictor:
             residual_ang_acc_rad_s2=p.residual_rad_s2,
             model_id=self.inference.model_id,
             infer_us=(t2 - t1) * 1e6,
+            residual_thrust_jacobian=tuple(jac.ravel().tolist()) if jac is not None else _NO_JAC,
         )
 
 

@@ -9,12 +9,15 @@ shell (``services.mpc.service``) or by tests:
   buffers, warm start and the last command are forgotten.
 * Modes (``mpc.mode``, changed by ModeCommand): ``none`` publishes zero thrust (status
   "skipped"); ``nominal`` solves with ω̇_res = 0; ``crd`` solves with the CrdPrediction's
-  ``residual_ang_acc_rad_s2``. In lockstep crd waits for the prediction of the SAME tick (state
+  ``residual_ang_acc_rad_s2``, linearised in thrust with its ``residual_thrust_jacobian``
+  (``mpc.crd.linearize_thrust``). In lockstep crd waits for the prediction of the SAME tick (state
   and prediction may arrive in either order; both are buffered by tick) and gives up after
   ``crd.lockstep_wait_s`` of wall time (``expire``), then solves nominal. In realtime it takes
   the latest prediction and falls back to nominal when it is older than ``crd.max_age_ticks``,
   from a later tick (a reset), absent, or its residual exceeds ``crd.residual_limit_rad_s2``.
   Every fallback is named in ``MpcDiagnostics.fallback_reason``.
+* ``mpc.excitation`` (data collection) adds random thrust to every solved command
+  (``services.mpc.excitation``); the diagnostics' ``thrust_n`` is what was published.
 * E-stop (CONTROL_ESTOP engaged, or ``RobotState.estop``): zero thrust, status "estop".
 * A failed solve or a NaN publishes zero thrust and says so in ``status``; never raises.
 
@@ -25,12 +28,13 @@ control math uses message content only.
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
 
 from services.mpc.controller import MpcOutput, RobotThrustModel, ThrustMpc
+from services.mpc.excitation import ThrustExcitation
 from shared.config.stack import StackConfig
 from shared.layout import N_PROPS
 from shared.messages import ControllerMode, CrdPrediction, MpcDiagnostics, RobotState, ThrustCommand
@@ -64,6 +68,7 @@ class MpcLoop:
         self.lockstep = cfg.lockstep.enabled
         self.thrust_models = thrust_models
         self.mpc = mpc
+        self.excitation = ThrustExcitation(cfg.mpc.excitation, cfg.rates.control_dt_s, mpc.f_max_n)
         self.mode: ControllerMode = cfg.mpc.mode
         self.estop = False
         self.last_tick = -1
@@ -161,8 +166,8 @@ class MpcLoop:
 
     def _residual(
         self, state: RobotState, crd: CrdPrediction | None, reason: str
-    ) -> tuple[FloatArray | None, int, str]:
-        """(residual or None for nominal, its age in ticks, fallback reason)."""
+    ) -> tuple[CrdPrediction | None, int, str]:
+        """(the prediction to use or None for nominal, its age in ticks, fallback reason)."""
         if self.mode != "crd":
             return None, -1, ""
         if reason:
@@ -180,7 +185,26 @@ class MpcLoop:
         limit = self.cfg.mpc.crd.residual_limit_rad_s2
         if float(np.abs(res).max()) > limit:
             return None, age, f"crd residual {np.abs(res).max():.3g} rad/s² > {limit}"
-        return res, age, ""
+        return crd, age, ""
+
+    def _model_terms(
+        self, state: RobotState, used: ControllerMode, crd: CrdPrediction | None
+    ) -> tuple[FloatArray, FloatArray]:
+        """(M, affine ω̇ term) for the solve: nominal, or CRD's residual (linearised in thrust).
+
+        With ``mpc.crd.linearize_thrust`` the learned ω̇_res(f) is replaced by its tangent at
+        the applied thrust f_a: ω̇ ≈ M f + ω̇_res(f_a) + J (f - f_a) = (M + J) f + (ω̇_res - J f_a).
+        """
+        q = np.asarray(state.joint_pos_rad, dtype=np.float64)
+        m = self.thrust_models[used].acc_per_thrust(q, state.foot_contact)
+        if crd is None:
+            return m, np.zeros(3)
+        res = np.asarray(crd.residual_ang_acc_rad_s2, dtype=np.float64)
+        if not self.cfg.mpc.crd.linearize_thrust:
+            return m, res
+        jac = np.asarray(crd.residual_thrust_jacobian, dtype=np.float64).reshape(3, N_PROPS)
+        applied = np.asarray(state.thrust_n, dtype=np.float64)
+        return m + jac, res - jac @ applied
 
     def _answer(self, state: RobotState, crd: CrdPrediction | None, reason: str) -> Reply:
         """Solve (or not) for ``state``; remember the reply as the answer to its tick."""
@@ -193,20 +217,26 @@ class MpcLoop:
                 self.mpc.reset()
             reply = self._reply(state, status=status, out=None, residual=None, age=-1, fallback="")
         else:
-            residual, age, fallback = self._residual(state, crd, reason)
+            pred, age, fallback = self._residual(state, crd, reason)
             self.last_residual_age = age
             if fallback:
                 self.counts["fallbacks"] += 1
-            used: ControllerMode = "crd" if residual is not None else "nominal"
-            model = self.thrust_models[used]
+            used: ControllerMode = "crd" if pred is not None else "nominal"
+            m, affine = self._model_terms(state, used, pred)
             out = self.mpc.solve(
                 np.asarray(state.base_rpy_rad, dtype=np.float64),
                 np.asarray(state.base_ang_vel_rad_s, dtype=np.float64),
                 np.asarray(state.thrust_n, dtype=np.float64),
-                model.acc_per_thrust(
-                    np.asarray(state.joint_pos_rad, dtype=np.float64), state.foot_contact
-                ),
-                residual if residual is not None else np.zeros(3),
+                m,
+                affine,
+            )
+            if out.ok and self.excitation.enabled:
+                excited = self.excitation.apply(state.tick, out.thrust_n)
+                out = replace(out, thrust_n=excited, speed_rad_s=np.sqrt(excited / self.mpc.c_f))
+            residual = (
+                np.asarray(pred.residual_ang_acc_rad_s2, dtype=np.float64)
+                if pred is not None
+                else None
             )
             self.counts["solves"] += 1
             self.solve_us.append(out.solve_us)

@@ -44,7 +44,7 @@ class MpcModelOptions(Config, frozen=True, kw_only=True):
 class MpcSolverConfig(Config, frozen=True, kw_only=True):
     """QP backend and its settings (chosen by measurement, see configs/mpc/default.yaml)."""
 
-    backend: Literal["osqp", "proxsuite"] = "proxsuite"
+    backend: Literal["osqp", "proxsuite", "active_set"] = "proxsuite"
     eps_abs: Annotated[float, msgspec.Meta(gt=0.0)] = 1e-9
     eps_rel: Annotated[float, msgspec.Meta(ge=0.0)] = 0.0
     max_iter: Annotated[int, msgspec.Meta(gt=0)] = 200
@@ -58,6 +58,17 @@ class MpcSolverConfig(Config, frozen=True, kw_only=True):
     hessian_refresh_rel: NonNeg = 0.0
 
 
+class MpcExcitationConfig(Config, frozen=True, kw_only=True):
+    """Random thrust added to the solved command (data collection; services/mpc/excitation.py).
+
+    Off unless ``std_n`` > 0. Applied in modes nominal and crd, never in none or under e-stop.
+    """
+
+    std_n: NonNeg = 0.0  # per-propeller standard deviation [N]
+    hold_s: Annotated[float, msgspec.Meta(gt=0.0)] = 0.05  # held this long (sim time) [s]
+    seed: Annotated[int, msgspec.Meta(ge=0)] = 0
+
+
 class MpcCrdConfig(Config, frozen=True, kw_only=True):
     """How the crd mode uses CrdPrediction."""
 
@@ -67,6 +78,10 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     # The nominal model the residual was trained against (ω̇_true - ω̇_nominal): the CRD dataset
     # uses shared.thrust_model about the CoM, so crd mode must too (no double counting).
     moment_reference: Literal["com", "support"] = "com"
+    # Linearise the learned residual in thrust: ω̇ ≈ (M + J) f + (ω̇_res - J f_applied) with
+    # J = CrdPrediction.residual_thrust_jacobian. False: ω̇_res is a disturbance independent of
+    # the thrust (the paper's formulation; measured to fall, models/README.md "Limits").
+    linearize_thrust: bool = True
 
 
 class MpcConfig(Config, frozen=True, kw_only=True):
@@ -83,6 +98,7 @@ class MpcConfig(Config, frozen=True, kw_only=True):
     model: MpcModelOptions = MpcModelOptions()
     solver: MpcSolverConfig = MpcSolverConfig()
     crd: MpcCrdConfig = MpcCrdConfig()
+    excitation: MpcExcitationConfig = MpcExcitationConfig()
 
     def __post_init__(self) -> None:
         if self.input_blocks is not None and (

@@ -8,7 +8,7 @@ from shared.config.zenoh import ZenohConfig
 
 
 def test_lowlatency_is_refused_for_peers() -> None:
-    with pytest.raises(ValueError, match="lowlatency needs zenoh.mode=client"):
+    with pytest.raises(ValueError, match=r"lowlatency needs zenoh\.mode=client"):
         ZenohConfig(mode="peer", lowlatency=True)
 
 
