@@ -100,7 +100,14 @@ class ThrustMpc:
         self.f_max_n = min(cfg.thrust_limit_n or f_max_n, f_max_n)
         self.c_f = c_f
         lag = lag_time_constant_s if cfg.model.motor_lag else None
-        self.model = CondensedModel(cfg.horizon_steps, cfg.dt_s, cfg.weights, lag, cfg.input_blocks)
+        self.model = CondensedModel(
+            cfg.horizon_steps,
+            cfg.dt_s,
+            cfg.weights,
+            lag,
+            cfg.input_blocks,
+            residual_time_constant_s=cfg.crd.residual_time_constant_s,
+        )
         self._terms = self.model.terms(
             np.array(initial_acc_per_thrust, dtype=np.float64), np.eye(3)
         )

@@ -16,9 +16,10 @@ Prediction (the paper's Euler discretisation A_d = I + A_c Δt, B_d = B_c Δt, p
 an affine term, DESIGN.md):
 
     θ_{k+1} = θ_k + Δt T₀ ω_k
-    ω_{k+1} = ω_k + Δt (M f̄_k + a)          M = I⁻¹ B_τ (shared.thrust_model), a = ω̇_res
+    ω_{k+1} = ω_k + Δt (M f̄_k + ρ_k a)      M = I⁻¹ B_τ (shared.thrust_model), a = ω̇_res
 
-so with g_j = M f̄_j + a:  ω_k = ω₀ + Δt Σ_{j<k} g_j  and  θ_k = θ₀ + kΔt T₀ω₀ + Δt² T₀ Σ_{j≤k-2}(k-1-j) g_j.
+(ρ_k = 1, the residual held over the horizon, unless it is given a decay time constant), so
+with g_j = M f̄_j + ρ_j a:  ω_k = ω₀ + Δt Σ_{j<k} g_j  and  θ_k = θ₀ + kΔt T₀ω₀ + Δt² T₀ Σ_{j≤k-2}(k-1-j) g_j.
 Stacking rows k = 1..H gives Ω = Ω_free + K_ω U Mᵀ and Θ = Θ_free + K_θ U (T₀M)ᵀ with constant
 H×H matrices K_ω, K_θ (U is H×4, row k = u_k). Because Q = diag(Qθ, Qω) is block diagonal,
 
@@ -113,11 +114,14 @@ class CondensedModel:
         weights: MpcWeights,
         lag_time_constant_s: float | None = None,
         input_blocks: tuple[int, ...] | None = None,
+        *,
+        residual_time_constant_s: float | None = None,
     ) -> None:
         """H = ``steps`` of ``dt_s``; ``lag_time_constant_s`` None: thrust follows commands at once.
 
         ``input_blocks`` (move blocking): lengths in steps of the intervals over which the command
-        is held, summing to H; None = a free command every step.
+        is held, summing to H; None = a free command every step. ``residual_time_constant_s``:
+        the residual enters step j as ρ_j a with ρ_j = exp(-j Δt / τ); None holds it (ρ_j = 1).
         """
         h, dt = steps, dt_s
         blocks = input_blocks if input_blocks is not None else (1,) * h
@@ -157,8 +161,12 @@ class CondensedModel:
         # Free response as constant H×4 / H×3 maps of the stacked initial terms (see ``_z``):
         # Θ_free = C_θ [θ₀; T₀ω₀; T₀Mf₀; T₀a],  Ω_free = C_ω [ω₀; Mf₀; a].
         ones = np.ones(h)
-        self.c_theta = np.column_stack([ones, k[:, 0] * dt, l_theta @ lam0, l_theta.sum(axis=1)])
-        self.c_omega = np.column_stack([ones, l_omega @ lam0, l_omega.sum(axis=1)])
+        tau = residual_time_constant_s
+        #: (H,) ρ_j, the residual's weight at step j = 0..H-1
+        self.residual_profile = np.exp(-jj * dt / tau) if tau else ones
+        rho = self.residual_profile
+        self.c_theta = np.column_stack([ones, k[:, 0] * dt, l_theta @ lam0, l_theta @ rho])
+        self.c_omega = np.column_stack([ones, l_omega @ lam0, l_omega @ rho])
         self._a_theta = self.k_theta.T @ (w[:, None] * self.c_theta)  # q = A_θ Z_θ QθT₀M + ...
         self._a_omega = self.k_omega.T @ (w[:, None] * self.c_omega)
         self._q_bias = np.outer(-self.r * self.bias_n * self.block_len, np.ones(N_PROPS))

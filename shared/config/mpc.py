@@ -82,6 +82,10 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     # J = CrdPrediction.residual_thrust_jacobian. False: ω̇_res is a disturbance independent of
     # the thrust (the paper's formulation; measured to fall, models/README.md "Limits").
     linearize_thrust: bool = True
+    # The residual's part not explained by thrust (ω̇_res - J f_applied) enters prediction step j
+    # as exp(-j dt / tau) times itself; null holds it over the horizon (the paper). The network
+    # is trained on the mean over ONE step (10 ms) and touchdown transients last a few steps.
+    residual_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = None
 
 
 class MpcConfig(Config, frozen=True, kw_only=True):

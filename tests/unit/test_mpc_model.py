@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import cache
 
 import numpy as np
@@ -137,3 +138,25 @@ def test_discretisation_is_euler_forward() -> None:
     # without a motor lag f₀ does not act; with V = 0 only ω₀ and the residual move ω
     np.testing.assert_allclose(omega[0], x.omega0_rad_s + 0.01 * x.residual_rad_s2)
     np.testing.assert_allclose(theta[0], x.theta0_rad + 0.01 * x.euler_rate @ x.omega0_rad_s)
+
+
+def test_decaying_residual_matches_the_step_recursion() -> None:
+    """With a residual time constant, ω_{k+1} = ω_k + Δt(M f_k + ρ_k a), ρ_k = e^{-kΔt/τ}."""
+    rng = np.random.default_rng(5)
+    dt, h, tau = 0.01, 9, 0.03
+    model = CondensedModel(h, dt, MpcWeights(), residual_time_constant_s=tau)
+    held = CondensedModel(h, dt, MpcWeights())
+    x = random_inputs(rng)
+    v = rng.uniform(0.0, 10.0, model.n_vars)
+    theta, omega = model.predict(x, v)
+    th, om = x.theta0_rad.copy(), x.omega0_rad_s.copy()
+    u = v.reshape(h, 4)
+    for k in range(h):
+        th = th + dt * x.euler_rate @ om
+        om = om + dt * (x.acc_per_thrust @ u[k] + np.exp(-k * dt / tau) * x.residual_rad_s2)
+        np.testing.assert_allclose(theta[k], th, atol=1e-12)
+        np.testing.assert_allclose(omega[k], om, atol=1e-12)
+    # held (the paper's) differs, and only through the residual
+    assert not np.allclose(held.predict(x, v)[1], omega)
+    x0 = replace(x, residual_rad_s2=np.zeros(3))
+    np.testing.assert_allclose(held.predict(x0, v)[1], model.predict(x0, v)[1], atol=1e-12)
