@@ -137,25 +137,16 @@ class CrdInference:
         residual's thrust dependence is large (friction at the stance feet opposes the
         props): a controller that treats ω̇_res as independent of its thrust needs this to
         linearise ω̇ ≈ (B + J) f + (ω̇_res - J f_applied) instead (models/README.md).
+        Runs the forward pass again (its ReLU masks are the tangent's), in the model's dtype.
         """
-        w_sign = self._sign
-        x = np.asarray(features, dtype=np.float64).reshape(w_sign.shape) * w_sign
-        tangent = np.zeros_like(x)
-        tangent[..., THRUST_SLOT] = w_sign[..., THRUST_SLOT]
-        ones = np.ones((*x.shape[:-1], 1))
-        h = np.concatenate([x, ones], axis=-1)
-        t = np.concatenate([tangent, 0.0 * ones], axis=-1)  # no bias in the tangent
-        last = len(self._w) - 1
-        for k, w in enumerate(self._w):
-            w64 = w.astype(np.float64)
-            pre, dpre = np.matmul(h, w64), np.matmul(t, w64)
-            if k < last:
-                mask = pre > 0.0
-                h = np.concatenate([pre * mask, ones], axis=-1)
-                t = np.concatenate([dpre * mask, 0.0 * ones], axis=-1)
-            else:
-                h, t = pre, dpre
-        out, dout = h.reshape(N_LEGS, 4), t.reshape(N_LEGS, 4)
+        out = self._logits(features).astype(np.float64)  # fills self._pre (the masks)
+        # d(input)/d(f_i) is one-hot at the thrust slot (times the mirroring sign), so the first
+        # layer's tangent is that row of W_0; biases have no tangent.
+        w0 = self._w[0]
+        t = self._sign[..., THRUST_SLOT, None] * w0[:, None, THRUST_SLOT, :]
+        for k in range(1, len(self._w)):
+            t = np.matmul(t * (self._pre[k - 1] > 0.0), self._w[k][:, :-1])
+        dout = np.asarray(t, dtype=np.float64).reshape(N_LEGS, 4)
         force, dforce = out[:, :3] * self._force_mult, dout[:, :3] * self._force_mult
         c = 1.0 / (1.0 + np.exp(-out[:, 3]))
         dc = c * (1.0 - c) * dout[:, 3]
