@@ -221,6 +221,25 @@ class ResetReply(Msg, frozen=True, kw_only=True):
     reason: str = ""
 
 
+class ArmRequest(Msg, frozen=True, kw_only=True):
+    """Arm (thrust allowed) or disarm (thrust zero) the thrusters (queryable ``control/arm``).
+
+    A request with an answer, never fire-and-forget; disarming is also possible through
+    ``control/estop`` (engaged disarms). Only the hardware plant serves it.
+    """
+
+    arm: bool
+    reason: str = ""  # who and why, for the log
+
+
+class ArmReply(Msg, frozen=True, kw_only=True):
+    """The plant's answer to an ArmRequest: armed afterwards or not, and why not."""
+
+    accepted: bool
+    armed: bool
+    reason: str = ""
+
+
 class Health(Msg, frozen=True, kw_only=True):
     """A service's vital signs, published at 2 Hz by the runtime."""
 

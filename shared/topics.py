@@ -10,6 +10,8 @@ from dataclasses import dataclass
 from typing import Generic, TypeVar
 
 from shared.messages import (
+    ArmReply,
+    ArmRequest,
     CrdPrediction,
     EStop,
     GaitCommand,
@@ -82,6 +84,7 @@ HEALTH = Topic(f"{_P}/health/{{service}}", Health, reliable=False)
 #: Push with an answer: the plant replies accepted or refused (``thrustwalk push`` uses it).
 PUSH_REQUEST = Service(f"{_P}/disturbance/push_request", Push, PushAck)
 RESET = Service(f"{_P}/control/reset", ResetRequest, ResetReply)
+ARM = Service(f"{_P}/control/arm", ArmRequest, ArmReply)
 
 #: Every published topic (health is a family: one key per service).
 ALL_TOPICS: tuple[Topic[Msg], ...] = (

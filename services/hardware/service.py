@@ -24,11 +24,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Literal
 
-from services.hardware.control import ARM, ArmReply, ArmRequest
 from services.hardware.devices import Devices, open_devices
 from services.hardware.plant import HardwarePlant
 from shared.config.robot import load_robot_params
 from shared.messages import (
+    ArmReply,
+    ArmRequest,
     EStop,
     JointCommand,
     Push,
@@ -39,7 +40,16 @@ from shared.messages import (
 )
 from shared.robot import RobotModel
 from shared.runtime import ServiceBase, ServiceContext
-from shared.topics import CMD_JOINTS, CMD_THRUST, CONTROL_ESTOP, PUSH, PUSH_REQUEST, RESET, STATE
+from shared.topics import (
+    ARM,
+    CMD_JOINTS,
+    CMD_THRUST,
+    CONTROL_ESTOP,
+    PUSH,
+    PUSH_REQUEST,
+    RESET,
+    STATE,
+)
 
 log = logging.getLogger(__name__)
 NO_PUSH = "no pushes on hardware"

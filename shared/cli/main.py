@@ -19,6 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "collect": ("shared.cli.collect", "record randomized lockstep episodes for CRD training"),
     "train": ("shared.cli.train", "train the CRD network on recorded episodes"),
     "eval": ("shared.cli.eval", "evaluations (offline: E1 ω̇ RMSE nominal vs CRD)"),
+    "arm": ("shared.cli.arm", "arm or disarm the thrusters (hardware plant)"),
     "calibrate": (
         "shared.cli.calibrate",
         "measure joint zero offsets and the ESC table (hardware)",

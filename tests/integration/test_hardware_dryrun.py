@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from services.hardware.control import ARM, ArmRequest
 from shared.launcher import wait_until
+from shared.messages import ArmRequest
+from shared.topics import ARM
 from tests.integration.test_hardware_service import STAND, Rig
 
 pytestmark = pytest.mark.integration

@@ -21,12 +21,13 @@ from typing import Any
 import numpy as np
 import pytest
 
-from services.hardware.control import ARM, ArmReply, ArmRequest
 from shared.bus import Bus
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import ProcessGroup, wait_until
 from shared.layout import JOINT_NAMES
 from shared.messages import (
+    ArmReply,
+    ArmRequest,
     EStop,
     Health,
     Push,
@@ -34,7 +35,7 @@ from shared.messages import (
     RobotState,
     ThrustCommand,
 )
-from shared.topics import CMD_THRUST, CONTROL_ESTOP, HEALTH, PUSH_REQUEST, RESET, STATE
+from shared.topics import ARM, CMD_THRUST, CONTROL_ESTOP, HEALTH, PUSH_REQUEST, RESET, STATE
 
 pytestmark = pytest.mark.integration
 ROBOT = "hwsvc"
@@ -276,6 +277,8 @@ def test_a_corrupted_servo_reply_is_counted_and_survived(rig: Rig) -> None:
         h = rig.health["hardware"]
         return sum(v for k, v in h.extra.items() if k.endswith(".corrupt"))
 
+    # a rig restarted by the test before has no Health yet (2 Hz)
+    assert wait_until(lambda: "hardware" in rig.health, 5.0), rig.log()
     before, tick = corrupt(), rig.latest().tick
     rig.inject("corrupt 5")
     assert wait_until(lambda: corrupt() >= before + 5, 5.0)
@@ -292,7 +295,7 @@ def test_the_arm_command_line(rig: Rig) -> None:
         "--timeout",
         "15",
     ]
-    run = [sys.executable, "-m", "services.hardware.arm"]
+    run = [sys.executable, "-m", "shared.cli.main", "arm"]
     armed = subprocess.run([*run, "arm", *sets], capture_output=True, text=True, check=False)
     assert armed.returncode == 0 and armed.stdout.startswith("ARMED"), (armed.stderr, rig.log())
     off = subprocess.run([*run, "disarm", *sets], capture_output=True, text=True, check=False)

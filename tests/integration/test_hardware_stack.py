@@ -23,13 +23,12 @@ import pytest
 from services.crd.checkpoint import random_checkpoint, save_checkpoint
 from services.crd.core import load_robot
 from services.crd.dataset import build_samples, load_states
-from services.hardware.control import ARM, ArmRequest
 from shared.bus import Bus
 from shared.config import load_stack
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import ProcessGroup, wait_until
-from shared.messages import Health, RobotState
-from shared.topics import HEALTH, STATE
+from shared.messages import ArmRequest, Health, RobotState
+from shared.topics import ARM, HEALTH, STATE
 
 pytestmark = pytest.mark.integration
 ROBOT = "hwstack"

@@ -1,8 +1,7 @@
-"""``python -m services.hardware.arm {arm,disarm} [--reason TEXT] [config args]``.
+"""``thrustwalk arm {arm,disarm} [--reason TEXT] [config args]``: the thrusters, on hardware.
 
 Asks the hardware plant to arm or disarm the thrusters (queryable ``control/arm``) and prints
-its answer; exit code 0 if the plant ends up as asked. (For ``thrustwalk arm`` once the lead
-registers it.)
+its answer; exit code 0 if the plant ends up as asked.
 """
 
 from __future__ import annotations
@@ -11,19 +10,22 @@ import argparse
 import sys
 import time
 
-from services.hardware.control import ARM, ArmRequest
 from shared.bus import Bus
 from shared.cli.common import add_config_args, load_from_args, setup_logging
+from shared.messages import ArmRequest
+from shared.topics import ARM
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Send one ArmRequest and print the ArmReply."""
-    parser = argparse.ArgumentParser(prog="thrustwalk-arm", description=__doc__)
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``action`` (arm | disarm), ``--reason``, ``--timeout`` and the config arguments."""
     parser.add_argument("action", choices=("arm", "disarm"))
     parser.add_argument("--reason", default="command line")
     parser.add_argument("--timeout", type=float, default=5.0, help="seconds to wait")
     add_config_args(parser)
-    args = parser.parse_args(argv)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Send one ArmRequest and print the ArmReply."""
     setup_logging(args.log_level, "arm")
     cfg = load_from_args(args)
     want = args.action == "arm"
@@ -43,7 +45,3 @@ def main(argv: list[str] | None = None) -> int:
     state = "ARMED" if reply.armed else "disarmed"
     print(f"{state}{': ' + reply.reason if reply.reason else ''}")
     return 0 if reply.armed == want else 1
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
