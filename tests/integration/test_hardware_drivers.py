@@ -286,7 +286,10 @@ def test_attitude_arrives_in_the_stack_frames(fcb: FcBench) -> None:
     assert rpy == pytest.approx([0.1, -0.05, 0.0], abs=1e-6)
     assert omega == pytest.approx([0.0, 0.0, 0.0], abs=1e-6)
     assert snap.acc_m_s2 is not None and np.linalg.norm(snap.acc_m_s2) == pytest.approx(9.8, 0.01)
-    assert fcb.emu.period_s["ATTITUDE"] == pytest.approx(1 / 250)  # our stream request
+    # our stream request (the emulator may have streamed at its default before it arrived)
+    assert wait_until(lambda: fcb.emu.period_s["ATTITUDE"] == pytest.approx(1 / 250), 5.0), (
+        fcb.emu.period_s
+    )
 
 
 def test_arming_needs_the_fc_to_agree(fcb: FcBench) -> None:
