@@ -11,6 +11,10 @@ previous solution. A backend never raises on a bad solve: it returns ``ok=False`
 * ``ProxsuiteBackend``: proxsuite's dense ProxQP with native box constraints (dense Cholesky, so
   a new P costs no sparse re-factorisation). It is solved once right after ``init`` (proxsuite
   0.8.0 crashes on ``update`` before a first ``solve`` when warm-starting from the last result).
+* ``ActiveSetBackend``: the exact active-set method of ``services.mpc.active_set`` (primal-dual
+  active set warm-started from the previous active set, monotone primal active-set fallback),
+  on the dense P built when the blocks change. Its answers are verified KKT points, so
+  ``settings.refine`` is not applied; only ``max_iter`` (linear solves per call) is used.
 """
 
 from __future__ import annotations
@@ -243,6 +247,49 @@ class ProxsuiteBackend(QpBackend):
         self._cold = True
 
 
+class ActiveSetBackend(QpBackend):
+    """Exact primal-dual active set (``services.mpc.active_set``), warm-started from the last
+    active set; P is built densely in ``set_hessian`` (as for proxsuite), not in ``solve``."""
+
+    def __init__(
+        self,
+        model: CondensedModel,
+        upper_n: float,
+        settings: MpcSolverConfig,
+        initial_blocks: tuple[FloatArray, FloatArray],
+    ) -> None:
+        """Set up the solver with P from ``initial_blocks`` and a cold start."""
+        # Imported here: scipy.linalg (LAPACK's dposv) costs start-up the other backends skip.
+        from services.mpc.active_set import BoxQpSolver  # noqa: PLC0415
+
+        super().__init__(model, upper_n, settings, initial_blocks)
+        self._solver = BoxQpSolver(self.n, upper_n, max_iter=settings.max_iter)
+        self._solver.set_p(self.p_dense)
+
+    def set_hessian(self, w_theta: FloatArray, w_omega: FloatArray) -> None:
+        """Build the new dense P now; the active set carries over as the warm start."""
+        super().set_hessian(w_theta, w_omega)
+        self._solver.set_p(self.p_dense)
+
+    def solve(self, q: FloatArray) -> QpResult:
+        """Solve exactly; ``ok`` only for a verified KKT point (x = 0 otherwise)."""
+        t0 = time.perf_counter()
+        try:
+            res = self._solver.solve(q)
+        except Exception as err:  # never expected; a bug must not take the service down
+            self._solver.reset()
+            return QpResult(u=np.zeros(self.n), ok=False, status=f"error: {err}", iterations=0,
+                            solve_s=time.perf_counter() - t0)  # fmt: skip
+        return QpResult(
+            u=res.x, ok=res.ok, status=res.status, iterations=res.iterations,
+            solve_s=time.perf_counter() - t0,
+        )  # fmt: skip
+
+    def reset_warm_start(self) -> None:
+        """Start the next solve with every entry free."""
+        self._solver.reset()
+
+
 def make_backend(
     model: CondensedModel,
     upper_n: float,
@@ -252,4 +299,6 @@ def make_backend(
     """The backend ``settings.backend`` names."""
     if settings.backend == "proxsuite":
         return ProxsuiteBackend(model, upper_n, settings, initial_blocks)
+    if settings.backend == "active_set":
+        return ActiveSetBackend(model, upper_n, settings, initial_blocks)
     return OsqpBackend(model, upper_n, settings, initial_blocks)

@@ -16,6 +16,11 @@ set is fixed and the reduced KKT system solved exactly). Reported per horizon: p
 backend call (update + solve), of the whole MPC step (q, P and solve), iterations, how often a
 bound was active, and the max |f - f_ref| over every thrust of every solve, relative to f_max.
 ``h20_unblocked`` is the same loop with a free command every step (80 variables).
+
+``mpc_h20_<backend>`` is the H=20 case for each OTHER backend, measured in the same process
+with its runs interleaved with the configured backend's (run 1 of each, then run 2 of each, ...)
+so that all of them share the machine's load; ``mpc_h20_backends`` sums up p50/p99 and the error
+of every backend side by side, with the ratio to the configured one.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from __future__ import annotations
 import argparse
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, get_args, get_type_hints
 
 import msgspec
 import numpy as np
@@ -35,13 +40,14 @@ from services.mpc.condense import DenseQp, condense
 from services.mpc.controller import RobotThrustModel, ThrustMpc
 from services.mpc.plant import AttitudePlant
 from shared.config import load_stack
-from shared.config.mpc import MpcConfig
+from shared.config.mpc import MpcConfig, MpcSolverConfig
 from shared.config.robot import load_robot_params
 from shared.robot import RobotModel
 from shared.stats import percentiles_us
 
 FloatArray = npt.NDArray[np.float64]
 WARMUP = 20
+BACKENDS: tuple[str, ...] = get_args(get_type_hints(MpcSolverConfig)["backend"])  # all of them
 
 
 def exact_box_qp(qp: DenseQp, upper: float) -> FloatArray:
@@ -136,7 +142,24 @@ def measure(mpc_cfg: MpcConfig, steps: int, repeats: int = 3) -> dict[str, Any]:
     """The loop ``repeats`` times: live percentiles of the first run, per-solve minimum over
     the runs (the same deterministic sequence, so each solve is timed ``repeats`` times and
     another process's interference is filtered out), and the first run's checks."""
-    runs = [closed_loop(mpc_cfg, steps, reference=(i == 0)) for i in range(repeats)]
+    return measure_interleaved([mpc_cfg], steps, repeats)[0]
+
+
+def measure_interleaved(
+    mpc_cfgs: list[MpcConfig], steps: int, repeats: int = 3
+) -> list[dict[str, Any]]:
+    """``measure`` for several configurations, their runs interleaved (run i of each config
+    before run i + 1 of any), so a load that comes and goes hits all of them alike."""
+    runs: list[list[LoopRun]] = [[] for _ in mpc_cfgs]
+    for i in range(repeats):
+        for cfg, cfg_runs in zip(mpc_cfgs, runs, strict=True):
+            cfg_runs.append(closed_loop(cfg, steps, reference=(i == 0)))
+    return [_summary(r) for r in runs]
+
+
+def _summary(runs: list[LoopRun]) -> dict[str, Any]:
+    """The ``measure`` dict of one configuration's runs (the first one has the checks)."""
+    repeats = len(runs)
     first = runs[0]
     n = min(len(r.solve_s) for r in runs)
     best_solve = np.min([r.solve_s[:n] for r in runs], axis=0)
@@ -167,13 +190,58 @@ def bench_mpc(args: argparse.Namespace) -> dict[str, Any]:
         ("h20", 20, _scaled_blocks(base.input_blocks, base.horizon_steps, 20)),
         ("h20_unblocked", 20, None),
     ]
+    others = [b for b in BACKENDS if b != base.solver.backend]
     for name, h, blocks in cases:
         cfg = msgspec.structs.replace(base, horizon_steps=h, input_blocks=blocks)
-        res = measure(cfg, steps if blocks is not None else steps // 2)
+        cfgs = [cfg]
+        if name == "h20":  # every other backend side by side, in the same interleaved runs
+            cfgs += [
+                msgspec.structs.replace(cfg, solver=msgspec.structs.replace(cfg.solver, backend=b))
+                for b in others
+            ]
+        results = measure_interleaved(cfgs, steps if blocks is not None else steps // 2)
+        res = results[0]
         out[f"mpc_solve_us_{name}"] = res.pop("solve_us")
         out[f"mpc_step_us_{name}"] = res.pop("step_us")
         out[f"mpc_{name}"] = {"backend": cfg.solver.backend, "blocks": list(blocks or []), **res}
+        if name == "h20":
+            out.update(
+                _side_by_side(cfg.solver.backend, out, dict(zip(others, results[1:], strict=True)))
+            )
     return out
+
+
+def _side_by_side(
+    configured: str, out: dict[str, Any], others: dict[str, dict[str, Any]]
+) -> dict[str, Any]:
+    """``mpc_h20_<backend>`` per other backend and the ``mpc_h20_backends`` comparison."""
+    rows = {configured: {"solve_us": out["mpc_solve_us_h20"], **out["mpc_h20"]}}
+    entries: dict[str, Any] = {}
+    for backend, res in others.items():
+        entries[f"mpc_h20_{backend}"] = {"backend": backend, **res}
+        rows[backend] = res
+    ref = rows[configured]
+
+    def ratio(a: float, b: float) -> float | None:
+        return round(a / b, 3) if b > 0 else None
+
+    entries["mpc_h20_backends"] = {
+        backend: {
+            "solve_us_p50": r["solve_us"]["p50"],
+            "solve_us_p99": r["solve_us"]["p99"],
+            "min_of_runs_p50": r["solve_us_min_of_runs"]["p50"],
+            "min_of_runs_p99": r["solve_us_min_of_runs"]["p99"],
+            "p50_ratio_to_configured": ratio(r["solve_us"]["p50"], ref["solve_us"]["p50"]),
+            "min_of_runs_p50_ratio_to_configured": ratio(
+                r["solve_us_min_of_runs"]["p50"], ref["solve_us_min_of_runs"]["p50"]
+            ),
+            "max_error_rel_fmax": r["max_error_rel_fmax"],
+            "failures": r["failures"],
+            "iterations_p50": r["iterations_p50"],
+        }
+        for backend, r in rows.items()
+    }
+    return entries
 
 
 def _scaled_blocks(blocks: tuple[int, ...] | None, h_cfg: int, h: int) -> tuple[int, ...] | None:
