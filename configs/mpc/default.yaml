@@ -42,7 +42,11 @@ solver:
   # A new P costs OSQP a sparse KKT re-factorisation (17 us at 24 variables) and proxsuite a
   # dense Cholesky; OSQP also needs ~2x the iterations of the error target.
   # eps_abs 1e-9: at 1e-7 one solve in 1500 stopped after 1 iteration 9e-4 f_max off (R = 3e-3)
-  backend: proxsuite
+  # active_set (services/mpc/active_set.py: primal-dual active set, warm-started, exact at a
+  # verified KKT point) measured in the same bench run as proxsuite at H=20: min-of-runs p50
+  # 21-22 us vs 57-59 us, max error 2e-13 vs 2e-7 f_max, 1 iteration p50; and it is
+  # bit-reproducible (proxsuite is not, docs/results/findings.md). OSQP stays available.
+  backend: active_set
   eps_abs: 1.0e-9
   eps_rel: 0.0
   max_iter: 200

@@ -7,10 +7,11 @@ so the Hessian changes on every solve as it does in the service. A roll disturba
 and drives the other side's into f_max at times, so both bounds become active. The MPC is told
 80 % of the disturbance as its residual (a CRD that is roughly right).
 
-The loop runs three times (it is deterministic, so each solve is timed three times): the live
-percentiles of the first run are ``mpc_solve_us_*``; the per-solve minimum over the runs
-(``solve_us_min_of_runs``) filters out other processes sharing the 2 cores. Every solve of the
-first run is compared with a reference for the SAME problem, built independently the textbook
+The loop runs once untimed for the checks, then three times timed (it is deterministic, so
+each solve is timed three times): the live percentiles of the first timed run are
+``mpc_solve_us_*``; the per-solve minimum over the timed runs (``solve_us_min_of_runs``)
+filters out other processes sharing the 2 cores. Every solve of the checked run is compared
+with a reference for the SAME problem, built independently the textbook
 way (``services.mpc.condense``) and solved to machine precision (OSQP at 1e-10, then the active
 set is fixed and the reduced KKT system solved exactly). Reported per horizon: p50/p99 of the
 backend call (update + solve), of the whole MPC step (q, P and solve), iterations, how often a
@@ -151,25 +152,26 @@ def measure_interleaved(
     """``measure`` for several configurations, their runs interleaved (run i of each config
     before run i + 1 of any), so a load that comes and goes hits all of them alike."""
     runs: list[list[LoopRun]] = [[] for _ in mpc_cfgs]
-    for i in range(repeats):
+    for i in range(repeats + 1):  # run 0 checks against the reference and is not timed
         for cfg, cfg_runs in zip(mpc_cfgs, runs, strict=True):
             cfg_runs.append(closed_loop(cfg, steps, reference=(i == 0)))
-    return [_summary(r) for r in runs]
+    return [_summary(r[0], r[1:]) for r in runs]
 
 
-def _summary(runs: list[LoopRun]) -> dict[str, Any]:
-    """The ``measure`` dict of one configuration's runs (the first one has the checks)."""
-    repeats = len(runs)
-    first = runs[0]
-    n = min(len(r.solve_s) for r in runs)
-    best_solve = np.min([r.solve_s[:n] for r in runs], axis=0)
-    best_step = np.min([r.step_s[:n] for r in runs], axis=0)
+def _summary(checked: LoopRun, timed: list[LoopRun]) -> dict[str, Any]:
+    """The ``measure`` dict of one configuration: checks from the reference run ``checked``
+    (its reference solves between the timed ones would pollute the caches), times from
+    ``timed``, the same deterministic loop."""
+    first = checked
+    n = min(len(r.solve_s) for r in timed)
+    best_solve = np.min([r.solve_s[:n] for r in timed], axis=0)
+    best_step = np.min([r.step_s[:n] for r in timed], axis=0)
     return {
-        "solve_us": percentiles_us(first.solve_s),
+        "solve_us": percentiles_us(timed[0].solve_s),
         "solve_us_min_of_runs": percentiles_us(best_solve),
-        "step_us": percentiles_us(first.step_s),
+        "step_us": percentiles_us(timed[0].step_s),
         "step_us_min_of_runs": percentiles_us(best_step),
-        "runs": repeats,
+        "runs": len(timed),
         "iterations_p50": float(np.median(first.iterations)) if first.iterations else 0.0,
         "iterations_max": int(max(first.iterations, default=0)),
         "bound_active_fraction": round(float(np.mean(first.active)), 3) if first.active else 0.0,

@@ -44,7 +44,7 @@ class MpcModelOptions(Config, frozen=True, kw_only=True):
 class MpcSolverConfig(Config, frozen=True, kw_only=True):
     """QP backend and its settings (chosen by measurement, see configs/mpc/default.yaml)."""
 
-    backend: Literal["osqp", "proxsuite", "active_set"] = "proxsuite"
+    backend: Literal["osqp", "proxsuite", "active_set"] = "active_set"
     eps_abs: Annotated[float, msgspec.Meta(gt=0.0)] = 1e-9
     eps_rel: Annotated[float, msgspec.Meta(ge=0.0)] = 0.0
     max_iter: Annotated[int, msgspec.Meta(gt=0)] = 200

@@ -23,11 +23,12 @@ from shared.config.robot import ThrusterParams, load_robot_params
 from shared.robot import RobotModel
 
 FloatArray = npt.NDArray[np.float64]
-Backend = Literal["osqp", "proxsuite"]
+Backend = Literal["osqp", "proxsuite", "active_set"]
 LEFT, RIGHT = [0, 2], [1, 3]  # FL, RL / FR, RR
 NO_PROXSUITE = importlib.util.find_spec("proxsuite") is None
 BACKENDS = [
     "osqp",
+    "active_set",
     pytest.param("proxsuite", marks=pytest.mark.skipif(NO_PROXSUITE, reason="no proxsuite")),
 ]
 
