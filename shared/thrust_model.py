@@ -24,6 +24,8 @@ the training target ω̇_true - ω̇_nominal.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import numpy.typing as npt
 
@@ -80,6 +82,20 @@ def ang_acc_per_thrust(
     """
     inertia = kin.inertia_kg_m2 if pivot_m is None else inertia_about(kin, mass_kg, pivot_m)
     return np.asarray(np.linalg.solve(inertia, torque_per_thrust(kin, drag_m, pivot_m)))
+
+
+def support_pivot_m(
+    kin: Kinematics, contact: Sequence[bool] | None, foot_radius_m: float
+) -> FloatArray | None:
+    """(3,) the ground point under the feet in contact [m, BODY], None when no foot touches.
+
+    The mean of the contact feet's sphere centres, lowered by the foot radius along base -z.
+    ``contact`` None counts every foot as down (a plant without contact sensing).
+    """
+    down = np.ones(N_PROPS, dtype=bool) if contact is None else np.asarray(contact, dtype=bool)
+    if not down.any():
+        return None
+    return np.asarray(kin.feet_m[down].mean(axis=0) - np.array([0.0, 0.0, foot_radius_m]))
 
 
 def nominal_ang_acc(

@@ -15,7 +15,9 @@ observable at t_k with what happens over [t_k, t_{k+1}]:
   lies inside [t_k, t_k+1]);
 * ω̇_nominal = I_k⁻¹ Σ r_i × f̄_i ê_i (``shared.thrust_model``) with f̄ = (f_k + f_k+1) / 2, the
   mean APPLIED thrust over the interval (the motor lag makes thrust continuous, so the
-  trapezoid is exact up to O(Δt² / τ_motor));
+  trapezoid is exact up to O(Δt² / τ_motor)); torques and inertia about the CoM, or with
+  ``crd.data.moment_reference: support`` about the ground point under state(k)'s contact feet
+  (the nominal MPC's model, ``shared.thrust_model.support_pivot_m``);
 * target = ω̇_true - ω̇_nominal.
 
 Target window. The MPC holds ω̇_res constant over its prediction step Δt_mpc (= W control
@@ -55,7 +57,12 @@ from shared.layout import N_LEGS
 from shared.mcap_io import iter_messages
 from shared.messages import RobotState
 from shared.robot import RobotModel
-from shared.thrust_model import drag_coefficients_m, nominal_ang_acc
+from shared.thrust_model import (
+    ang_acc_per_thrust,
+    drag_coefficients_m,
+    nominal_ang_acc,
+    support_pivot_m,
+)
 
 FloatArray = npt.NDArray[np.float64]
 _DECODE = msgspec.json.Decoder(RobotState).decode
@@ -194,7 +201,14 @@ def build_samples(
         rows["lever_m"].append(contact_lever_arms(s0, kin, radius))
         rows["inertia_inv"].append(np.asarray(np.linalg.inv(kin.inertia_kg_m2), dtype=np.float64))
         rows["ang_acc_true"].append(true)
-        rows["ang_acc_nominal"].append(nominal_ang_acc(kin, mean_thrust, drag))
+        if cfg.moment_reference == "support":
+            pivot = support_pivot_m(kin, s0.foot_contact, radius)
+            m = ang_acc_per_thrust(
+                kin, drag, pivot, model.total_mass_kg if pivot is not None else 0.0
+            )
+            rows["ang_acc_nominal"].append(m @ mean_thrust)
+        else:
+            rows["ang_acc_nominal"].append(nominal_ang_acc(kin, mean_thrust, drag))
         if s1.foot_contact is None or s1.foot_force_world_n is None:
             labelled = False
         elif labelled:

@@ -28,7 +28,7 @@ from shared.config.mpc import MpcConfig
 from shared.config.robot import ThrusterParams
 from shared.layout import N_PROPS
 from shared.robot import RobotModel
-from shared.thrust_model import ang_acc_per_thrust, drag_coefficients_m
+from shared.thrust_model import ang_acc_per_thrust, drag_coefficients_m, support_pivot_m
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -61,12 +61,9 @@ class RobotThrustModel:
     ) -> FloatArray:
         """M for joint angles ``q12`` (layout order) [rad]; ``contact`` per leg (None: all down)."""
         kin = self.robot.kinematics(q12)
-        if not self.support:
+        pivot = support_pivot_m(kin, contact, self.foot_radius_m) if self.support else None
+        if pivot is None:
             return ang_acc_per_thrust(kin, self.drag_m)
-        down = np.ones(N_PROPS, dtype=bool) if contact is None else np.asarray(contact, dtype=bool)
-        if not down.any():
-            return ang_acc_per_thrust(kin, self.drag_m)
-        pivot = kin.feet_m[down].mean(axis=0) - np.array([0.0, 0.0, self.foot_radius_m])
         return ang_acc_per_thrust(kin, self.drag_m, pivot, self.mass_kg)
 
 

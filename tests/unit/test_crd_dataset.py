@@ -156,3 +156,25 @@ def test_window_targets_are_the_mean_over_the_mpc_step() -> None:
         np.testing.assert_allclose(s.contact[i], per_tick.contact[k : k + 5].mean(0))
         np.testing.assert_array_equal(s.features[i], per_tick.features[k])
     assert target_window_ticks(stack()) == 5  # mpc.dt_s = 10 ms at 500 Hz
+
+
+def test_support_nominal_is_the_nominal_mpcs_model_at_the_input_contacts() -> None:
+    """With moment_reference support the target is taken against the MPC's support model,
+    pivot from state(k)'s contact feet (every foot down counts; none down: the CoM)."""
+    from services.mpc.controller import RobotThrustModel  # noqa: PLC0415 (test-only cross-check)
+
+    states = _stream(7)
+    cfg = msgspec.structs.replace(CFG, moment_reference="support")
+    s = _build(states, cfg)
+    model, params = robot()
+    mpc_model = RobotThrustModel(
+        model, params.thruster, True, "support", params.contact.foot_radius_m
+    )
+    com = _build(states)
+    differs = 0
+    for i, k in enumerate(s.tick):
+        m = mpc_model.acc_per_thrust(np.asarray(states[k].joint_pos_rad), states[k].foot_contact)
+        mean_thrust = 0.5 * (np.asarray(states[k].thrust_n) + states[k + 1].thrust_n)
+        np.testing.assert_allclose(s.ang_acc_nominal[i], m @ mean_thrust, rtol=1e-12, atol=1e-12)
+        differs += not np.allclose(s.ang_acc_nominal[i], com.ang_acc_nominal[i])
+    assert differs >= len(s) - 1  # tick 0 has no thrust, every other sample moves
