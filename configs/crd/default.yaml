@@ -20,7 +20,9 @@ train:
   threads: 1             # torch threads; 2 is ~9x slower than 1 when the cores are shared
 data:
   nominal_rotor_drag: true   # same nominal model as the MPC (mpc.model.rotor_drag)
-  moment_reference: com      # the nominal the target is taken against (= mpc.crd.moment_reference)
+  # The nominal the target is taken against (= mpc.crd.moment_reference): the nominal MPC's
+  # support model, so the CRD MPC is the nominal MPC plus a learned correction (models/README.md)
+  moment_reference: support
   fall_tilt_rad: 0.8         # drop the rest of an episode once |roll| or |pitch| exceeds this
   stride_ticks: 1            # every control tick is a sample
   target_window_ticks: null  # mean ω̇ over the MPC's step (mpc.dt_s = 5 ticks): what it uses

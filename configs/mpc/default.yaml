@@ -62,10 +62,14 @@ crd:
   max_age_ticks: 10        # realtime: a prediction older than 10 control ticks (20 ms) -> nominal
   lockstep_wait_s: 2.0     # lockstep: wall-clock wait for crd(k) before answering nominal
   residual_limit_rad_s2: 200.0
-  moment_reference: com    # the model the CRD residual is trained against (shared.thrust_model)
+  moment_reference: support # = crd.data.moment_reference: the model the shipped CRD is trained against
   # omega_dot ~ (M + J) f + (res - J f_applied), J = d res / d thrust from the network: without
   # it the residual acts as a thrust-independent disturbance and the loop falls (models/README.md)
   linearize_thrust: true
+  # The residual's thrust-independent part decays over the horizon with this time constant:
+  # the training split's roll target decorrelates that fast (scripts/residual_memory.py on
+  # data/crd/train_x: lag-1 step 0.45, lag-2 0.20; exponential fit 0.0128 s). null holds it.
+  residual_time_constant_s: 0.013
 excitation:                # random thrust on top of the command, for `thrustwalk collect` only
   std_n: 0.0               # off; collect sets crd.collect.excitation_std_n
   hold_s: 0.05

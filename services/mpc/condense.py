@@ -5,9 +5,9 @@ as the input and the residual as an affine term). It is slow (dense products of 
 and exists as the reference that ``services.mpc.model.CondensedModel`` must equal, for the tests
 and for the benchmark's accuracy check. Same conventions as ``services.mpc.model``.
 
-    x_{k+1} = A_d x_k + B_d f̄_k + c,   A_d = I₆ + A_c Δt,  B_d = B_c Δt,  c = (0, Δt ω̇_res)
-    A_c = [[0, T₀], [0, 0]],  B_c = [[0], [M]]
-    X = A_qp x₀ + B_qp F̄ + C_qp c,   F̄ = Λ U + λ f₀   (thrust lag; Λ = I, λ = 0 without it)
+    x_{k+1} = A_d x_k + B_d f̄_k + ρ_k c,  A_d = I₆ + A_c Δt,  B_d = B_c Δt,  c = (0, Δt ω̇_res)
+    A_c = [[0, T₀], [0, 0]],  B_c = [[0], [M]]   (ρ_k: the residual's profile, 1 when held)
+    X = A_qp x₀ + B_qp F̄ + C_free,   F̄ = Λ U + λ f₀   (thrust lag; Λ = I, λ = 0 without it)
     U = E V                              (move blocking; E = I without it)
 """
 
@@ -51,7 +51,8 @@ def condense(model: CondensedModel, x: PredictionInputs) -> DenseQp:
     c = np.concatenate([np.zeros(3), dt * x.residual_rad_s2])
     a_qp = np.zeros((NX * h, NX))
     b_qp = np.zeros((NX * h, m * h))
-    c_qp = np.zeros((NX * h, NX))
+    c_free = np.zeros(NX * h)  # the residual's part of X: Σ_j A^{k-j} ρ_j c
+    rho = model.residual_profile
     a_pow = np.eye(NX)
     powers = [np.eye(NX)]
     for k in range(h):
@@ -61,12 +62,12 @@ def condense(model: CondensedModel, x: PredictionInputs) -> DenseQp:
     for k in range(h):  # row block k is x_{k+1}
         for j in range(k + 1):
             b_qp[NX * k : NX * (k + 1), m * j : m * (j + 1)] = powers[k - j] @ b_d
-            c_qp[NX * k : NX * (k + 1)] += powers[k - j]
+            c_free[NX * k : NX * (k + 1)] += powers[k - j] @ (rho[j] * c)
     lam = np.kron(model.lam, np.eye(m))
     lam0 = np.kron(model.lam0[:, None], np.eye(m))
     expand = np.kron(model.expand, np.eye(m))  # U = E V (move blocking)
     x0 = np.concatenate([x.theta0_rad, x.omega0_rad_s])
-    x_free = a_qp @ x0 + b_qp @ (lam0 @ x.thrust0_n) + c_qp @ c
+    x_free = a_qp @ x0 + b_qp @ (lam0 @ x.thrust0_n) + c_free
     b_u = b_qp @ lam
     x_ref = np.tile(np.concatenate([x.theta_ref_rad, np.zeros(3)]), h)
     q_step = np.zeros((NX, NX))

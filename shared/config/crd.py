@@ -57,7 +57,7 @@ class CrdDataConfig(Config, frozen=True, kw_only=True):
     nominal_rotor_drag: bool = True  # ω̇_nominal includes the rotor drag torque (as the MPC)
     # The nominal thrust model the target is taken against (must equal mpc.crd.moment_reference):
     # "com" the paper's free body, "support" pinned under the feet in contact (the nominal MPC's).
-    moment_reference: Literal["com", "support"] = "com"
+    moment_reference: Literal["com", "support"] = "support"
     fall_tilt_rad: Positive = 0.8  # samples after |roll| or |pitch| first exceed this are dropped
     stride_ticks: Annotated[int, msgspec.Meta(ge=1)] = 1  # keep every n-th control tick
     # Ground truth averaged over this many control ticks from t_k; null: the MPC's step mpc.dt_s

@@ -75,9 +75,10 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     max_age_ticks: Annotated[int, msgspec.Meta(ge=0)] = 10  # realtime: older ⇒ nominal fallback
     lockstep_wait_s: Annotated[float, msgspec.Meta(gt=0.0)] = 2.0  # wall-clock give-up, lockstep
     residual_limit_rad_s2: Annotated[float, msgspec.Meta(gt=0.0)] = 200.0  # larger ⇒ ignored
-    # The nominal model the residual was trained against (ω̇_true - ω̇_nominal): the CRD dataset
-    # uses shared.thrust_model about the CoM, so crd mode must too (no double counting).
-    moment_reference: Literal["com", "support"] = "com"
+    # The nominal model the residual was trained against (ω̇_true - ω̇_nominal): must equal
+    # crd.data.moment_reference of the checkpoint (the shipped one: support), or the nominal
+    # part is counted twice or not at all.
+    moment_reference: Literal["com", "support"] = "support"
     # Linearise the learned residual in thrust: ω̇ ≈ (M + J) f + (ω̇_res - J f_applied) with
     # J = CrdPrediction.residual_thrust_jacobian. False: ω̇_res is a disturbance independent of
     # the thrust (the paper's formulation; measured to fall, models/README.md "Limits").
@@ -85,7 +86,7 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     # The residual's part not explained by thrust (ω̇_res - J f_applied) enters prediction step j
     # as exp(-j dt / tau) times itself; null holds it over the horizon (the paper). The network
     # is trained on the mean over ONE step (10 ms) and touchdown transients last a few steps.
-    residual_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = None
+    residual_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.013
 
 
 class MpcConfig(Config, frozen=True, kw_only=True):

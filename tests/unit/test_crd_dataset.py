@@ -23,7 +23,7 @@ from shared.thrust_model import drag_coefficients_m, nominal_ang_acc
 from tests.unit.crd_helpers import random_state, robot, stack
 
 DT = 0.002
-CFG = CrdDataConfig()
+CFG = CrdDataConfig(moment_reference="com")  # the paper's free-body nominal; support below
 
 
 def _stream(n: int, seed: int = 0) -> list[RobotState]:

@@ -9,6 +9,7 @@ what opposes the thrust's roll torque.
 
 from __future__ import annotations
 
+import msgspec
 import numpy as np
 import pytest
 
@@ -57,7 +58,9 @@ def test_matches_the_simulator_while_standing_with_thrust() -> None:
             states.append(plant.step(plant.stand_rad, np.sqrt(thrust / cf)))
     finally:
         plant.close()
-    s = build_samples(states, model, params, cfg.crd.data, cfg.rates.control_dt_s)
+    # against the paper's free-body (CoM) nominal, whose roll torque friction cancels
+    data_cfg = msgspec.structs.replace(cfg.crd.data, moment_reference="com")
+    s = build_samples(states, model, params, data_cfg, cfg.rates.control_dt_s)
     window = slice(200, 399)  # after the rotor spin-up: steady thrust, feet holding
     measured = s.target[window]
     predicted = oracle_residual(s)

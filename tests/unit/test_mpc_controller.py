@@ -10,6 +10,7 @@ import importlib.util
 from functools import cache
 from typing import Literal
 
+import msgspec
 import numpy as np
 import numpy.typing as npt
 import pytest
@@ -54,17 +55,25 @@ def make_mpc(cfg: MpcConfig | None = None, m: FloatArray | None = None) -> Thrus
     return ThrustMpc(cfg, th.f_max_n, th.c_f_n_s2_per_rad2, th.time_constant_s, m)
 
 
-def roll_after_residual(known: float, torque_nm: float = -2.0, t_s: float = 3.0) -> FloatArray:
+def roll_after_residual(
+    known: float, torque_nm: float = -2.0, t_s: float = 3.0, held: bool = True
+) -> FloatArray:
     """Roll trajectory [rad] of the plant under a constant roll torque from 0.5 s on.
 
     The MPC is given ``known`` × the true residual ω̇_res (1: exact, 0: nominal, -1: flipped).
+    ``held``: the MPC holds the residual over its horizon, the exact model of a constant
+    torque; False: the shipped decay (``mpc.crd.residual_time_constant_s``).
     """
     _, th, _, _ = setup()
     m = free_body_m()
     model, _, stand, _ = setup()
     inertia = model.kinematics(stand).inertia_kg_m2
     residual = np.linalg.solve(inertia, np.array([torque_nm, 0.0, 0.0]))
-    mpc = make_mpc(m=m)
+    cfg = load_stack().mpc
+    if held:
+        crd = msgspec.structs.replace(cfg.crd, residual_time_constant_s=None)
+        cfg = msgspec.structs.replace(cfg, crd=crd)
+    mpc = make_mpc(cfg, m=m)
     plant = AttitudePlant(m, th.c_f_n_s2_per_rad2, th.time_constant_s)
     rolls = []
     for k in range(round(t_s / 0.01)):
@@ -89,6 +98,16 @@ def test_sign_residual_torque_is_cancelled_not_amplified() -> None:
     assert rms["known"] < 0.002, rms
     assert rms["known"] < 0.1 * rms["nominal"], rms  # clearly beats the nominal MPC
     assert rms["flipped"] > 1.5 * rms["nominal"], rms  # the wrong sign amplifies
+
+
+def test_sign_with_the_shipped_residual_decay() -> None:
+    """The shipped MPC lets the residual decay over its horizon (it re-reads it every solve):
+    a constant torque is then answered less completely, but still in the right direction."""
+    known, nominal, flipped = (roll_after_residual(s, held=False) for s in (1.0, 0.0, -1.0))
+    tail = slice(150, None)
+    rms = {n: float(np.sqrt(np.mean(r[tail] ** 2))) for n, r in
+           (("known", known), ("nominal", nominal), ("flipped", flipped))}  # fmt: skip
+    assert rms["known"] < 0.7 * rms["nominal"] < 0.7 * rms["flipped"], rms
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
