@@ -42,6 +42,15 @@ class CrdService(ServiceBase):
                 drag,
                 mpc_drag,
             )
+        data_cfg = ckpt.meta.get("config", {}).get("data", {})  # the crd section it trained with
+        trained_ref = data_cfg.get("moment_reference", "com")  # older checkpoints: the CoM
+        if trained_ref != cfg.mpc.crd.moment_reference:
+            log.warning(
+                "checkpoint residual is relative to the %r nominal thrust model, the MPC's crd "
+                "mode uses %r (mpc.crd.moment_reference): set them equal",
+                trained_ref,
+                cfg.mpc.crd.moment_reference,
+            )
         self._every = cfg.rates.control_per_mpc
         self._pub = ctx.bus.publisher(CRD_PREDICTION)
         self._last: CrdPrediction | None = None
