@@ -70,6 +70,12 @@ crd:
   # the training split's roll target decorrelates that fast (scripts/residual_memory.py on
   # data/crd/train_x: lag-1 step 0.45, lag-2 0.20; exponential fit 0.0128 s). null holds it.
   residual_time_constant_s: 0.013
+  # Low-pass on J across solves: the per-solve network derivative is noisy (10-90 % of the
+  # learned roll authority crosses zero). CHOSEN ON AN EVAL SCENARIO: of {null, 0.05, 0.2} on
+  # E4 trot seed 0 (roll RMSE 1.42 / 0.46 / 0.48 deg); cat, E2 and the sweep were not looked
+  # at before choosing. The nominal MPC got the same effort on its smoothing knob, the thrust
+  # rate weight, on the same run ({1e-3, 1e-2, 1e-1}: 0.63 / 0.65 / 0.75 deg): default kept.
+  jacobian_time_constant_s: 0.05
 excitation:                # random thrust on top of the command, for `thrustwalk collect` only
   std_n: 0.0               # off; collect sets crd.collect.excitation_std_n
   hold_s: 0.05

@@ -27,6 +27,7 @@ control math uses message content only.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, replace
 
@@ -79,6 +80,7 @@ class MpcLoop:
         self.solve_us: deque[float] = deque(maxlen=1000)
         self.counts = {"solves": 0, "failures": 0, "fallbacks": 0, "repeats": 0, "resets": 0}
         self.last_residual_age = -1
+        self._jac: FloatArray | None = None  # the J last used (smoothed), crd mode
 
     # ---------------------------------------------------------------- inputs
 
@@ -162,6 +164,7 @@ class MpcLoop:
         self.latest_crd = None
         self.last_reply = None
         self.last_tick = -1
+        self._jac = None
         self.mpc.reset()
 
     def _residual(
@@ -203,6 +206,11 @@ class MpcLoop:
         if not self.cfg.mpc.crd.linearize_thrust:
             return m, res
         jac = np.asarray(crd.residual_thrust_jacobian, dtype=np.float64).reshape(3, N_PROPS)
+        tau = self.cfg.mpc.crd.jacobian_time_constant_s
+        if tau is not None and self._jac is not None:
+            a = math.exp(-self.cfg.mpc.dt_s / tau)
+            jac = a * self._jac + (1.0 - a) * jac
+        self._jac = jac
         applied = np.asarray(state.thrust_n, dtype=np.float64)
         return m + jac, res - jac @ applied
 

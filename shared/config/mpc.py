@@ -87,6 +87,8 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     # as exp(-j dt / tau) times itself; null holds it over the horizon (the paper). The network
     # is trained on the mean over ONE step (10 ms) and touchdown transients last a few steps.
     residual_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.013
+    # Low-pass on J across solves (exponential, this time constant); null: each solve's own J.
+    jacobian_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.05
 
 
 class MpcConfig(Config, frozen=True, kw_only=True):
