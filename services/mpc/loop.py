@@ -10,7 +10,7 @@ shell (``services.mpc.service``) or by tests:
 * Modes (``mpc.mode``, changed by ModeCommand): ``none`` publishes zero thrust (status
   "skipped"); ``nominal`` solves with ω̇_res = 0; ``crd`` solves with the CrdPrediction's
   ``residual_ang_acc_rad_s2``, linearised in thrust with its ``residual_thrust_jacobian``
-  (``mpc.crd.linearize_thrust``). In lockstep crd waits for the prediction of the SAME tick (state
+  (``mpc.crd.linearize_thrust``; J low-passed across solves, ``jacobian_time_constant_s``). In lockstep crd waits for the prediction of the SAME tick (state
   and prediction may arrive in either order; both are buffered by tick) and gives up after
   ``crd.lockstep_wait_s`` of wall time (``expire``), then solves nominal. In realtime it takes
   the latest prediction and falls back to nominal when it is older than ``crd.max_age_ticks``,
@@ -80,7 +80,7 @@ class MpcLoop:
         self.solve_us: deque[float] = deque(maxlen=1000)
         self.counts = {"solves": 0, "failures": 0, "fallbacks": 0, "repeats": 0, "resets": 0}
         self.last_residual_age = -1
-        self._jac: FloatArray | None = None  # the J last used (smoothed), crd mode
+        self.last_jacobian: FloatArray | None = None  # the J last used (smoothed), crd mode
 
     # ---------------------------------------------------------------- inputs
 
@@ -164,7 +164,7 @@ class MpcLoop:
         self.latest_crd = None
         self.last_reply = None
         self.last_tick = -1
-        self._jac = None
+        self.last_jacobian = None
         self.mpc.reset()
 
     def _residual(
@@ -207,10 +207,10 @@ class MpcLoop:
             return m, res
         jac = np.asarray(crd.residual_thrust_jacobian, dtype=np.float64).reshape(3, N_PROPS)
         tau = self.cfg.mpc.crd.jacobian_time_constant_s
-        if tau is not None and self._jac is not None:
+        if tau is not None and self.last_jacobian is not None:
             a = math.exp(-self.cfg.mpc.dt_s / tau)
-            jac = a * self._jac + (1.0 - a) * jac
-        self._jac = jac
+            jac = a * self.last_jacobian + (1.0 - a) * jac
+        self.last_jacobian = jac
         applied = np.asarray(state.thrust_n, dtype=np.float64)
         return m + jac, res - jac @ applied
 

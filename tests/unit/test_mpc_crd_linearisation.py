@@ -76,3 +76,24 @@ def test_excitation_reaches_the_published_command_and_is_off_by_default() -> Non
     np.testing.assert_allclose(t1.thrust_n, np.minimum(expected, excited.mpc.f_max_n))
     none = build_loop(load_stack(["mpc.mode=none", "mpc.excitation.std_n=4.0"]))
     assert one(none.on_state(state(5), 0.0))[0].thrust_n == (0.0,) * 4
+
+
+def test_the_jacobian_is_low_passed_across_solves() -> None:
+    """With a J time constant the second solve uses a blend of the first J and its own."""
+    m_roll = np.zeros((3, 4))
+    m_roll[0] = [1.0, -1.0, 1.0, -1.0]
+    cfg = ["mpc.mode=crd", "mpc.crd.jacobian_time_constant_s=0.05"]
+    loop = build_loop(load_stack(cfg))
+    loop.on_crd(prediction(5, np.zeros((3, 4))))
+    one(loop.on_state(state(5), 0.0))
+    loop.on_crd(prediction(10, m_roll))
+    one(loop.on_state(state(10), 0.0))
+    a = np.exp(-loop.cfg.mpc.dt_s / 0.05)
+    assert loop.last_jacobian is not None
+    np.testing.assert_allclose(loop.last_jacobian, (1.0 - a) * m_roll)
+    raw = build_loop(load_stack([*cfg[:1], "mpc.crd.jacobian_time_constant_s=null"]))
+    raw.on_crd(prediction(5, np.zeros((3, 4))))
+    one(raw.on_state(state(5), 0.0))
+    raw.on_crd(prediction(10, m_roll))
+    one(raw.on_state(state(10), 0.0))
+    np.testing.assert_allclose(raw.last_jacobian, m_roll)  # type: ignore[arg-type]
