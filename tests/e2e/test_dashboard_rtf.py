@@ -5,6 +5,11 @@ Each trial runs the real lockstep stack (router, gait, MPC, sim) for a short tro
 chart refresh at its maximum (``chart_hz = render_hz``). RTF = sim time / wall time of the state
 stream. Trials alternate (closed, open, closed, open, ...) so that a change in machine load hits
 both sides; the median of the per-pair ratios is compared (``THRUSTWALK_RTF_PAIRS`` pairs). Numbers are printed for the report (``-s``).
+
+A measurement, so it is marked ``perf`` and left out of ``./dev test``: run it with
+``.venv/bin/pytest -m perf -s tests/e2e/test_dashboard_rtf.py`` on a quiet machine. Measured
+2026-12-12 (idle, default peer transport): median per-pair drop 19.5 % over 5 pairs (closed
+0.35-0.42, open 0.30-0.38): above the 10 % goal (issue #7 stays open on it).
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from shared.messages import RobotState
 from shared.topics import HEALTH, STATE
 from tests.e2e.conftest import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, PAGE_TIMEOUT_MS
 
-pytestmark = [pytest.mark.e2e, pytest.mark.slow]
+pytestmark = [pytest.mark.e2e, pytest.mark.slow, pytest.mark.perf]
 ROBOT = "rtf"
 SIM_S = 6.0
 PAIRS = int(os.environ.get("THRUSTWALK_RTF_PAIRS", "5"))
