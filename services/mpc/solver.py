@@ -123,7 +123,7 @@ class OsqpBackend(QpBackend):
     ) -> None:
         """Set up OSQP once with P from ``initial_blocks`` and q = 0."""
         # Imported here: osqp pulls in scipy.sparse (seconds of start-up on a loaded machine),
-        # which the default proxsuite backend does not need.
+        # which the other backends do not need.
         import osqp  # noqa: PLC0415
         import scipy.sparse as sp  # noqa: PLC0415
 
