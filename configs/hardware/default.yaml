@@ -38,7 +38,7 @@ fc:
   attitude_hz: 250.0
   imu_hz: 250.0
   outputs_hz: 100.0
-  heartbeat_timeout_s: 1.0
+  heartbeat_timeout_s: 3.0      # the FC beats at 1 Hz: 3 missed heartbeats = link lost (1.0 s raced the beat)
   attitude_timeout_s: 0.1
   arm_timeout_s: 1.0
   imu_mount_rpy_rad: [0.0, 0.0, 0.0]

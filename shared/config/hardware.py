@@ -94,7 +94,7 @@ class FlightControllerConfig(Config, frozen=True, kw_only=True):
     attitude_hz: Positive = 250.0  # requested with MAV_CMD_SET_MESSAGE_INTERVAL
     imu_hz: Positive = 250.0
     outputs_hz: Positive = 100.0  # override rate (and the requested SERVO_OUTPUT_RAW rate)
-    heartbeat_timeout_s: Positive = 1.0
+    heartbeat_timeout_s: Positive = 3.0  # 3 missed 1 Hz heartbeats (1.0 s flaked: jitter > 0)
     attitude_timeout_s: Positive = 0.1
     arm_timeout_s: Positive = 1.0
     imu_mount_rpy_rad: Rpy = (0.0, 0.0, 0.0)  # FC board (FLU) relative to the base frame
