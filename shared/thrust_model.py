@@ -98,6 +98,21 @@ def support_pivot_m(
     return np.asarray(kin.feet_m[down].mean(axis=0) - np.array([0.0, 0.0, foot_radius_m]))
 
 
+def ang_acc_per_thrust_about(
+    kin: Kinematics,
+    reference: str,
+    *,
+    contact: Sequence[bool] | None,
+    foot_radius_m: float,
+    mass_kg: float,
+    drag_m: FloatArray | None = None,
+) -> FloatArray:
+    """M about ``reference``: "com" (the paper's free body) or "support" (pinned at
+    :func:`support_pivot_m`, the CoM again when no foot touches)."""
+    pivot = support_pivot_m(kin, contact, foot_radius_m) if reference == "support" else None
+    return ang_acc_per_thrust(kin, drag_m, pivot, mass_kg)
+
+
 def nominal_ang_acc(
     kin: Kinematics, thrust_n: FloatArray, drag_m: FloatArray | None = None
 ) -> FloatArray:

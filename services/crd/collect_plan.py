@@ -47,7 +47,7 @@ class EpisodePlan:
     excitation_std_n: float
     excitation_hold_s: float
 
-    def overrides(self, excitation_supported: bool) -> list[str]:
+    def overrides(self) -> list[str]:
         """``--set`` overrides that realise the plan (besides scenario, seed, duration)."""
         x, y = self.init_xy_m
         pushes = ",".join(
@@ -61,7 +61,7 @@ class EpisodePlan:
             f"scenario.pushes=[{pushes}]",
             f"scenario.cmd_vel=[{self.cmd_vx_m_s!r}, 0.0, 0.0]",
         ]
-        if excitation_supported and self.excitation_std_n > 0:
+        if self.excitation_std_n > 0:
             out += [
                 f"mpc.excitation.std_n={self.excitation_std_n!r}",
                 f"mpc.excitation.hold_s={self.excitation_hold_s!r}",

@@ -57,12 +57,7 @@ from shared.layout import N_LEGS
 from shared.mcap_io import iter_messages
 from shared.messages import RobotState
 from shared.robot import RobotModel
-from shared.thrust_model import (
-    ang_acc_per_thrust,
-    drag_coefficients_m,
-    nominal_ang_acc,
-    support_pivot_m,
-)
+from shared.thrust_model import ang_acc_per_thrust_about, drag_coefficients_m
 
 FloatArray = npt.NDArray[np.float64]
 _DECODE = msgspec.json.Decoder(RobotState).decode
@@ -201,14 +196,15 @@ def build_samples(
         rows["lever_m"].append(contact_lever_arms(s0, kin, radius))
         rows["inertia_inv"].append(np.asarray(np.linalg.inv(kin.inertia_kg_m2), dtype=np.float64))
         rows["ang_acc_true"].append(true)
-        if cfg.moment_reference == "support":
-            pivot = support_pivot_m(kin, s0.foot_contact, radius)
-            m = ang_acc_per_thrust(
-                kin, drag, pivot, model.total_mass_kg if pivot is not None else 0.0
-            )
-            rows["ang_acc_nominal"].append(m @ mean_thrust)
-        else:
-            rows["ang_acc_nominal"].append(nominal_ang_acc(kin, mean_thrust, drag))
+        m = ang_acc_per_thrust_about(
+            kin,
+            cfg.moment_reference,
+            contact=s0.foot_contact,
+            foot_radius_m=radius,
+            mass_kg=model.total_mass_kg,
+            drag_m=drag,
+        )
+        rows["ang_acc_nominal"].append(m @ mean_thrust)
         if s1.foot_contact is None or s1.foot_force_world_n is None:
             labelled = False
         elif labelled:

@@ -28,7 +28,7 @@ from shared.config.mpc import MpcConfig
 from shared.config.robot import ThrusterParams
 from shared.layout import N_PROPS
 from shared.robot import RobotModel
-from shared.thrust_model import ang_acc_per_thrust, drag_coefficients_m, support_pivot_m
+from shared.thrust_model import ang_acc_per_thrust_about, drag_coefficients_m
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -60,11 +60,15 @@ class RobotThrustModel:
         self, q12: FloatArray, contact: tuple[bool, ...] | None = None
     ) -> FloatArray:
         """M for joint angles ``q12`` (layout order) [rad]; ``contact`` per leg (None: all down)."""
-        kin = self.robot.kinematics(q12)
-        pivot = support_pivot_m(kin, contact, self.foot_radius_m) if self.support else None
-        if pivot is None:
-            return ang_acc_per_thrust(kin, self.drag_m)
-        return ang_acc_per_thrust(kin, self.drag_m, pivot, self.mass_kg)
+        reference = "support" if self.support else "com"
+        return ang_acc_per_thrust_about(
+            self.robot.kinematics(q12),
+            reference,
+            contact=contact,
+            foot_radius_m=self.foot_radius_m,
+            mass_kg=self.mass_kg,
+            drag_m=self.drag_m,
+        )
 
 
 @dataclass(frozen=True, slots=True)

@@ -162,7 +162,6 @@ def _summary(checked: LoopRun, timed: list[LoopRun]) -> dict[str, Any]:
     """The ``measure`` dict of one configuration: checks from the reference run ``checked``
     (its reference solves between the timed ones would pollute the caches), times from
     ``timed``, the same deterministic loop."""
-    first = checked
     n = min(len(r.solve_s) for r in timed)
     best_solve = np.min([r.solve_s[:n] for r in timed], axis=0)
     best_step = np.min([r.step_s[:n] for r in timed], axis=0)
@@ -172,12 +171,14 @@ def _summary(checked: LoopRun, timed: list[LoopRun]) -> dict[str, Any]:
         "step_us": percentiles_us(timed[0].step_s),
         "step_us_min_of_runs": percentiles_us(best_step),
         "runs": len(timed),
-        "iterations_p50": float(np.median(first.iterations)) if first.iterations else 0.0,
-        "iterations_max": int(max(first.iterations, default=0)),
-        "bound_active_fraction": round(float(np.mean(first.active)), 3) if first.active else 0.0,
-        "max_error_rel_fmax": float(max(first.errors_n, default=0.0)) / first.f_max_n,
-        "failures": first.failures,
-        "final_roll_rad": round(first.final_roll_rad, 5),
+        "iterations_p50": float(np.median(checked.iterations)) if checked.iterations else 0.0,
+        "iterations_max": int(max(checked.iterations, default=0)),
+        "bound_active_fraction": round(float(np.mean(checked.active)), 3)
+        if checked.active
+        else 0.0,
+        "max_error_rel_fmax": float(max(checked.errors_n, default=0.0)) / checked.f_max_n,
+        "failures": checked.failures,
+        "final_roll_rad": round(checked.final_roll_rad, 5),
     }
 
 

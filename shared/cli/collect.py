@@ -26,7 +26,6 @@ from tqdm import tqdm
 from services.crd.collect_plan import plan_episode
 from shared.cli.common import add_config_args, load_from_args
 from shared.config import ConfigError
-from shared.config.mpc import MpcConfig
 from shared.episode import EpisodeError, EpisodeSpec, run_episode
 
 
@@ -42,11 +41,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--retries", type=int, default=2, help="re-runs of an episode that failed to run"
     )
     add_config_args(parser)
-
-
-def excitation_supported() -> bool:
-    """Whether the MPC config has an ``excitation`` section (random thrust on top of the MPC)."""
-    return "excitation" in MpcConfig.__struct_fields__
 
 
 def run_one(plan: dict[str, Any], out_dir: str, settings: dict[str, Any]) -> dict[str, Any]:
@@ -100,22 +94,17 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     col = cfg.crd.collect
-    excite = excitation_supported()
-    if not excite and col.excitation_std_n > 0:
-        print(
-            "collect: the MPC has no mpc.excitation section: nominal thrust only", file=sys.stderr
-        )
     plans = [plan_episode(col, args.seed, i) for i in range(args.first, args.first + args.episodes)]
     jobs: list[tuple[dict[str, Any], dict[str, Any]]] = []
     for p in plans:
         doc = json.loads(json.dumps(p.to_json()))  # tuples -> lists, as read back
         if args.force or not _done(out, doc):
             settings = {
-                "plan_overrides": p.overrides(excite),
+                "plan_overrides": p.overrides(),
                 "extra": [*col.extra_overrides, *args.overrides],
                 "controller": col.controller,
                 "configs_dir": str(args.configs),
-                "excitation": excite and col.excitation_std_n > 0,
+                "excitation": col.excitation_std_n > 0,
                 "retries": max(args.retries, 0),
             }
             jobs.append((doc, settings))

@@ -5,7 +5,6 @@ from __future__ import annotations
 import itertools
 
 from services.crd.collect_plan import plan_episode
-from shared.cli.collect import excitation_supported
 from shared.config import load_stack
 from shared.config.crd import CrdCollectConfig
 
@@ -38,8 +37,10 @@ def test_plans_respect_the_ranges_and_alternate_gaits() -> None:
 def test_overrides_are_a_valid_config() -> None:
     for i in range(4):
         plan = plan_episode(CFG, 1, i)
-        cfg = load_stack(plan.overrides(excitation_supported()))
+        cfg = load_stack(plan.overrides())
         assert cfg.robot == plan.robot
+        assert cfg.mpc.excitation.std_n == plan.excitation_std_n
+        assert cfg.mpc.excitation.seed == plan.excitation_seed
         assert len(cfg.scenario.pushes) == len(plan.pushes)
         assert cfg.sim.domain.init_xy_offset_m[1] == (plan.init_xy_m[1],) * 2
 
