@@ -60,7 +60,7 @@ class VelocityRamp:
     @property
     def is_zero(self) -> bool:
         """True when every component is exactly zero (the ramp lands on its target exactly)."""
-        return not np.any(self.value)
+        return not self.value.any()
 
 
 class VelocityFilter:

@@ -84,7 +84,12 @@ class GaitController:
         self._foot_z = -(height - params.contact.foot_radius_m)
         hips_xy = robot.hip_positions_body[:, :2]
         com_x = float(robot.com_body(self._stand_q)[0])
-        self._footprint_x = hips_xy[:, 0] - hips_xy[:, 0].mean() + com_x  # centred on the CoM
+        footprint_x = hips_xy[:, 0] - hips_xy[:, 0].mean() + com_x  # centred on the CoM
+        side = np.asarray(LEG_SIDE, dtype=np.float64)
+        self._footprints = {  # each gait's Raibert reference points p_ref (4, 2) in B
+            name: np.column_stack((footprint_x + gait.foot_x_offset_m, side * gait.foot_y_m))
+            for name, gait in cfg.gaits.items()
+        }
         weight_n = robot.total_mass_kg * GRAVITY_M_S2
         self._ff = ServoFeedforward(self._ik, params.servo, weight_n, com_x, cfg.max_ff_offset_rad)
         self._ramp = VelocityRamp(cfg.accel_limit_m_s2, cfg.yaw_accel_limit_rad_s2)
@@ -245,7 +250,7 @@ class GaitController:
         curve (which starts with that velocity) continues it without a kink.
         """
         clock = self._seq.clock
-        if not np.any(lifted) or clock is None:
+        if clock is None or not lifted.any():
             return
         timing = clock.timing
         since_s = swing_progress(phases, timing)[lifted] * timing.swing_s
@@ -259,9 +264,7 @@ class GaitController:
         gait = self._seq.gait
         if self._seq.stopping or gait is None:
             return np.asarray(self._stand_feet[:, :2], dtype=np.float64)
-        x = self._footprint_x + gait.foot_x_offset_m
-        y = np.asarray(LEG_SIDE, dtype=np.float64) * gait.foot_y_m
-        return np.column_stack((x, y))
+        return self._footprints[self._seq.gait_name]
 
     def _move_swing_feet(
         self,
@@ -281,7 +284,7 @@ class GaitController:
         clock, gait = self._seq.clock, self._seq.gait
         assert clock is not None and gait is not None
         swing = ~stance
-        if not np.any(swing):
+        if not swing.any():
             return
         timing = clock.timing
         horizon = timing.stance_s if self._cfg.raibert_horizon == "stance" else timing.period_s
@@ -294,16 +297,16 @@ class GaitController:
             gain_s=gait.raibert_gain_s,
             max_step_m=self._cfg.max_step_m,
         )
-        end = np.column_stack((p_d, np.full(N_LEGS, self._foot_z)))
+        end = p_d[swing]
         start = self._liftoff_h[swing]
         w = float(v_des[2])
         path_h = swing_positions(
             start,
-            end[swing],
+            np.column_stack((end, np.full(len(end), self._foot_z))),
             swing_progress(phases, timing)[swing],
             gait.swing_clearance_m,
             start_vel_m_s=-hip_velocities(v_des[:2], w, start[:, :2]),  # the ground, seen from B
-            end_vel_m_s=-hip_velocities(v_des[:2], w, p_d[swing]),
+            end_vel_m_s=-hip_velocities(v_des[:2], w, end),
             duration_s=timing.swing_s,
         )
         self._feet[swing] = path_h @ tilt

@@ -35,6 +35,7 @@ from shared.robot import RobotModel
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 _NJ = len(JOINTS_PER_LEG)
+_EYE3 = np.eye(3)
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,6 +68,11 @@ class LegIK:
         self._iq = np.array([self._model.idx_qs[j] for j in joint_ids], dtype=np.intp)
         self._iv = np.array([self._model.idx_vs[j] for j in joint_ids], dtype=np.intp)
         self._feet = [int(self._model.getFrameId(name, pin.BODY)) for name in FOOT_LINKS]
+        # each leg's velocity columns are contiguous in the URDF's order: slices are views
+        self._leg_cols = [
+            slice(int(self._iv[_NJ * leg]), int(self._iv[_NJ * leg]) + _NJ) for leg in range(N_LEGS)
+        ]
+        assert np.array_equal(np.r_[tuple(self._leg_cols)], self._iv), "leg joints not contiguous"
         self._q_full = np.array(pin.neutral(self._model), dtype=np.float64)
         self.lower = robot.joint_lower_rad.reshape(N_LEGS, _NJ)
         self.upper = robot.joint_upper_rad.reshape(N_LEGS, _NJ)
@@ -96,49 +102,59 @@ class LegIK:
         pin.computeJointJacobians(model, data, self._q_full)
         pos = np.empty((N_LEGS, 3))
         jac = np.empty((N_LEGS, 3, _NJ))
-        for leg, fid in enumerate(self._feet):
+        for leg, (fid, cols) in enumerate(zip(self._feet, self._leg_cols, strict=True)):
             pos[leg] = pin.updateFramePlacement(model, data, fid).translation
-            full = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-            jac[leg] = full[:3, self._iv[_NJ * leg : _NJ * (leg + 1)]]
+            jac[leg] = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, cols]
         return pos, jac
 
-    def _step(self, jac: FloatArray, err: FloatArray) -> FloatArray:
-        """(4, 3) DLS joint steps for leg Jacobians ``jac`` and foot errors ``err``."""
-        lam2 = self._cfg.damping_m**2 + np.sum(err * err, axis=1)  # (4,): grows with |e|
-        jjt = jac @ jac.transpose(0, 2, 1) + lam2[:, None, None] * np.eye(3)
-        y = np.linalg.solve(jjt, err[:, :, None])
-        return np.asarray((jac.transpose(0, 2, 1) @ y)[:, :, 0], dtype=np.float64)
+    def _step(self, jac: FloatArray, err: FloatArray, err_sq: FloatArray) -> FloatArray:
+        """(4, 3) DLS joint steps for leg Jacobians ``jac``, foot errors ``err`` and |err|^2."""
+        jac_t = jac.transpose(0, 2, 1)
+        jjt = jac @ jac_t
+        jjt += (self._cfg.damping_m**2 + err_sq)[:, None, None] * _EYE3  # lambda^2 grows with |e|
+        return np.asarray((jac_t @ np.linalg.solve(jjt, err[:, :, None]))[:, :, 0])
 
     def solve(self, targets_m: FloatArray, q0_rad: FloatArray) -> IkResult:
         """Joint angles placing each foot at ``targets_m`` (4, 3, B), warm-started at ``q0_rad``.
 
         Non-finite targets are treated as unreachable and answered with the (clamped) warm start.
+        The common path (finite targets, no joint on a limit, small steps) skips the masking,
+        the limit projection and the step cap: this runs every control tick.
         """
         cfg = self._cfg
-        q = np.clip(
-            np.asarray(q0_rad, dtype=np.float64).reshape(N_LEGS, _NJ), self.lower, self.upper
-        )
-        finite = np.all(np.isfinite(targets_m), axis=1)
-        target = np.where(finite[:, None], targets_m, 0.0)
+        lower, upper = self.lower, self.upper
+        q = np.asarray(q0_rad, dtype=np.float64).reshape(N_LEGS, _NJ)
+        q = np.minimum(np.maximum(q, lower), upper)
+        finite: BoolArray = np.isfinite(targets_m).all(axis=1)
+        all_finite = bool(finite.all())
+        target = targets_m if all_finite else np.where(finite[:, None], targets_m, 0.0)
+        tol_sq = cfg.tol_m**2
         iterations = 0
         while True:
             pos, jac = self._pass(q)
             iterations += 1
-            err = np.where(finite[:, None], target - pos, 0.0)
-            norm = np.linalg.norm(err, axis=1)
-            if iterations > cfg.max_iters or np.all(norm < cfg.tol_m):
+            err = target - pos
+            if not all_finite:
+                err[~finite] = 0.0
+            err_sq = (err * err).sum(axis=1)
+            if iterations > cfg.max_iters or err_sq.max() < tol_sq:
                 break
-            dq = self._step(jac, err)
-            blocked = ((q <= self.lower) & (dq < 0.0)) | ((q >= self.upper) & (dq > 0.0))
-            if np.any(blocked):
-                dq = self._step(jac * ~blocked[:, None, :], err) * ~blocked
-            dq *= np.minimum(1.0, cfg.max_step_rad / np.maximum(np.abs(dq).max(axis=1), 1e-12))[
-                :, None
-            ]
-            q_new = np.minimum(np.maximum(q + dq, self.lower), self.upper)
-            if np.max(np.abs(q_new - q)) < 1e-9:
+            dq = self._step(jac, err, err_sq)
+            at_limit = (q <= lower) | (q >= upper)
+            if at_limit.any():
+                blocked = at_limit & (((q <= lower) & (dq < 0.0)) | ((q >= upper) & (dq > 0.0)))
+                if blocked.any():
+                    free = ~blocked
+                    dq = self._step(jac * free[:, None, :], err, err_sq) * free
+            step = np.abs(dq).max(axis=1)
+            if step.max() > cfg.max_step_rad:
+                dq *= np.minimum(1.0, cfg.max_step_rad / np.maximum(step, 1e-12))[:, None]
+            q_new = np.minimum(np.maximum(q + dq, lower), upper)
+            if np.abs(q_new - q).max() < 1e-9:
                 break
             q = q_new
+        norm = np.sqrt(err_sq)
         reachable = finite & (norm < cfg.reach_tol_m)
-        norm = np.where(finite, norm, np.inf)
+        if not all_finite:
+            norm[~finite] = np.inf
         return IkResult(q.reshape(N_JOINTS), reachable, norm, iterations, jac)

@@ -94,7 +94,7 @@ class GaitLoop:
                 self.controller.restart(state.t_s, self._held.q_ik_rad)
                 self._held = None
             out = self.controller.step(obs)
-        if not np.all(out.reachable):
+        if not out.reachable.all():
             self.unreachable_ticks += 1
         self._last_reply = self._reply(state.tick, out)
         return self._last_reply
@@ -106,14 +106,16 @@ class GaitLoop:
         return self._held
 
     def _reply(self, tick: int, out: GaitOutput) -> Reply:
-        joints = JointCommand(tick=tick, joint_pos_rad=tuple(float(q) for q in out.q_rad))
+        # ndarray.tolist() gives Python floats and bools, what the messages hold
+        joints = JointCommand(tick=tick, joint_pos_rad=tuple(out.q_rad.tolist()))
+        vx, vy, wz = out.cmd_vel.tolist()
         phase = GaitPhase(
             tick=tick,
             gait=out.gait,
-            phase=tuple(float(p) for p in out.phase),
-            stance=tuple(bool(s) for s in out.stance),
-            foot_target_body_m=tuple(float(v) for v in out.foot_targets_m.reshape(-1)),
-            cmd_vel=(float(out.cmd_vel[0]), float(out.cmd_vel[1]), float(out.cmd_vel[2])),
-            ik_ok=tuple(bool(r) for r in out.reachable),
+            phase=tuple(out.phase.tolist()),
+            stance=tuple(out.stance.tolist()),
+            foot_target_body_m=tuple(out.foot_targets_m.reshape(-1).tolist()),
+            cmd_vel=(vx, vy, wz),
+            ik_ok=tuple(out.reachable.tolist()),
         )
         return Reply(joints, phase)

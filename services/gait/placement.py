@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
+_Z_CROSS = np.array([[0.0, 1.0], [-1.0, 0.0]])  # (x, y) @ _Z_CROSS = (-y, x) = z x (x, y)
 
 
 def tilt_matrix(roll_rad: float, pitch_rad: float) -> FloatArray:
@@ -47,10 +48,7 @@ def tilt_matrix(roll_rad: float, pitch_rad: float) -> FloatArray:
 
 def hip_velocities(v_xy: FloatArray, yaw_rate_rad_s: float, p_ref_xy: FloatArray) -> FloatArray:
     """(4, 2) horizontal velocity of each reference point: ``v + omega_z x p_ref`` [m/s]."""
-    out = np.empty_like(p_ref_xy)
-    out[:, 0] = v_xy[0] - yaw_rate_rad_s * p_ref_xy[:, 1]  # z x (x, y) = (-y, x)
-    out[:, 1] = v_xy[1] + yaw_rate_rad_s * p_ref_xy[:, 0]
-    return out
+    return np.asarray(v_xy + yaw_rate_rad_s * (p_ref_xy @ _Z_CROSS), dtype=np.float64)
 
 
 def raibert_placement(
@@ -72,9 +70,8 @@ def raibert_placement(
         gain_s: k [s], the velocity-error feedback gain.
         max_step_m: per-axis bound on ``p_d - p_ref`` [m].
     """
-    offset = v_xy * (0.5 * horizon_s) + gain_s * (v_xy - v_des_xy)
-    offset = np.minimum(np.maximum(offset, -max_step_m), max_step_m)
-    return np.asarray(p_ref_xy + offset, dtype=np.float64)
+    offset = (0.5 * horizon_s + gain_s) * v_xy - gain_s * v_des_xy
+    return np.asarray(p_ref_xy + np.minimum(np.maximum(offset, -max_step_m), max_step_m))
 
 
 def posture_dz(

@@ -68,11 +68,14 @@ def vertical_loads(
     ``sum f x = total_n com_x`` over the feet with weight > 0 (feet xy in B [m]). Roll cannot be
     balanced on a diagonal pair, so only the sagittal moment is; negative shares are clipped.
     """
-    a = np.vstack((np.ones(N_LEGS), feet_xy[:, 0]))
-    b = np.array([total_n, total_n * com_x_m])
-    awa = (a * weights) @ a.T + 1e-9 * np.eye(2)
-    f = weights * (a.T @ np.linalg.solve(awa, b))
-    f = np.maximum(f, 0.0)
+    x = feet_xy[:, 0]
+    wx = weights * x
+    # A W A^T + 1e-9 I with A = [1; x] (2 x N_LEGS), solved in closed form (2 x 2, every tick)
+    s0, s1, s2 = float(weights.sum()) + 1e-9, float(wx.sum()), float(wx @ x) + 1e-9
+    b0, b1 = total_n, total_n * com_x_m
+    det = s0 * s2 - s1 * s1
+    lam0, lam1 = (s2 * b0 - s1 * b1) / det, (s0 * b1 - s1 * b0) / det
+    f = np.maximum(weights * lam0 + wx * lam1, 0.0)
     total = float(f.sum())
     return np.asarray(f * (total_n / total) if total > 0.0 else f, dtype=np.float64)
 

@@ -22,16 +22,37 @@ import numpy.typing as npt
 FloatArray = npt.NDArray[np.float64]
 
 
+# Rows: the coefficients of h00, h10, h01, h11, s, b on the monomials 1, tau, ..., tau^5, so one
+# matrix product evaluates all six basis functions (this runs for every swing foot every tick).
+_BASIS = np.array(
+    [
+        [1.0, 0.0, -3.0, 2.0, 0.0, 0.0],  # h00
+        [0.0, 1.0, -2.0, 1.0, 0.0, 0.0],  # h10
+        [0.0, 0.0, 3.0, -2.0, 0.0, 0.0],  # h01
+        [0.0, 0.0, -1.0, 1.0, 0.0, 0.0],  # h11
+        [0.0, 0.0, 0.0, 10.0, -15.0, 6.0],  # s, the minimum-jerk blend
+        [0.0, 0.0, 16.0, -32.0, 16.0, 0.0],  # b = 16 tau^2 (1 - tau)^2
+    ]
+).T
+
+
+def _basis(tau: FloatArray) -> FloatArray:
+    """(n, 6) values of h00, h10, h01, h11, s and b at ``tau`` (clipped to [0, 1])."""
+    powers = np.empty((len(tau), 6))
+    powers[:, 0] = 1.0
+    powers[:, 1:] = np.minimum(np.maximum(tau, 0.0), 1.0)[:, None]
+    np.multiply.accumulate(powers, axis=1, out=powers)  # 1, t, t^2, ..., t^5
+    return np.asarray(powers @ _BASIS, dtype=np.float64)
+
+
 def blend(tau: FloatArray) -> FloatArray:
     """Minimum-jerk blend s(tau) on [0, 1] (tau is clipped)."""
-    t = np.minimum(np.maximum(tau, 0.0), 1.0)
-    return np.asarray(t**3 * (10.0 + t * (-15.0 + 6.0 * t)), dtype=np.float64)
+    return np.asarray(_basis(np.atleast_1d(tau))[:, 4].reshape(np.shape(tau)), dtype=np.float64)
 
 
 def bump(tau: FloatArray) -> FloatArray:
     """Height profile b(tau) = 16 tau^2 (1 - tau)^2, 0 at both ends and 1 at tau = 1/2."""
-    t = np.minimum(np.maximum(tau, 0.0), 1.0)
-    return np.asarray(16.0 * t**2 * (1.0 - t) ** 2, dtype=np.float64)
+    return np.asarray(_basis(np.atleast_1d(tau))[:, 5].reshape(np.shape(tau)), dtype=np.float64)
 
 
 def swing_positions(
@@ -49,18 +70,14 @@ def swing_positions(
     ``start_vel_m_s`` and ``end_vel_m_s`` (n, 2) are the horizontal velocities at the ends,
     ``duration_s`` the swing duration T (it scales them into the unit-time curve).
     """
-    t = np.minimum(np.maximum(tau, 0.0), 1.0)[:, None]
-    t2, t3 = t * t, t * t * t
-    h00 = 2.0 * t3 - 3.0 * t2 + 1.0
-    h10 = t3 - 2.0 * t2 + t
-    h01 = -2.0 * t3 + 3.0 * t2
-    h11 = t3 - t2
+    w = _basis(tau)
     out = np.empty_like(start_m)
     out[:, :2] = (
-        h00 * start_m[:, :2]
-        + h10 * duration_s * start_vel_m_s
-        + h01 * end_m[:, :2]
-        + h11 * duration_s * end_vel_m_s
+        w[:, 0:1] * start_m[:, :2]
+        + w[:, 2:3] * end_m[:, :2]
+        + (w[:, 1:2] * duration_s) * start_vel_m_s
+        + (w[:, 3:4] * duration_s) * end_vel_m_s
     )
-    out[:, 2] = start_m[:, 2] + (end_m[:, 2] - start_m[:, 2]) * blend(tau) + clearance_m * bump(tau)
-    return np.asarray(out, dtype=np.float64)
+    z0 = start_m[:, 2]
+    out[:, 2] = z0 + (end_m[:, 2] - z0) * w[:, 4] + clearance_m * w[:, 5]
+    return out
