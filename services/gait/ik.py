@@ -125,7 +125,7 @@ class LegIK:
         lower, upper = self.lower, self.upper
         q = np.asarray(q0_rad, dtype=np.float64).reshape(N_LEGS, _NJ)
         q = np.minimum(np.maximum(q, lower), upper)
-        finite: BoolArray = np.isfinite(targets_m).all(axis=1)
+        finite = np.asarray(np.isfinite(targets_m).all(axis=1), dtype=np.bool_)
         all_finite = bool(finite.all())
         target = targets_m if all_finite else np.where(finite[:, None], targets_m, 0.0)
         tol_sq = cfg.tol_m**2
