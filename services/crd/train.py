@@ -120,6 +120,13 @@ def _loss(net: CrdNetwork, b: Tensors, scale: Tensor, alpha: float, use_contact:
     )
 
 
+def _ema_update(average: CrdNetwork, net: CrdNetwork, decay: float) -> None:
+    """``average <- decay * average + (1 - decay) * net``, parameter by parameter."""
+    with torch.no_grad():
+        for a, p in zip(average.parameters(), net.parameters(), strict=True):
+            a.lerp_(p, 1.0 - decay)
+
+
 def train_network(
     train: Samples,
     val: Samples,
@@ -165,8 +172,10 @@ def train_network(
     params = [p for p in net.parameters() if p.requires_grad]
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
     gen = torch.Generator().manual_seed(cfg.seed)
-    best = _evaluate(net, va, scale, cfg.alpha, use_contact)["total"]
-    result = TrainResult(copy.deepcopy(net), 0, best)
+    # the weights that are judged and kept: the raw ones, or their moving average
+    judged = copy.deepcopy(net) if cfg.ema_decay is not None else net
+    best = _evaluate(judged, va, scale, cfg.alpha, use_contact)["total"]
+    result = TrainResult(copy.deepcopy(judged), 0, best)
     since_best = 0
     for epoch in range(1, cfg.max_epochs + 1):
         lr = cfg.lr_min + 0.5 * (cfg.lr - cfg.lr_min) * (
@@ -184,12 +193,14 @@ def train_network(
             terms.total.backward()  # type: ignore[no-untyped-call]
             torch.nn.utils.clip_grad_norm_(params, cfg.grad_clip)
             opt.step()
+            if cfg.ema_decay is not None:
+                _ema_update(judged, net, cfg.ema_decay)
             w = len(b)
             run["total"] += float(terms.total.detach()) * w
             run["grf"] += float(terms.grf.detach()) * w
             if terms.contact is not None:
                 run["contact"] += float(terms.contact.detach()) * w
-        v = _evaluate(net, va, scale, cfg.alpha, use_contact)
+        v = _evaluate(judged, va, scale, cfg.alpha, use_contact)
         row = {
             "epoch": float(epoch),
             "lr": lr,
@@ -199,7 +210,7 @@ def train_network(
         result.history.append(row)
         if v["total"] < best:
             best, since_best = v["total"], 0
-            result.net, result.best_epoch, result.best_val = copy.deepcopy(net), epoch, best
+            result.net, result.best_epoch, result.best_val = copy.deepcopy(judged), epoch, best
         else:
             since_best += 1
         if on_epoch is not None:

@@ -49,6 +49,9 @@ class CrdTrainConfig(Config, frozen=True, kw_only=True):
     split: tuple[Fraction, Fraction, Fraction] = (0.7, 0.15, 0.15)  # train/val/test episodes
     split_seed: Annotated[int, msgspec.Meta(ge=0)] = 0
     threads: Annotated[int, msgspec.Meta(ge=1)] = 1  # torch CPU threads (1: no oversubscription)
+    # Exponential moving average of the weights, updated every optimiser step; when set, the
+    # average is what is validated, early-stopped and saved (null: the raw weights)
+    ema_decay: Annotated[float, msgspec.Meta(gt=0.0, lt=1.0)] | None = None
 
 
 class CrdDataConfig(Config, frozen=True, kw_only=True):

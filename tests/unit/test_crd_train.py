@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from services.crd.network import CrdNetwork
-from services.crd.train import train_network
+from services.crd.train import _ema_update, train_network
 from shared.config.crd import CrdNetConfig, CrdTrainConfig
 from tests.unit.crd_helpers import synthetic_samples
 
@@ -84,3 +84,28 @@ def test_learns_the_residual_and_the_contacts() -> None:
     assert best < 0.5 * first["val_grf"]
     assert min(r["val_contact"] for r in result.history) < 0.3  # BCE of chance is 0.69
     assert np.all(scale > 0)
+
+
+def test_ema_update_is_a_convex_step_toward_the_raw_weights() -> None:
+    raw, average = CrdNetwork(hidden=(8,), seed=0), CrdNetwork(hidden=(8,), seed=1)
+    before = {k: v.detach().clone() for k, v in average.named_parameters()}
+    _ema_update(average, raw, 0.9)
+    for k, p in raw.named_parameters():
+        expected = 0.9 * before[k] + 0.1 * p.detach()
+        assert torch.allclose(dict(average.named_parameters())[k], expected, atol=1e-7), k
+
+
+def test_with_ema_the_kept_weights_are_the_average_not_the_last_step() -> None:
+    data = synthetic_samples(600, 0), synthetic_samples(200, 1)
+    cfg = msgspec.structs.replace(QUICK, patience=50, max_epochs=3)
+    raw, _ = train_network(*data, cfg=cfg, net_cfg=NET, force_scale_n=16.0)
+    avg, _ = train_network(
+        *data, cfg=msgspec.structs.replace(cfg, ema_decay=0.99), net_cfg=NET, force_scale_n=16.0
+    )
+    # same seed, same batches: only the averaging differs
+    assert any(
+        not torch.equal(a, b)
+        for a, b in zip(raw.net.parameters(), avg.net.parameters(), strict=True)
+    )
+    assert len(avg.history) == len(raw.history)
+    assert avg.history[-1]["train_total"] == pytest.approx(raw.history[-1]["train_total"])
