@@ -10,6 +10,16 @@ A measurement, so it is marked ``perf`` and left out of ``./dev test``: run it w
 ``.venv/bin/pytest -m perf -s tests/e2e/test_dashboard_rtf.py`` on a quiet machine. Measured
 2026-12-12 (idle, default peer transport): median per-pair drop 19.5 % over 5 pairs (closed
 0.35-0.42, open 0.30-0.38): above the 10 % goal (issue #7 stays open on it).
+
+Where the cost is (measured 2026-12-12, /proc CPU times per process during a trial): Chromium,
+not the dashboard service (which runs at ``dashboard.nice``). Without a GPU, Chromium renders
+WebGL in software, and viser 1.1.1's on-demand loop keeps drawing for 250 ms after every scene
+message (``RENDER_SETTLE_MS`` in its client): any scene update rate above ~4 Hz is continuous
+rendering. A page with no data at all costs 0.25-0.64 of a core (0.21 with the canvas hidden);
+one box moved at 2-20 Hz in an otherwise empty viser scene costs 1.0-1.5 cores; in a trial
+Chromium used 14-16 CPU-s per ~25 s whatever the chart rate (20 or 0.5 Hz), the scene rate (20
+or 2 Hz) or ``?fixedDpr=0.5``. So on a 2-core machine the browser competes with the lockstep
+chain; a browser on another machine (the usual set-up: the page is remote) does not.
 """
 
 from __future__ import annotations
