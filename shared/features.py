@@ -1,12 +1,13 @@
-"""The CRD network's per-leg input: a 21-d feature vector per leg, defined once, versioned.
+"""The CRD network's per-leg input: a 24-d feature vector per leg, defined once, versioned.
 
 Used by BOTH the dataset builder (``services.crd.dataset``) and the inference service
 (``services.crd.service``), so training and inference cannot drift apart. Any change to a slot,
 its frame, unit or source bumps :data:`FEATURE_LAYOUT_VERSION`; a checkpoint records the
 version it was trained with and the service refuses a mismatch.
 
-Layout of one leg's vector (the paper's "leg's joint angles and velocities, foot and propeller
-positions, the base's orientation, angular rates, linear velocity and thruster actions"):
+Layout of one leg's vector: the paper's 21 slots ("leg's joint angles and velocities, foot and
+propeller positions, the base's orientation, angular rates, linear velocity and thruster
+actions") and, since layout 2, the leg's measured joint torques:
 
 =====  ==================  ======================================================================
 slot   name                meaning (frame, unit)
@@ -19,13 +20,21 @@ slot   name                meaning (frame, unit)
 14-16  wx, wy, wz          base angular rate, BODY frame [rad/s]
 17-19  vx, vy, vz          base linear velocity rotated into the BODY frame, R^T v_W [m/s]
 20     thrust              this leg's applied propeller thrust (after the motor lag) [N]
+21-23  tau_hf, _hs, _kn    this leg's measured joint torques, same joint order [N m]
 =====  ==================  ======================================================================
 
-3 + 3 + 3 + 3 + 2 + 3 + 3 + 1 = 21. Orientation is (roll, pitch) only: yaw is a free symmetry of
+3 + 3 + 3 + 3 + 2 + 3 + 3 + 1 + 3 = 24. Orientation is (roll, pitch) only: yaw is a free symmetry of
 flat-ground contact dynamics (the features are otherwise body-frame), so including it would let
 a net fit the heading of the training episodes instead of the physics. Positions come from
 forward kinematics of the measured joint angles (:meth:`shared.robot.RobotModel.kinematics`),
 which hardware can compute exactly like the simulator.
+
+Why the torques (layout 2): the target is the BASE's angular acceleration, and the moments on
+the base are the hip joints' reactions, which swinging and pushing legs change through their
+joint accelerations; q and dq at one instant cannot tell those apart, the servo torques do (the
+hardware has them from the servo current). Same data, split and seed, the 24-d net against the
+paper's 21-d one: best validation loss 0.448 against 0.571, held-out E1 roll/pitch/yaw reduction
+48 / 47 / 55 % against 45 / 40 / 46 % (models/README.md).
 
 Mirror symmetry: the robot is symmetric about its body x-z plane and all joint axes are the same
 on both sides (hip_frontal +x, hip_sagittal and knee +y). :data:`MIRROR_SIGNS` maps a right leg's
@@ -46,8 +55,8 @@ from shared.robot import Kinematics
 
 FloatArray = npt.NDArray[np.float64]
 
-FEATURE_LAYOUT_VERSION: Final = 1
-N_FEATURES: Final = 21
+FEATURE_LAYOUT_VERSION: Final = 2
+N_FEATURES: Final = 24
 
 #: Slot name -> (slice, frame and unit), in slot order. The single source of truth.
 FEATURE_SLOTS: Final[dict[str, tuple[slice, str]]] = {
@@ -59,6 +68,7 @@ FEATURE_SLOTS: Final[dict[str, tuple[slice, str]]] = {
     "ang_vel": (slice(14, 17), "base angular rate, body frame [rad/s]"),
     "lin_vel": (slice(17, 20), "base linear velocity, body frame [m/s]"),
     "thrust": (slice(20, 21), "this leg's applied thrust along its prop axis [N]"),
+    "joint_torque": (slice(21, 24), "leg joints' measured torque, same order [N m]"),
 }
 
 _AXES = ("x", "y", "z")
@@ -72,11 +82,13 @@ FEATURE_NAMES: Final = (
     *(f"w{a}" for a in _AXES),
     *(f"v{a}" for a in _AXES),
     "thrust",
+    *(f"tau_{j}" for j in JOINTS_PER_LEG),
 )
 
 #: Multiply a RIGHT leg's features by this to get its left-twin (mirrored) features.
 MIRROR_SIGNS: Final = np.array(
-    [-1, 1, 1] * 2 + [1, -1, 1] * 2 + [-1, 1] + [-1, 1, -1] + [1, -1, 1] + [1], dtype=np.float64
+    [-1, 1, 1] * 2 + [1, -1, 1] * 2 + [-1, 1] + [-1, 1, -1] + [1, -1, 1] + [1] + [-1, 1, 1],
+    dtype=np.float64,
 )
 #: Multiply a force (polar vector) predicted in the mirrored frame by this to map it back.
 FORCE_MIRROR_SIGNS: Final = np.array([1.0, -1.0, 1.0])
@@ -100,7 +112,7 @@ def quat_to_matrix(q_xyzw: tuple[float, float, float, float] | FloatArray) -> Fl
 
 
 def leg_features(state: RobotState, kin: Kinematics) -> FloatArray:
-    """(4, 21) per-leg features of ``state`` (legs FL, FR, RL, RR; slots in the module table).
+    """(4, 24) per-leg features of ``state`` (legs FL, FR, RL, RR; slots in the module table).
 
     ``kin`` must be ``model.kinematics(state.joint_pos_rad)``; it supplies the foot and prop
     positions so the features use the same FK on sim and hardware.
@@ -115,11 +127,12 @@ def leg_features(state: RobotState, kin: Kinematics) -> FloatArray:
     rot = quat_to_matrix(state.base_quat_xyzw)
     out[:, 17:20] = rot.T @ np.asarray(state.base_lin_vel_m_s)
     out[:, 20] = state.thrust_n
+    out[:, 21:24] = np.reshape(state.joint_torque_nm, (N_LEGS, 3))
     return out
 
 
 def unpack_leg_features(vec: FloatArray) -> dict[str, FloatArray]:
-    """Split one leg's (21,) vector (or (..., 21) array) into named slots (see FEATURE_SLOTS)."""
+    """Split one leg's (24,) vector (or (..., 24) array) into named slots (see FEATURE_SLOTS)."""
     arr = np.asarray(vec)
     if arr.shape[-1] != N_FEATURES:
         raise ValueError(f"expected a last axis of {N_FEATURES}, got shape {arr.shape}")

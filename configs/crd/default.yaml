@@ -3,7 +3,7 @@
 #   thrustwalk train --data data/crd/train --out m.npz --set crd.train.alpha=0.2
 checkpoint: models/crd_default.npz   # relative to the repo root; made by collect + train
 net:
-  hidden: [64, 128, 512, 64]   # the paper's per-leg subnet, 21 -> ... -> force 3 + contact 1
+  hidden: [64, 128, 512, 64]   # the paper's per-leg subnet (24 inputs here, 21 in the paper) -> force 3 + contact 1
   sharing: shared              # one subnet for all legs, right legs mirrored (models/README.md)
 train:
   seed: 0

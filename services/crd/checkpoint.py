@@ -6,7 +6,7 @@ UTF-8 JSON document stored as a uint8 array under ``__meta__``.
 
 Arrays (S = subnets, see services/crd/layout.py): ``trunk.{k}.weight`` (S, in, out),
 ``trunk.{k}.bias`` (S, 1, out), ``force_head.*`` (out 3), ``contact_head.*`` (out 1),
-``feat_mean`` / ``feat_std`` (S, 21), ``force_scale`` ().
+``feat_mean`` / ``feat_std`` (S, N_FEATURES), ``force_scale`` ().
 
 Metadata keys that loading checks: ``format``, ``format_version``, ``feature_layout_version``,
 ``net`` (``hidden``, ``sharing``). The rest (model_id, training config, data hash and split,

@@ -1,7 +1,7 @@
 """The crd service's pure core: RobotState -> CrdPrediction (no Zenoh, no I/O).
 
 Per due state: forward kinematics of the measured joints (feet, props, CoM, inertia, BODY
-frame), the 21-d per-leg features of :mod:`shared.features`, the lever arms d_i, then the numpy
+frame), the 24-d per-leg features of :mod:`shared.features`, the lever arms d_i, then the numpy
 network. ``infer_us`` in the message is the network + physics layer only (what
 ``crd_infer_us`` benchmarks); ``last_total_us`` includes the kinematics, features and the
 thrust Jacobian of the residual (forward-mode through the network, for the MPC's linearisation).

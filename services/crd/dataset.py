@@ -49,6 +49,7 @@ from shared.config.robot import RobotParams
 from shared.config.stack import StackConfig
 from shared.features import (
     FEATURE_LAYOUT_VERSION,
+    N_FEATURES,
     contact_lever_arms,
     leg_features,
     world_to_body,
@@ -220,7 +221,7 @@ def _stack(rows: dict[str, list[FloatArray]], labelled: bool) -> Samples:
     shapes = {
         "tick": (),
         "t_s": (),
-        "features": (N_LEGS, 21),
+        "features": (N_LEGS, N_FEATURES),
         "lever_m": (N_LEGS, 3),
         "inertia_inv": (3, 3),
         "ang_acc_true": (3,),

@@ -51,7 +51,7 @@ class CrdInference:
         self.model_id = ckpt.model_id
         s, ell = layout.n_subnets, layout.legs_per_subnet
         a = ckpt.arrays
-        mean = a["feat_mean"].astype(np.float64)  # (S, 21)
+        mean = a["feat_mean"].astype(np.float64)  # (S, N_FEATURES)
         std = a["feat_std"].astype(np.float64)
         n_layers = len(ckpt.hidden)
         weights = [a[f"trunk.{k}.weight"].astype(np.float64) for k in range(n_layers)]
@@ -100,12 +100,12 @@ class CrdInference:
         return self._pre[last].reshape(N_LEGS, 4)
 
     def forward(self, features: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """(4, 21) raw features -> force F_i (4, 3) [N, BODY] and contact probability C_i (4,)."""
+        """(4, N_FEATURES) raw features -> force F_i (4, 3) [N, BODY] and contact probability C_i (4,)."""
         out = self._logits(features).astype(np.float64)
         return out[:, :3] * self._force_mult, 1.0 / (1.0 + np.exp(-out[:, 3]))
 
     def forward_batch(self, features: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """(N, 4, 21) raw features -> F (N, 4, 3) [N, BODY] and C (N, 4); for offline evaluation."""
+        """(N, 4, N_FEATURES) raw features -> F (N, 4, 3) [N, BODY] and C (N, 4); for offline evaluation."""
         n = features.shape[0]
         s, ell = self._sign.shape[0], self._sign.shape[1]
         x = (np.asarray(features).reshape(n, s, ell, -1) * self._sign).astype(self._sign.dtype)

@@ -34,7 +34,7 @@ class SharingLayout:
     mirrored: tuple[bool, ...]
 
     def input_signs(self) -> FloatArray:
-        """(4, 21) multiplier applied to raw features before a leg's subnet sees them."""
+        """(4, N_FEATURES) multiplier applied to raw features before a leg's subnet sees them."""
         out = np.ones((N_LEGS, N_FEATURES))
         for leg, m in enumerate(self.mirrored):
             if m:

@@ -1,7 +1,7 @@
 """The CRD network (torch): per-leg MLPs predicting ground reaction force and contact.
 
-For every leg i a subnetwork maps the 21-d features of :mod:`shared.features` through
-21 -> 64 -> 128 -> 512 -> 64 (ReLU) to a shared embedding, and from it to a force head
+For every leg i a subnetwork maps the 24-d features of :mod:`shared.features` through
+24 -> 64 -> 128 -> 512 -> 64 (ReLU) to a shared embedding, and from it to a force head
 F_i (3, BODY frame, newtons) and a contact head C_i (1, sigmoid). The residual angular
 acceleration is the paper's
 
@@ -63,10 +63,10 @@ class CrdOutput:
 class CrdNetwork(nn.Module):
     """Per-leg subnetworks, heads, and the physics layer that turns forces into ω̇_res."""
 
-    feat_mean: Tensor  # (S, 21) buffers, see __init__
+    feat_mean: Tensor  # (S, N_FEATURES) buffers, see __init__
     feat_std: Tensor
     force_scale: Tensor  # () newtons per unit of force-head output
-    in_sign: Tensor  # (4, 21) mirroring of the right legs' features (not saved)
+    in_sign: Tensor  # (4, N_FEATURES) mirroring of the right legs' features (not saved)
     out_sign: Tensor  # (4, 3) mirroring of the right legs' forces back (not saved)
 
     def __init__(

@@ -28,10 +28,14 @@ from services.crd.dataset import Samples
 from services.crd.loss import LossTerms, crd_loss
 from services.crd.network import CrdNetwork
 from shared.config.crd import CrdNetConfig, CrdTrainConfig
+from shared.features import FEATURE_SLOTS, N_FEATURES
 
 FloatArray = npt.NDArray[np.float64]
-#: Minimum feature std: positions [m] 5 mm, everything else 0.01 in its unit (rad, rad/s, m/s, N).
-STD_FLOOR = np.array([0.01] * 6 + [0.005] * 6 + [0.01] * 9)
+#: Minimum feature std: positions [m] 5 mm, everything else 0.01 in its unit (rad, rad/s, m/s,
+#: N, N m).
+STD_FLOOR = np.full(N_FEATURES, 0.01)
+for _slot in ("foot_pos", "prop_pos"):
+    STD_FLOOR[FEATURE_SLOTS[_slot][0]] = 0.005
 
 
 @dataclass
@@ -66,7 +70,7 @@ def to_tensors(s: Samples) -> Tensors:
 
 
 def feature_stats(net: CrdNetwork, features: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Per-subnet mean and floored std of mirrored (N, 4, 21) features -> (S, 21) each."""
+    """Per-subnet mean and floored std of mirrored (N, 4, F) features -> (S, F) each."""
     layout = net.layout
     x = features * layout.input_signs()
     grouped4 = x.reshape(x.shape[0], layout.n_subnets, layout.legs_per_subnet, -1)

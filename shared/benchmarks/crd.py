@@ -2,7 +2,7 @@
 
 * ``crd_infer_us``: the numpy network for the four legs + the physics layer
   (I⁻¹ Σ C_i d_i × F_i), given features, lever arms and I⁻¹: what CrdPrediction.infer_us is.
-* ``crd_predict_us``: one whole prediction from a RobotState: Pinocchio kinematics, the 21-d
+* ``crd_predict_us``: one whole prediction from a RobotState: Pinocchio kinematics, the 24-d
   features, lever arms, I⁻¹, the network, and building the CrdPrediction.
 
 The model is ``crd.checkpoint`` when it loads, else an untrained network of the configured

@@ -22,7 +22,7 @@ Sharing = Literal["mirror", "separate", "shared"]
 
 
 class CrdNetConfig(Config, frozen=True, kw_only=True):
-    """The per-leg subnetwork: 21 -> hidden... (ReLU) -> force (3) + contact (1, sigmoid).
+    """The per-leg subnetwork: 24 -> hidden... (ReLU) -> force (3) + contact (1, sigmoid).
 
     ``sharing``: ``shared`` = one subnet for all four legs, the right legs' features mirrored
     into their left twins' frame (default; models/README.md says why); ``mirror`` = one subnet

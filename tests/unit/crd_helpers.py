@@ -15,6 +15,7 @@ from services.crd.layout import sharing_layout
 from shared.benchmarks.sample import sample_state
 from shared.config import StackConfig, load_stack
 from shared.config.robot import RobotParams
+from shared.features import N_FEATURES
 from shared.messages import RobotState
 from shared.robot import RobotModel
 
@@ -58,6 +59,7 @@ def random_state(rng: np.random.Generator, tick: int = 0) -> RobotState:
         base_ang_vel_rad_s=tuple(rng.uniform(-1, 1, 3).tolist()),
         joint_pos_rad=tuple(q.tolist()),
         joint_vel_rad_s=tuple(rng.uniform(-3, 3, 12).tolist()),
+        joint_torque_nm=tuple(rng.uniform(-2, 2, 12).tolist()),
         thrust_n=tuple(rng.uniform(0, 20, 4).tolist()),
         foot_force_world_n=tuple(rng.uniform(-5, 30, 12).tolist()),
         base_ang_acc_rad_s2=tuple(rng.uniform(-5, 5, 3).tolist()),
@@ -67,7 +69,7 @@ def random_state(rng: np.random.Generator, tick: int = 0) -> RobotState:
 def synthetic_samples(n: int, seed: int, labels: bool = True) -> Samples:
     """Samples whose target is exactly the physics layer of a known force law."""
     rng = np.random.default_rng(seed)
-    features = rng.normal(size=(n, 4, 21))
+    features = rng.normal(size=(n, 4, N_FEATURES))
     lever = np.tile(
         np.array([[0.2, 0.1, -0.45], [0.2, -0.1, -0.45], [-0.2, 0.1, -0.45], [-0.2, -0.1, -0.45]]),
         (n, 1, 1),

@@ -1,4 +1,4 @@
-"""The 21-d per-leg feature layout: slots, frames, round trip, mirror symmetry, lever arms."""
+"""The 24-d per-leg feature layout: slots, frames, round trip, mirror symmetry, lever arms."""
 
 from __future__ import annotations
 
@@ -23,11 +23,11 @@ FR_FROM_FL = 1  # leg index of FL's mirror twin
 SIGN_XZ = np.array([1.0, -1.0, 1.0])
 
 
-def test_layout_is_21_contiguous_named_slots() -> None:
-    assert N_FEATURES == 21 == len(FEATURE_NAMES) == MIRROR_SIGNS.size
+def test_layout_is_24_contiguous_named_slots() -> None:
+    assert N_FEATURES == 24 == len(FEATURE_NAMES) == MIRROR_SIGNS.size
     starts = [sl.start for sl, _ in FEATURE_SLOTS.values()]
     stops = [sl.stop for sl, _ in FEATURE_SLOTS.values()]
-    assert starts[0] == 0 and stops[-1] == 21 and starts[1:] == stops[:-1]
+    assert starts[0] == 0 and stops[-1] == 24 and starts[1:] == stops[:-1]
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -38,7 +38,7 @@ def test_round_trip_every_slot_from_its_source(seed: int) -> None:
     model, _ = robot()
     kin = model.kinematics(np.asarray(s.joint_pos_rad))
     feats = leg_features(s, kin)
-    assert feats.shape == (4, 21)
+    assert feats.shape == (4, 24)
     rot = quat_to_matrix(s.base_quat_xyzw)
     for leg in range(4):
         slots = unpack_leg_features(feats[leg])
@@ -50,6 +50,9 @@ def test_round_trip_every_slot_from_its_source(seed: int) -> None:
         np.testing.assert_array_equal(slots["ang_vel"], s.base_ang_vel_rad_s)
         np.testing.assert_allclose(rot @ slots["lin_vel"], s.base_lin_vel_m_s, atol=1e-12)
         assert slots["thrust"][0] == s.thrust_n[leg]
+        np.testing.assert_array_equal(
+            slots["joint_torque"], s.joint_torque_nm[3 * leg : 3 * leg + 3]
+        )
 
 
 def test_quaternion_matches_zyx_euler() -> None:
@@ -74,6 +77,9 @@ def test_mirror_signs_are_the_robot_symmetry(seed: int) -> None:
     np.testing.assert_allclose(kin_m.feet_m[FR_FROM_FL], kin.feet_m[0] * SIGN_XZ, atol=1e-9)
     np.testing.assert_allclose(kin_m.props_m[FR_FROM_FL], kin.props_m[0] * SIGN_XZ, atol=1e-9)
     np.testing.assert_allclose(MIRROR_SIGNS[6:9], SIGN_XZ)
+    # a joint's torque is about the same axis as its angle, so it mirrors like the angle
+    torque = FEATURE_SLOTS["joint_torque"][0]
+    np.testing.assert_array_equal(MIRROR_SIGNS[torque], MIRROR_SIGNS[0:3])
     np.testing.assert_allclose(FORCE_MIRROR_SIGNS, SIGN_XZ)
 
 

@@ -25,7 +25,12 @@ from services.crd.network import (
     network_from_checkpoint,
 )
 from shared.config.crd import Sharing
-from shared.features import FORCE_MIRROR_SIGNS, MIRROR_SIGNS
+from shared.features import (
+    FEATURE_LAYOUT_VERSION,
+    FORCE_MIRROR_SIGNS,
+    MIRROR_SIGNS,
+    N_FEATURES,
+)
 
 MODES: tuple[Sharing, ...] = ("shared", "mirror", "separate")
 
@@ -35,8 +40,8 @@ def _net(sharing: Sharing, seed: int = 1) -> CrdNetwork:
     s = sharing_layout(sharing).n_subnets
     return CrdNetwork(
         sharing=sharing,
-        feat_mean=rng.normal(size=(s, 21)),
-        feat_std=rng.uniform(0.5, 2.0, (s, 21)),
+        feat_mean=rng.normal(size=(s, N_FEATURES)),
+        feat_std=rng.uniform(0.5, 2.0, (s, N_FEATURES)),
         force_scale_n=16.0,
         seed=seed,
     )
@@ -46,7 +51,7 @@ def _ckpt(net: CrdNetwork) -> Checkpoint:
     meta = {
         "format": "thrustwalk-crd",
         "format_version": 1,
-        "feature_layout_version": 1,
+        "feature_layout_version": FEATURE_LAYOUT_VERSION,
         "model_id": "test",
         "net": {"hidden": list(net.hidden), "sharing": net.sharing},
     }
@@ -57,7 +62,7 @@ def _inputs(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     rng = np.random.default_rng(seed)
     inertia_inv = np.linalg.inv(np.diag([0.06, 0.2, 0.22]) + 0.01)
     return (
-        rng.normal(size=(n, 4, 21)),
+        rng.normal(size=(n, 4, N_FEATURES)),
         rng.normal(0.0, 0.3, (n, 4, 3)),
         np.broadcast_to(inertia_inv, (n, 3, 3)).copy(),
     )
