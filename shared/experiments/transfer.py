@@ -13,10 +13,15 @@ The procedure (configs/experiments/transfer.yaml), each step the project's own c
 
 The learning never sees the stand-in's parameters: training and the offline evaluation use
 the nominal robot model, as they would on the real robot.
+
+Outputs are reused when present (a rerun resumes): the collections always, the fine-tuned model
+and the offline results only for the same base model (their names carry its sha256 prefix), so
+a new shipped model is fine-tuned and evaluated afresh.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import subprocess
 import sys
@@ -101,7 +106,8 @@ def run_transfer(
     steps = Steps()
     dom = domain_overrides(protocol.domain)
     train_dir, held_dir = work / "standin_train", work / "standin_heldout"
-    nolabel_dir, tuned = work / "standin_train_nolabels", work / "crd_standin.npz"
+    tag = hashlib.sha256(base_model.read_bytes()).hexdigest()[:16]
+    nolabel_dir, tuned = work / "standin_train_nolabels", work / f"crd_standin_{tag}.npz"
     jobs = ["--jobs", str(opts.n_jobs)]
     for d, n, seed in (
         (train_dir, protocol.train_episodes, protocol.train_seed),
@@ -116,8 +122,8 @@ def run_transfer(
     )
     train = ["train", "--data", str(nolabel_dir), "--out", str(tuned), "--init", str(base_model)]
     steps.cli([*train, "--freeze-contact", *_sets(protocol.train_overrides)], output=tuned)
-    before = _offline(steps, base_model, held_dir, work / "offline_before")
-    after = _offline(steps, tuned, held_dir, work / "offline_after")
+    before = _offline(steps, base_model, held_dir, work / f"offline_before_{tag}")
+    after = _offline(steps, tuned, held_dir, work / f"offline_after_{tag}")
     variants = [
         Variant("none", "none", dom),
         Variant("nominal", "nominal", dom),
