@@ -52,7 +52,9 @@ class CrdPredictor:
         p = self.inference.predict(features, lever, inertia_inv)
         t2 = time.perf_counter()
         jac = (
-            self.inference.thrust_jacobian(features, lever, inertia_inv) if self.jacobian else None
+            self.inference.thrust_jacobian(features, lever, inertia_inv, forward_done=True)
+            if self.jacobian
+            else None
         )
         self.last_total_us = (time.perf_counter() - t0) * 1e6
         return CrdPrediction(

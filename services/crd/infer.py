@@ -128,7 +128,12 @@ class CrdInference:
         return force, contact, np.einsum("nij,nj->ni", inertia_inv, torque)
 
     def thrust_jacobian(
-        self, features: AnyFloat, lever_m: AnyFloat, inertia_inv: AnyFloat
+        self,
+        features: AnyFloat,
+        lever_m: AnyFloat,
+        inertia_inv: AnyFloat,
+        *,
+        forward_done: bool = False,
     ) -> FloatArray:
         """(3, 4) ∂ω̇_res/∂f_i [rad/s² per N]: how the residual moves with leg i's thrust slot.
 
@@ -137,9 +142,12 @@ class CrdInference:
         residual's thrust dependence is large (friction at the stance feet opposes the
         props): a controller that treats ω̇_res as independent of its thrust needs this to
         linearise ω̇ ≈ (B + J) f + (ω̇_res - J f_applied) instead (models/README.md).
-        Runs the forward pass again (its ReLU masks are the tangent's), in the model's dtype.
+        Needs the forward pass's ReLU masks (the tangent's), in the model's dtype: it runs it,
+        unless ``forward_done`` says this object's last call was :meth:`predict` on the same
+        ``features`` (its scratch buffers still hold that pass; the crd service's order).
         """
-        out = self._logits(features).astype(np.float64)  # fills self._pre (the masks)
+        logits = self._pre[-1].reshape(N_LEGS, 4) if forward_done else self._logits(features)
+        out = logits.astype(np.float64)
         # d(input)/d(f_i) is one-hot at the thrust slot (times the mirroring sign), so the first
         # layer's tangent is that row of W_0; biases have no tangent.
         w0 = self._w[0]

@@ -183,3 +183,6 @@ def test_thrust_jacobian_matches_finite_differences(sharing: Sharing) -> None:
             - np.asarray(inf.predict(down, d[0], i[0]).residual_rad_s2)
         ) / (2 * h)
         np.testing.assert_allclose(jac[:, leg], fd, rtol=1e-5, atol=1e-7)
+    # right after predict on the same features, the reused forward pass gives the same J
+    inf.predict(x[0], d[0], i[0])
+    np.testing.assert_array_equal(inf.thrust_jacobian(x[0], d[0], i[0], forward_done=True), jac)
