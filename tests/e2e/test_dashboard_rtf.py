@@ -8,8 +8,10 @@ both sides; the median of the per-pair ratios is compared (``THRUSTWALK_RTF_PAIR
 
 A measurement, so it is marked ``perf`` and left out of ``./dev test``: run it with
 ``.venv/bin/pytest -m perf -s tests/e2e/test_dashboard_rtf.py`` on a quiet machine. Measured
-2026-12-12 (idle, default peer transport): median per-pair drop 19.5 % over 5 pairs (closed
-0.35-0.42, open 0.30-0.38): above the 10 % goal (issue #7 stays open on it).
+2026-12-12 (idle, default peer transport), session 2: median per-pair drop 19.5 % over 5 pairs
+(closed 0.35-0.42, open 0.30-0.38). Session 3, after the gait tick got ~0.6x cheaper (the gait
+is on the lockstep chain's critical path): 2.8 % and -1.5 % (5 pairs each; closed 0.47-0.63,
+open 0.45-0.66) and 4.8 % (3 pairs). Single pairs scatter by +-15 %, hence the median of pairs.
 
 Where the cost is (measured 2026-12-12, /proc CPU times per process during a trial): Chromium,
 not the dashboard service (which runs at ``dashboard.nice``). Without a GPU, Chromium renders
