@@ -135,6 +135,10 @@ def test_gait_crd_mpc_drive_the_emulated_robot_and_the_recording_trains(
             *(THRUSTWALK, "train", "--data", str(record.parent), "--out", str(out)),
             *("--init", str(checkpoint), "--freeze-contact", "--json"),
             *("--set", "crd.train.max_epochs=2"),
+            # per-tick targets, as counted above: the default 5-tick window needs 5 consecutive
+            # ticks, and a realtime run on a loaded machine skips ticks (a fresh clone once kept
+            # only 2 of 4 episodes, too few to split)
+            *("--set", "crd.data.target_window_ticks=1"),
         ],
         capture_output=True,
         text=True,
