@@ -140,9 +140,9 @@ class LegIK:
             if iterations > cfg.max_iters or err_sq.max() < tol_sq:
                 break
             dq = self._step(jac, err, err_sq)
-            at_limit = (q <= lower) | (q >= upper)
-            if at_limit.any():
-                blocked = at_limit & (((q <= lower) & (dq < 0.0)) | ((q >= upper) & (dq > 0.0)))
+            at_lower, at_upper = q <= lower, q >= upper
+            if at_lower.any() or at_upper.any():
+                blocked = (at_lower & (dq < 0.0)) | (at_upper & (dq > 0.0))
                 if blocked.any():
                     free = ~blocked
                     dq = self._step(jac * free[:, None, :], err, err_sq) * free

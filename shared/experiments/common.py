@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -60,12 +61,15 @@ def unavailable(spec: EpisodeSpec) -> str | None:
     return None
 
 
+def file_sha16(path: Path) -> str:
+    """The first 16 hex digits of ``path``'s SHA-256: how reports and caches name a checkpoint."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
 def model_info(spec: EpisodeSpec) -> dict[str, str] | None:
     """The CRD checkpoint a crd episode loads: path, model_id and file SHA-256 (None: not crd)."""
     if spec.controller != "crd":
         return None
-    import hashlib  # noqa: PLC0415
-
     from services.crd.checkpoint import load_checkpoint, resolve_checkpoint_path  # noqa: PLC0415
 
     cfg = spec.load()
@@ -74,8 +78,7 @@ def model_info(spec: EpisodeSpec) -> dict[str, str] | None:
     shown = str(path.relative_to(repo)) if path.is_relative_to(repo) else str(path)
     if not path.is_file():
         return {"path": shown, "model_id": "missing", "sha256": ""}
-    sha = hashlib.sha256(path.read_bytes()).hexdigest()
-    return {"path": shown, "model_id": load_checkpoint(path).model_id, "sha256": sha[:16]}
+    return {"path": shown, "model_id": load_checkpoint(path).model_id, "sha256": file_sha16(path)}
 
 
 def controller_result(

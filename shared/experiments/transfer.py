@@ -21,7 +21,6 @@ a new shipped model is fine-tuned and evaluated afresh.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import subprocess
 import sys
@@ -32,7 +31,7 @@ from typing import Any
 
 import msgspec
 
-from shared.experiments.common import RunOptions
+from shared.experiments.common import RunOptions, file_sha16
 from shared.experiments.gaits import Variant, run_gait
 from shared.experiments.protocol import TransferProtocol, domain_overrides
 from shared.experiments.results import EvalResult, GaitMetrics, TransferMetrics
@@ -106,7 +105,7 @@ def run_transfer(
     steps = Steps()
     dom = domain_overrides(protocol.domain)
     train_dir, held_dir = work / "standin_train", work / "standin_heldout"
-    tag = hashlib.sha256(base_model.read_bytes()).hexdigest()[:16]
+    tag = file_sha16(base_model)
     nolabel_dir, tuned = work / "standin_train_nolabels", work / f"crd_standin_{tag}.npz"
     jobs = ["--jobs", str(opts.n_jobs)]
     for d, n, seed in (
