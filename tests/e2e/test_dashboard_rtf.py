@@ -11,7 +11,7 @@ A measurement, so it is marked ``perf`` and left out of ``./dev test``: run it w
 2026-12-12 (idle, default peer transport), session 2: median per-pair drop 19.5 % over 5 pairs
 (closed 0.35-0.42, open 0.30-0.38). Session 3, after the gait tick got ~0.6x cheaper (the gait
 is on the lockstep chain's critical path): 2.8 % and -1.5 % (5 pairs each; closed 0.47-0.63,
-open 0.45-0.66) and 4.8 % (3 pairs). Single pairs scatter by +-15 %, hence the median of pairs.
+open 0.45-0.66) and 4.8 % (3 pairs). Single pair ratios ranged 0.87-1.26, hence the median.
 
 Where the cost is (measured 2026-12-12, /proc CPU times per process during a trial): Chromium,
 not the dashboard service (which runs at ``dashboard.nice``). Without a GPU, Chromium renders
