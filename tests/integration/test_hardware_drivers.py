@@ -280,7 +280,11 @@ def fcb() -> Iterator[FcBench]:
 
 
 def test_attitude_arrives_in_the_stack_frames(fcb: FcBench) -> None:
-    assert wait_until(lambda: fcb.fc.snapshot().attitude_age_s < 0.05, 5.0)
+    # ATTITUDE and the IMU stream arrive independently: wait for both (a fresh clone once saw
+    # the attitude first, with no IMU sample yet)
+    assert wait_until(
+        lambda: (s := fcb.fc.snapshot()).attitude_age_s < 0.05 and s.acc_m_s2 is not None, 5.0
+    )
     snap = fcb.fc.snapshot()
     rpy, omega = FcFrames((0, 0, 0)).body_attitude(snap.rpy_rad, snap.rates_rad_s)
     assert rpy == pytest.approx([0.1, -0.05, 0.0], abs=1e-6)
