@@ -37,13 +37,30 @@ class LegPrediction:
     residual_rad_s2: tuple[float, float, float]  # I⁻¹ Σ C_i d_i × F_i
 
 
+_ZERO = np.float32(0.0)  # the ReLU's floor as an array scalar: no Python-float conversion per call
+
+
+def _augmented(w: AnyFloat, b: AnyFloat, *, hidden: bool) -> AnyFloat:
+    """(S, n_in + 1, n_out [+ 1]): ``w`` over its bias row ``b``; a hidden layer gets a
+    pass-through column that maps the constant-1 input to a constant-1 output."""
+    wb = np.concatenate([w, b], axis=1)
+    if not hidden:
+        return wb
+    one = np.zeros((*wb.shape[:2], 1), dtype=wb.dtype)
+    one[:, -1, 0] = 1.0
+    return np.concatenate([wb, one], axis=2)
+
+
 class CrdInference:
     """Numpy forward pass of a checkpoint. Not thread-safe (it reuses scratch buffers).
 
     Layout of the folded model: every layer's bias is an extra weight row fed by a constant-1
-    column kept at the end of each activation buffer, so a layer is one ``matmul`` plus one
-    ``maximum`` (the ReLU, written straight into the next buffer); the input normalisation is
-    folded into the first layer, the right legs' mirroring is one multiply.
+    column at the end of each activation buffer, and every hidden layer has an extra output
+    column that copies that 1 through (weight 1 from the bias row, 0 elsewhere; ReLU(1) = 1).
+    So a hidden layer's output buffer already is the next layer's input: a layer is one
+    ``matmul`` plus one in-place ``maximum`` on a contiguous buffer (a ReLU written into a
+    strided view costs ~0.7 µs more per layer). The input normalisation is folded into the
+    first layer, the right legs' mirroring is one multiply.
     """
 
     def __init__(self, ckpt: Checkpoint, dtype: npt.DTypeLike = np.float32) -> None:
@@ -61,14 +78,16 @@ class CrdInference:
         weights[0] = weights[0] / std[:, :, None]
         weights.append(np.concatenate([a["force_head.weight"], a["contact_head.weight"]], -1))
         biases.append(np.concatenate([a["force_head.bias"], a["contact_head.bias"]], -1))
-        self._w = [
-            np.concatenate([w, b], axis=1).astype(dtype)
-            for w, b in zip(weights, biases, strict=True)
+        # (W, b) per layer, (S, n_in, n_out) and (S, 1, n_out): the batched offline path
+        self._layers = [
+            (w.astype(dtype), b.astype(dtype)) for w, b in zip(weights, biases, strict=True)
         ]
-        widths = [w.shape[1] for w in weights]  # inputs of each layer
-        self._act = [np.ones((s, ell, n + 1), dtype=dtype) for n in widths]
-        self._views = [buf[..., :-1] for buf in self._act]
+        self._w = [_augmented(w, b, hidden=k < n_layers) for k, (w, b) in enumerate(self._layers)]
+        self._input = np.ones((s, ell, weights[0].shape[1] + 1), dtype=dtype)
+        self._input_view = self._input[..., :-1]
         self._pre = [np.empty((s, ell, w.shape[-1]), dtype=dtype) for w in self._w]
+        # layer k's input: the ones-padded features, then each hidden layer's output in place
+        self._act = [self._input, *self._pre[:-1]]
         self._sign = layout.input_signs().reshape(s, ell, -1).astype(dtype)
         self._force_mult = layout.force_signs() * float(a["force_scale"])
         self._force_mult_list: list[list[float]] = self._force_mult.tolist()
@@ -78,25 +97,24 @@ class CrdInference:
                 [a[0] for a in self._act],
                 [w[0] for w in self._w],
                 [p[0] for p in self._pre],
-                [v[0] for v in self._views],
             )
 
     def _logits(self, features: AnyFloat) -> AnyFloat:
         """(4, 4) raw head outputs: force (3, before scaling and mirroring) + contact logit."""
         x = np.asarray(features).reshape(self._sign.shape)
-        np.multiply(x, self._sign, out=self._views[0], casting="same_kind")
+        np.multiply(x, self._sign, out=self._input_view, casting="same_kind")
         last = len(self._w) - 1
         if self._flat is not None:  # one subnet: 2-D np.dot dispatches ~2 µs faster
-            acts, weights, pres, views = self._flat
+            acts, weights, pres = self._flat
             for k, w in enumerate(weights):
                 np.dot(acts[k], w, out=pres[k])
                 if k < last:
-                    np.maximum(pres[k], 0.0, out=views[k + 1])
+                    np.maximum(pres[k], _ZERO, out=pres[k])
             return self._pre[last].reshape(N_LEGS, 4)
         for k, w in enumerate(self._w):
             np.matmul(self._act[k], w, out=self._pre[k])
             if k < last:
-                np.maximum(self._pre[k], 0.0, out=self._views[k + 1])
+                np.maximum(self._pre[k], _ZERO, out=self._pre[k])
         return self._pre[last].reshape(N_LEGS, 4)
 
     def forward(self, features: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -110,9 +128,9 @@ class CrdInference:
         s, ell = self._sign.shape[0], self._sign.shape[1]
         x = (np.asarray(features).reshape(n, s, ell, -1) * self._sign).astype(self._sign.dtype)
         h = x.transpose(1, 0, 2, 3).reshape(s, n * ell, -1)
-        last = len(self._w) - 1
-        for k, w in enumerate(self._w):
-            h = np.matmul(h, w[:, :-1]) + w[:, -1:]
+        last = len(self._layers) - 1
+        for k, (w, b) in enumerate(self._layers):
+            h = np.matmul(h, w) + b
             if k < last:
                 np.maximum(h, 0.0, out=h)
         out = h.reshape(s, n, ell, 4).transpose(1, 0, 2, 3).reshape(n, N_LEGS, 4)
@@ -150,10 +168,11 @@ class CrdInference:
         out = logits.astype(np.float64)
         # d(input)/d(f_i) is one-hot at the thrust slot (times the mirroring sign), so the first
         # layer's tangent is that row of W_0; biases have no tangent.
-        w0 = self._w[0]
+        w0 = self._layers[0][0]
         t = self._sign[..., THRUST_SLOT, None] * w0[:, None, THRUST_SLOT, :]
-        for k in range(1, len(self._w)):
-            t = np.matmul(t * (self._pre[k - 1] > 0.0), self._w[k][:, :-1])
+        for k in range(1, len(self._layers)):
+            relu_on = self._pre[k - 1][..., : t.shape[-1]] > 0.0
+            t = np.matmul(t * relu_on, self._layers[k][0])
         dout = np.asarray(t, dtype=np.float64).reshape(N_LEGS, 4)
         force, dforce = out[:, :3] * self._force_mult, dout[:, :3] * self._force_mult
         c = 1.0 / (1.0 + np.exp(-out[:, 3]))
