@@ -11,12 +11,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-import numpy.typing as npt
-
 from shared.config.gait import STAND
 
-FloatArray = npt.NDArray[np.float64]
+Vel3 = tuple[float, float, float]  # vx, vy [m/s], yaw rate [rad/s]
+_ZERO3: Vel3 = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -33,34 +31,37 @@ class Command:
         """True for the built-in stand mode."""
         return self.gait == STAND
 
-    def velocity(self) -> FloatArray:
-        """(3,) vx, vy, yaw rate; zero when standing."""
+    def velocity(self) -> Vel3:
+        """vx, vy, yaw rate; zero when standing."""
         if self.is_stand:
-            return np.zeros(3)
-        return np.array([self.vx_m_s, self.vy_m_s, self.yaw_rate_rad_s], dtype=np.float64)
+            return _ZERO3
+        return self.vx_m_s, self.vy_m_s, self.yaw_rate_rad_s
 
 
 class VelocityRamp:
     """The velocity in use, (vx, vy, yaw rate), slewed toward a target at bounded rates."""
 
     def __init__(self, accel_m_s2: float, yaw_accel_rad_s2: float) -> None:
-        self._rate = np.array([accel_m_s2, accel_m_s2, yaw_accel_rad_s2], dtype=np.float64)
-        self.value = np.zeros(3)
+        self._rate = (accel_m_s2, accel_m_s2, yaw_accel_rad_s2)
+        self.value: Vel3 = _ZERO3
 
     def reset(self) -> None:
         """Back to zero velocity."""
-        self.value = np.zeros(3)
+        self.value = _ZERO3
 
-    def update(self, target: FloatArray, dt_s: float) -> FloatArray:
-        """Move toward ``target`` (3,) by at most rate * ``dt_s``; return the new value."""
-        step = np.minimum(np.maximum(target - self.value, -self._rate * dt_s), self._rate * dt_s)
-        self.value = self.value + step
+    def update(self, target: Vel3, dt_s: float) -> Vel3:
+        """Move toward ``target`` by at most rate * ``dt_s``; return the new value."""
+        x, y, w = (
+            v + min(max(t - v, -r * dt_s), r * dt_s)
+            for v, t, r in zip(self.value, target, self._rate, strict=True)
+        )
+        self.value = (x, y, w)
         return self.value
 
     @property
     def is_zero(self) -> bool:
         """True when every component is exactly zero (the ramp lands on its target exactly)."""
-        return not self.value.any()
+        return not any(self.value)
 
 
 class VelocityFilter:
@@ -68,24 +69,27 @@ class VelocityFilter:
 
     def __init__(self, tau_s: float) -> None:
         self._tau_s = tau_s
-        self.value = np.zeros(2)
+        self.value = (0.0, 0.0)
         self._primed = False
 
     def reset(self) -> None:
         """Forget the history; the next sample is taken as is."""
-        self.value = np.zeros(2)
+        self.value = (0.0, 0.0)
         self._primed = False
 
-    def update(self, lin_vel_world_m_s: FloatArray, yaw_rad: float, dt_s: float) -> FloatArray:
-        """Rotate ``lin_vel_world_m_s`` (3,) by -yaw into the yaw frame and filter it."""
+    def update(
+        self, vx_world_m_s: float, vy_world_m_s: float, yaw_rad: float, dt_s: float
+    ) -> tuple[float, float]:
+        """Rotate the measured (vx, vy) in W by -yaw into the yaw frame and filter it."""
         c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-        vx, vy = float(lin_vel_world_m_s[0]), float(lin_vel_world_m_s[1])
-        sample = np.array([c * vx + s * vy, -s * vx + c * vy])
+        vx, vy = vx_world_m_s, vy_world_m_s
+        sx, sy = c * vx + s * vy, -s * vx + c * vy
         if not self._primed:
-            self.value, self._primed = sample, True
+            self.value, self._primed = (sx, sy), True
         else:
             alpha = dt_s / (self._tau_s + dt_s) if self._tau_s + dt_s > 0.0 else 1.0
-            self.value = self.value + alpha * (sample - self.value)
+            x, y = self.value
+            self.value = (x + alpha * (sx - x), y + alpha * (sy - y))
         return self.value
 
 

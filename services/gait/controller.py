@@ -21,23 +21,35 @@ The footprint (Raibert's ``p_ref``) is the hips' rectangle shifted in x to centr
 Feet are integrated from their own previous target, never snapped to a reference, so a gait
 or velocity switch cannot make the joint targets jump. Joint targets are the IK solution plus
 the servo feedforward (:mod:`.servo_ff`), whose load weights ramp (:class:`.servo_ff.LoadRamp`).
+
+Inside the tick, per-leg state is Python lists (feet: 4 x [x, y, z]) and the arithmetic is on
+floats: at four legs a numpy call costs more than the math it does. Outputs are numpy arrays.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
-from services.gait.command import Command, HeadingHold, VelocityFilter, VelocityRamp
+from services.gait.command import Command, HeadingHold, Vel3, VelocityFilter, VelocityRamp
 from services.gait.ik import LegIK
-from services.gait.placement import hip_velocities, posture_dz, raibert_placement, tilt_matrix
+from services.gait.placement import (
+    Rows3,
+    hip_velocity,
+    posture_dz,
+    raibert_placement,
+    tilt_matrix,
+    to_body,
+    to_level,
+)
 from services.gait.schedule import leg_phases, stance_flags, swing_progress
 from services.gait.sequencer import Sequencer
 from services.gait.servo_ff import LoadRamp, ServoFeedforward
-from services.gait.swing import swing_positions
+from services.gait.swing import swing_position
 from shared.config.gait import STAND, GaitConfig
 from shared.config.robot import RobotParams
 from shared.layout import LEG_SIDE, N_LEGS
@@ -45,6 +57,7 @@ from shared.robot import RobotModel
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+Feet = list[list[float]]  # 4 x [x, y, z] [m]
 GRAVITY_M_S2 = 9.81
 
 
@@ -53,9 +66,9 @@ class Observation:
     """What the gait reads from a RobotState: sim time and the base's attitude and velocity."""
 
     t_s: float
-    rpy_rad: FloatArray  # (3,) roll, pitch, yaw, Z-Y-X
-    lin_vel_world_m_s: FloatArray  # (3,) base velocity in W
-    ang_vel_body_rad_s: FloatArray  # (3,) base angular velocity in B
+    rpy_rad: Sequence[float] | FloatArray  # (3,) roll, pitch, yaw, Z-Y-X
+    lin_vel_world_m_s: Sequence[float] | FloatArray  # (3,) base velocity in W
+    ang_vel_body_rad_s: Sequence[float] | FloatArray  # (3,) base angular velocity in B
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,15 +92,20 @@ class GaitController:
         self._cfg = cfg
         self._ik = LegIK(robot, cfg.ik)
         self._stand_q = np.array(params.stand.joint_angles_rad, dtype=np.float64)
-        self._stand_feet = self._ik.forward(self._stand_q)
+        self._stand_xy = [(x, y) for x, y, _ in self._ik.forward(self._stand_q).tolist()]
         height = cfg.body_height_m or params.stand.base_height_m
         self._foot_z = -(height - params.contact.foot_radius_m)
         hips_xy = robot.hip_positions_body[:, :2]
         com_x = float(robot.com_body(self._stand_q)[0])
         footprint_x = hips_xy[:, 0] - hips_xy[:, 0].mean() + com_x  # centred on the CoM
         side = np.asarray(LEG_SIDE, dtype=np.float64)
-        self._footprints = {  # each gait's Raibert reference points p_ref (4, 2) in B
-            name: np.column_stack((footprint_x + gait.foot_x_offset_m, side * gait.foot_y_m))
+        self._footprints = {  # each gait's Raibert reference points p_ref (4 x (x, y)) in B
+            name: [
+                (float(x), float(y))
+                for x, y in zip(
+                    footprint_x + gait.foot_x_offset_m, side * gait.foot_y_m, strict=True
+                )
+            ]
             for name, gait in cfg.gaits.items()
         }
         weight_n = robot.total_mass_kg * GRAVITY_M_S2
@@ -115,11 +133,11 @@ class GaitController:
         from where they were and ramp up, and raised feet come down at ``height_rate_m_s``.
         """
         q = self._stand_q if q_rad is None else np.asarray(q_rad, dtype=np.float64)
-        self._q = q.copy()
+        self._q: list[float] = q.reshape(-1).tolist()
         self._ff.reset()
-        self._feet = self._ik.forward(q)
-        self._liftoff_h = self._feet.copy()  # lift-off points in the level yaw frame H
-        self._stance = np.ones(N_LEGS, dtype=np.bool_)
+        self._feet: Feet = self._ik.forward(q).tolist()
+        self._liftoff_h: Feet = [f.copy() for f in self._feet]  # lift-off points in the level H
+        self._stance = [True] * N_LEGS
         self._t_prev = t_s
         self._seq.restart(t_s)
         if q_rad is None:
@@ -147,8 +165,10 @@ class GaitController:
         last = self._last
         if not self._cfg.servo_feedforward:
             return last
-        q_cmd = self._ff.static_command(last.q_ik_rad, last.foot_targets_m[:, :2], self._load.value)
-        return dataclasses.replace(last, q_rad=q_cmd)
+        q_cmd = self._ff.static_command(
+            last.q_ik_rad.tolist(), last.foot_targets_m.tolist(), self._load.value
+        )
+        return dataclasses.replace(last, q_rad=np.array(q_cmd))
 
     # ------------------------------------------------------------------ the tick
 
@@ -157,7 +177,8 @@ class GaitController:
         dt = max(obs.t_s - self._t_prev, 0.0)
         self._t_prev = obs.t_s
         roll, pitch, yaw = (float(a) for a in obs.rpy_rad)
-        v_meas = self._vfilt.update(obs.lin_vel_world_m_s, yaw, dt)
+        lin = obs.lin_vel_world_m_s
+        v_meas = self._vfilt.update(float(lin[0]), float(lin[1]), yaw, dt)
         seq = self._seq
         seq.advance(obs.t_s)
         weights = self._load.update(seq.load_target(obs.t_s), self._cfg.load_ramp_s, dt)
@@ -166,20 +187,24 @@ class GaitController:
         clock = seq.clock
         walking = clock is not None
         tilt = tilt_matrix(roll, pitch)
-        v_feet = v_des.copy()  # what the stance feet execute: v_d plus the heading correction
+        # what the stance feet execute: v_d plus the speed feedback and the heading correction
+        fx, fy = v_des[0], v_des[1]
         if walking:
-            v_feet[:2] += self._cfg.stance_speed_gain * (v_des[:2] - v_meas)
-        v_feet[2] += self._heading.update(yaw, float(v_des[2]), dt, walking)
+            gain = self._cfg.stance_speed_gain
+            fx += gain * (v_des[0] - v_meas[0])
+            fy += gain * (v_des[1] - v_meas[1])
+        v_feet = (fx, fy, v_des[2] + self._heading.update(yaw, v_des[2], dt, walking))
 
         if clock is None:
-            phases = np.zeros(N_LEGS)
-            stance = np.ones(N_LEGS, dtype=np.bool_)
+            phases = [0.0] * N_LEGS
+            stance = [True] * N_LEGS
         else:
             phases = leg_phases(clock.phase, clock.timing)
             stance = stance_flags(phases, clock.timing)
         self._move_stance_feet(stance, v_feet, dt)
         if walking:
-            self._lift_off(self._stance & ~stance, phases, v_feet, dt, tilt)
+            lifted = [was and not now for was, now in zip(self._stance, stance, strict=True)]
+            self._lift_off(lifted, phases, v_feet, dt, tilt)
             yaw_rate = float(obs.ang_vel_body_rad_s[2])
             self._move_swing_feet(
                 stance, phases, v_meas=v_meas, yaw_rate_meas=yaw_rate, v_des=v_feet, tilt=tilt
@@ -187,30 +212,30 @@ class GaitController:
         self._stance = stance
 
         k_pitch, k_roll = self._posture_gains()
-        dz = posture_dz(
-            self._feet[:, :2],
-            pitch,
-            roll,
-            k_pitch=k_pitch,
-            k_roll=k_roll,
-            max_dz_m=self._cfg.max_dz_m,
-        )
-        targets = self._feet.copy()
-        targets[:, 2] += dz
-        ik = self._ik.solve(targets, self._q)
+        max_dz = self._cfg.max_dz_m
+        targets = [
+            [
+                x,
+                y,
+                z
+                + posture_dz((x, y), pitch, roll, k_pitch=k_pitch, k_roll=k_roll, max_dz_m=max_dz),
+            ]
+            for x, y, z in self._feet
+        ]
+        ik = self._ik.solve_lists(targets, self._q)
         self._q = ik.q_rad
         q_cmd = ik.q_rad
         if self._cfg.servo_feedforward:
-            q_cmd = self._ff.command(ik.q_rad, targets[:, :2], weights, dt, ik.jacobians)
+            q_cmd = self._ff.command(ik.q_rad, targets, weights, dt, ik.jacobians)
         self._last = GaitOutput(
-            q_rad=q_cmd,
-            q_ik_rad=ik.q_rad,
+            q_rad=np.array(q_cmd),
+            q_ik_rad=np.array(ik.q_rad),
             gait=self.gait_name,
-            phase=phases,
-            stance=stance.copy(),
-            foot_targets_m=targets,
-            reachable=ik.reachable,
-            cmd_vel=v_des.copy(),
+            phase=np.array(phases),
+            stance=np.array(stance, dtype=np.bool_),
+            foot_targets_m=np.array(targets),
+            reachable=np.array(ik.reachable, dtype=np.bool_),
+            cmd_vel=np.array(v_des),
         )
         return self._last
 
@@ -218,31 +243,40 @@ class GaitController:
 
     def _standing_output(self) -> GaitOutput:
         """The output for standing still on the current feet and joint angles."""
-        q_cmd = self._q.copy()
+        q_cmd = self._q
         if self._cfg.servo_feedforward:
-            q_cmd = self._ff.static_command(self._q, self._feet[:, :2], self._load.value)
+            q_cmd = self._ff.static_command(self._q, self._feet, self._load.value)
         return GaitOutput(
-            q_rad=q_cmd,
-            q_ik_rad=self._q.copy(),
+            q_rad=np.array(q_cmd),
+            q_ik_rad=np.array(self._q),
             gait=STAND,
             phase=np.zeros(N_LEGS),
             stance=np.ones(N_LEGS, dtype=np.bool_),
-            foot_targets_m=self._feet.copy(),
+            foot_targets_m=np.array(self._feet),
             reachable=np.ones(N_LEGS, dtype=np.bool_),
             cmd_vel=np.zeros(3),
         )
 
-    def _move_stance_feet(self, stance: BoolArray, v_des: FloatArray, dt: float) -> None:
+    def _move_stance_feet(self, stance: list[bool], v_des: Vel3, dt: float) -> None:
         """Stance feet move by -(v_d + omega_d x p) dt in B and slew to the nominal height."""
-        feet = self._feet[stance]
-        vel = hip_velocities(v_des[:2], float(v_des[2]), feet[:, :2])
-        feet[:, :2] -= vel * dt
+        vx, vy, w = v_des
         rate = self._cfg.height_rate_m_s * dt
-        feet[:, 2] += np.minimum(np.maximum(self._foot_z - feet[:, 2], -rate), rate)
-        self._feet[stance] = feet
+        foot_z = self._foot_z
+        for foot, on in zip(self._feet, stance, strict=True):
+            if on:
+                x, y, z = foot
+                hx, hy = hip_velocity(vx, vy, w, x, y)
+                foot[0] = x - hx * dt
+                foot[1] = y - hy * dt
+                foot[2] = z + min(max(foot_z - z, -rate), rate)
 
     def _lift_off(
-        self, lifted: BoolArray, phases: FloatArray, v_feet: FloatArray, dt: float, tilt: FloatArray
+        self,
+        lifted: list[bool],
+        phases: list[float],
+        v_feet: Vel3,
+        dt: float,
+        tilt: Rows3,
     ) -> None:
         """Record the lift-off points (in H) of the legs that entered swing during this tick.
 
@@ -250,31 +284,34 @@ class GaitController:
         curve (which starts with that velocity) continues it without a kink.
         """
         clock = self._seq.clock
-        if clock is None or not lifted.any():
+        if clock is None or not any(lifted):
             return
         timing = clock.timing
-        since_s = swing_progress(phases, timing)[lifted] * timing.swing_s
-        feet = self._feet[lifted].copy()
-        v0 = -hip_velocities(v_feet[:2], float(v_feet[2]), feet[:, :2])
-        feet[:, :2] += v0 * np.maximum(dt - since_s, 0.0)[:, None]
-        self._liftoff_h[lifted] = feet @ tilt.T
+        progress = swing_progress(phases, timing)
+        vx, vy, w = v_feet
+        for leg, up in enumerate(lifted):
+            if up:
+                x, y, z = self._feet[leg]
+                hx, hy = hip_velocity(vx, vy, w, x, y)
+                extra = max(dt - progress[leg] * timing.swing_s, 0.0)
+                self._liftoff_h[leg] = to_level(tilt, (x + -hx * extra, y + -hy * extra, z))
 
-    def _reference_xy(self) -> FloatArray:
-        """(4, 2) Raibert reference points: the gait's footprint, or the stand's when stopping."""
+    def _reference_xy(self) -> list[tuple[float, float]]:
+        """Raibert reference points (4 x (x, y)): the gait's footprint, or the stand's when stopping."""
         gait = self._seq.gait
         if self._seq.stopping or gait is None:
-            return np.asarray(self._stand_feet[:, :2], dtype=np.float64)
+            return self._stand_xy
         return self._footprints[self._seq.gait_name]
 
     def _move_swing_feet(
         self,
-        stance: BoolArray,
-        phases: FloatArray,
+        stance: list[bool],
+        phases: list[float],
         *,
-        v_meas: FloatArray,
+        v_meas: tuple[float, float],
         yaw_rate_meas: float,
-        v_des: FloatArray,
-        tilt: FloatArray,
+        v_des: Vel3,
+        tilt: Rows3,
     ) -> None:
         """Swing feet follow the swing curve from lift-off to the Raibert touch-down point.
 
@@ -283,33 +320,40 @@ class GaitController:
         """
         clock, gait = self._seq.clock, self._seq.gait
         assert clock is not None and gait is not None
-        swing = ~stance
-        if not swing.any():
+        if all(stance):
             return
         timing = clock.timing
         horizon = timing.stance_s if self._cfg.raibert_horizon == "stance" else timing.period_s
-        ref = self._reference_xy()
-        p_d = raibert_placement(
-            ref,
-            hip_velocities(v_meas, yaw_rate_meas, ref),
-            hip_velocities(v_des[:2], float(v_des[2]), ref),
-            horizon_s=horizon,
-            gain_s=gait.raibert_gain_s,
-            max_step_m=self._cfg.max_step_m,
-        )
-        end = p_d[swing]
-        start = self._liftoff_h[swing]
-        w = float(v_des[2])
-        path_h = swing_positions(
-            start,
-            np.column_stack((end, np.full(len(end), self._foot_z))),
-            swing_progress(phases, timing)[swing],
-            gait.swing_clearance_m,
-            start_vel_m_s=-hip_velocities(v_des[:2], w, start[:, :2]),  # the ground, seen from B
-            end_vel_m_s=-hip_velocities(v_des[:2], w, end),
-            duration_s=timing.swing_s,
-        )
-        self._feet[swing] = path_h @ tilt
+        progress = swing_progress(phases, timing)
+        refs = self._reference_xy()
+        vx, vy, w = v_des
+        mx, my = v_meas
+        foot_z = self._foot_z
+        for leg, on in enumerate(stance):
+            if on:
+                continue
+            rx, ry = refs[leg]
+            ex, ey = raibert_placement(
+                (rx, ry),
+                hip_velocity(mx, my, yaw_rate_meas, rx, ry),
+                hip_velocity(vx, vy, w, rx, ry),
+                horizon_s=horizon,
+                gain_s=gait.raibert_gain_s,
+                max_step_m=self._cfg.max_step_m,
+            )
+            start = self._liftoff_h[leg]
+            sx, sy = hip_velocity(vx, vy, w, start[0], start[1])  # the ground, seen from B
+            tx, ty = hip_velocity(vx, vy, w, ex, ey)
+            path_h = swing_position(
+                start,
+                (ex, ey, foot_z),
+                progress[leg],
+                gait.swing_clearance_m,
+                start_vel_m_s=(-sx, -sy),
+                end_vel_m_s=(-tx, -ty),
+                duration_s=timing.swing_s,
+            )
+            self._feet[leg] = to_body(tilt, path_h)
 
     def _posture_gains(self) -> tuple[float, float]:
         """(k_pitch, k_roll) of the gait in use, or the stand gains."""

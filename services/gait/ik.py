@@ -22,6 +22,7 @@ limits, and the output is always finite.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,13 +30,14 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from shared.config.gait import IkConfig
-from shared.layout import FOOT_LINKS, JOINT_NAMES, JOINTS_PER_LEG, N_JOINTS, N_LEGS
+from shared.layout import FOOT_LINKS, JOINT_NAMES, JOINTS_PER_LEG, N_LEGS
 from shared.robot import RobotModel
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 _NJ = len(JOINTS_PER_LEG)
-_EYE3 = np.eye(3)
+_LWA = pin.LOCAL_WORLD_ALIGNED
+_ALL_FREE = (True,) * _NJ
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,6 +59,21 @@ class IkResult:
     jacobians: FloatArray
 
 
+LegJacobians = list[list[list[float]]]  # per leg, the 3x3 foot Jacobian's rows [m/rad]
+
+
+@dataclass(frozen=True, slots=True)
+class IkSolution:
+    """:class:`IkResult` as Python lists (the gait tick's form): q (12), per-leg flags, errors
+    and Jacobians."""
+
+    q_rad: list[float]
+    reachable: list[bool]
+    error_m: list[float]
+    iterations: int
+    jacobians: LegJacobians
+
+
 class LegIK:
     """Four-leg DLS IK on a :class:`RobotModel`; owns its own Pinocchio ``Data`` (not thread-safe)."""
 
@@ -76,6 +93,8 @@ class LegIK:
         self._q_full = np.array(pin.neutral(self._model), dtype=np.float64)
         self.lower = robot.joint_lower_rad.reshape(N_LEGS, _NJ)
         self.upper = robot.joint_upper_rad.reshape(N_LEGS, _NJ)
+        self._lower_list: list[float] = robot.joint_lower_rad.tolist()
+        self._upper_list: list[float] = robot.joint_upper_rad.tolist()
 
     def forward(self, q_rad: FloatArray) -> FloatArray:
         """(4, 3) foot positions in B for joint angles ``q_rad`` (12,)."""
@@ -89,7 +108,7 @@ class LegIK:
         """(4, 3, 3) foot Jacobians in B [m/rad] at ``q_rad`` (12,)."""
         return self._pass(np.asarray(q_rad, dtype=np.float64))[1]
 
-    def leg_gravity(self, q_rad: FloatArray) -> FloatArray:
+    def leg_gravity(self, q_rad: FloatArray | list[float]) -> FloatArray:
         """(12,) joint torques holding the legs up against gravity along -z of B [N·m]."""
         self._q_full[self._iq] = q_rad
         g = pin.computeGeneralizedGravity(self._model, self._data, self._q_full)
@@ -97,64 +116,115 @@ class LegIK:
 
     def _pass(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Foot positions (4, 3) and leg Jacobians (4, 3, 3) at ``q`` (4, 3), one Pinocchio pass."""
-        model, data = self._model, self._data
-        self._q_full[self._iq] = q.reshape(-1)
-        pin.computeJointJacobians(model, data, self._q_full)
-        pos = np.empty((N_LEGS, 3))
-        jac = np.empty((N_LEGS, 3, _NJ))
-        for leg, (fid, cols) in enumerate(zip(self._feet, self._leg_cols, strict=True)):
-            pos[leg] = pin.updateFramePlacement(model, data, fid).translation
-            jac[leg] = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, cols]
-        return pos, jac
+        pos, jac = self._pass_lists(q.reshape(-1).tolist())
+        return np.array(pos), np.array(jac)
 
-    def _step(self, jac: FloatArray, err: FloatArray, err_sq: FloatArray) -> FloatArray:
-        """(4, 3) DLS joint steps for leg Jacobians ``jac``, foot errors ``err`` and |err|^2."""
-        jac_t = jac.transpose(0, 2, 1)
-        jjt = jac @ jac_t
-        jjt += (self._cfg.damping_m**2 + err_sq)[:, None, None] * _EYE3  # lambda^2 grows with |e|
-        return np.asarray((jac_t @ np.linalg.solve(jjt, err[:, :, None]))[:, :, 0])
+    def _pass_lists(self, q: list[float]) -> tuple[list[list[float]], LegJacobians]:
+        """:meth:`_pass` as nested Python lists, for the scalar solver below."""
+        model, data = self._model, self._data
+        self._q_full[self._iq] = q
+        pin.computeJointJacobians(model, data, self._q_full)
+        pos = []
+        jac = []
+        for fid, cols in zip(self._feet, self._leg_cols, strict=True):
+            pos.append(pin.updateFramePlacement(model, data, fid).translation.tolist())
+            jac.append(pin.getFrameJacobian(model, data, fid, _LWA)[:3, cols].tolist())
+        return pos, jac
 
     def solve(self, targets_m: FloatArray, q0_rad: FloatArray) -> IkResult:
         """Joint angles placing each foot at ``targets_m`` (4, 3, B), warm-started at ``q0_rad``.
 
         Non-finite targets are treated as unreachable and answered with the (clamped) warm start.
-        The common path (finite targets, no joint on a limit, small steps) skips the masking,
-        the limit projection and the step cap: this runs every control tick.
+        """
+        target = np.asarray(targets_m, dtype=np.float64).tolist()
+        sol = self.solve_lists(target, np.ravel(q0_rad).tolist())
+        return IkResult(
+            np.array(sol.q_rad),
+            np.array(sol.reachable, dtype=np.bool_),
+            np.array(sol.error_m),
+            sol.iterations,
+            np.array(sol.jacobians),
+        )
+
+    def solve_lists(self, target: list[list[float]], q0: list[float]) -> IkSolution:
+        """:meth:`solve` on Python lists: (4 x 3) targets and a 12-float warm start.
+
+        The arithmetic is on Python floats, leg by leg: at 3x3 per leg that is several times
+        faster than batched numpy calls, and the gait runs it every control tick.
         """
         cfg = self._cfg
-        lower, upper = self.lower, self.upper
-        q = np.asarray(q0_rad, dtype=np.float64).reshape(N_LEGS, _NJ)
-        q = np.minimum(np.maximum(q, lower), upper)
-        finite = np.asarray(np.isfinite(targets_m).all(axis=1), dtype=np.bool_)
-        all_finite = bool(finite.all())
-        target = targets_m if all_finite else np.where(finite[:, None], targets_m, 0.0)
-        tol_sq = cfg.tol_m**2
+        lower, upper = self._lower_list, self._upper_list
+        q = [min(max(v, lo), hi) for v, lo, hi in zip(q0, lower, upper, strict=True)]
+        finite = [all(math.isfinite(v) for v in t) for t in target]
+        tol_sq, damping_sq, max_step = cfg.tol_m**2, cfg.damping_m**2, cfg.max_step_rad
         iterations = 0
         while True:
-            pos, jac = self._pass(q)
+            pos, jac = self._pass_lists(q)
             iterations += 1
-            err = target - pos
-            if not all_finite:
-                err[~finite] = 0.0
-            err_sq = (err * err).sum(axis=1)
-            if iterations > cfg.max_iters or err_sq.max() < tol_sq:
+            err = [
+                [t[0] - p[0], t[1] - p[1], t[2] - p[2]] if ok else [0.0, 0.0, 0.0]
+                for t, p, ok in zip(target, pos, finite, strict=True)
+            ]
+            err_sq = [e[0] * e[0] + e[1] * e[1] + e[2] * e[2] for e in err]
+            if iterations > cfg.max_iters or max(err_sq) < tol_sq:
                 break
-            dq = self._step(jac, err, err_sq)
-            at_lower, at_upper = q <= lower, q >= upper
-            if at_lower.any() or at_upper.any():
-                blocked = (at_lower & (dq < 0.0)) | (at_upper & (dq > 0.0))
-                if blocked.any():
-                    free = ~blocked
-                    dq = self._step(jac * free[:, None, :], err, err_sq) * free
-            step = np.abs(dq).max(axis=1)
-            if step.max() > cfg.max_step_rad:
-                dq *= np.minimum(1.0, cfg.max_step_rad / np.maximum(step, 1e-12))[:, None]
-            q_new = np.minimum(np.maximum(q + dq, lower), upper)
-            if np.abs(q_new - q).max() < 1e-9:
+            q_new: list[float] = []
+            moved = 0.0
+            for leg in range(N_LEGS):
+                i0 = _NJ * leg
+                ql = q[i0 : i0 + _NJ]
+                lo, hi = lower[i0 : i0 + _NJ], upper[i0 : i0 + _NJ]
+                lam_sq = damping_sq + err_sq[leg]
+                dq = _dls_step(jac[leg], err[leg], lam_sq, _ALL_FREE)
+                free = tuple(
+                    not ((v <= a and d < 0.0) or (v >= b and d > 0.0))
+                    for v, a, b, d in zip(ql, lo, hi, dq, strict=True)
+                )
+                if not all(free):  # a joint on a limit pushing out: freeze it, step again
+                    dq = _dls_step(jac[leg], err[leg], lam_sq, free)
+                step = max(abs(d) for d in dq)
+                if step > max_step:
+                    dq = [d * (max_step / step) for d in dq]
+                for v, d, a, b in zip(ql, dq, lo, hi, strict=True):
+                    nv = min(max(v + d, a), b)
+                    moved = max(moved, abs(nv - v))
+                    q_new.append(nv)
+            if moved < 1e-9:
                 break
             q = q_new
-        norm = np.sqrt(err_sq)
-        reachable = finite & (norm < cfg.reach_tol_m)
-        if not all_finite:
-            norm[~finite] = np.inf
-        return IkResult(q.reshape(N_JOINTS), reachable, norm, iterations, jac)
+        norm = [math.sqrt(v) if ok else math.inf for v, ok in zip(err_sq, finite, strict=True)]
+        reachable = [ok and n < cfg.reach_tol_m for n, ok in zip(norm, finite, strict=True)]
+        return IkSolution(q, reachable, norm, iterations, jac)
+
+
+def _dls_step(
+    jac: list[list[float]], err: list[float], lam_sq: float, free: tuple[bool, ...]
+) -> list[float]:
+    """One leg's DLS step ``J^T (J J^T + lam_sq I)^-1 e`` with the non-``free`` columns of J zeroed.
+
+    ``J J^T + lam_sq I`` is symmetric positive definite (lam_sq > 0), solved by its adjugate.
+    """
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = jac
+    if not all(free):
+        f0, f1, f2 = (1.0 if f else 0.0 for f in free)
+        a0, b0, c0 = a0 * f0, b0 * f0, c0 * f0
+        a1, b1, c1 = a1 * f1, b1 * f1, c1 * f1
+        a2, b2, c2 = a2 * f2, b2 * f2, c2 * f2
+    m00 = a0 * a0 + a1 * a1 + a2 * a2 + lam_sq
+    m11 = b0 * b0 + b1 * b1 + b2 * b2 + lam_sq
+    m22 = c0 * c0 + c1 * c1 + c2 * c2 + lam_sq
+    m01 = a0 * b0 + a1 * b1 + a2 * b2
+    m02 = a0 * c0 + a1 * c1 + a2 * c2
+    m12 = b0 * c0 + b1 * c1 + b2 * c2
+    k00 = m11 * m22 - m12 * m12
+    k01 = m02 * m12 - m01 * m22
+    k02 = m01 * m12 - m02 * m11
+    k11 = m00 * m22 - m02 * m02
+    k12 = m01 * m02 - m00 * m12
+    k22 = m00 * m11 - m01 * m01
+    inv_det = 1.0 / (m00 * k00 + m01 * k01 + m02 * k02)
+    e0, e1, e2 = err
+    y0 = (k00 * e0 + k01 * e1 + k02 * e2) * inv_det
+    y1 = (k01 * e0 + k11 * e1 + k12 * e2) * inv_det
+    y2 = (k02 * e0 + k12 * e1 + k22 * e2) * inv_det
+    return [a0 * y0 + b0 * y1 + c0 * y2, a1 * y0 + b1 * y1 + c1 * y2, a2 * y0 + b2 * y1 + c2 * y2]

@@ -16,8 +16,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from services.gait.command import Command
 from services.gait.controller import GaitController, GaitOutput, Observation
 from shared.config.gait import STAND
@@ -43,9 +41,9 @@ def observation_of(state: RobotState) -> Observation:
     """The controller's view of a state: sim time, attitude (Z-Y-X), velocities (W and B)."""
     return Observation(
         t_s=state.t_s,
-        rpy_rad=np.asarray(state.base_rpy_rad, dtype=np.float64),
-        lin_vel_world_m_s=np.asarray(state.base_lin_vel_m_s, dtype=np.float64),
-        ang_vel_body_rad_s=np.asarray(state.base_ang_vel_rad_s, dtype=np.float64),
+        rpy_rad=state.base_rpy_rad,
+        lin_vel_world_m_s=state.base_lin_vel_m_s,
+        ang_vel_body_rad_s=state.base_ang_vel_rad_s,
     )
 
 

@@ -1,6 +1,7 @@
 """Raibert foot placement and the stance posture (height) correction of the paper.
 
-Everything is per leg in ``shared.layout.LEGS`` order, horizontal quantities in the body's yaw
+Everything is per foot (scalars; the gait loops over its legs in ``shared.layout.LEGS`` order,
+which at four legs is faster than numpy calls), horizontal quantities in the body's yaw
 frame (x forward, y left; pitch and roll are small, so body-frame xy is used for both), in
 metres, seconds and radians.
 
@@ -26,68 +27,79 @@ B (dz > 0). Both configured gains are non-negative "levelling strengths".
 
 from __future__ import annotations
 
-import numpy as np
-import numpy.typing as npt
+import math
 
-FloatArray = npt.NDArray[np.float64]
-_Z_CROSS = np.array([[0.0, 1.0], [-1.0, 0.0]])  # (x, y) @ _Z_CROSS = (-y, x) = z x (x, y)
+Vec2 = tuple[float, float]
+Rows3 = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
 
 
-def tilt_matrix(roll_rad: float, pitch_rad: float) -> FloatArray:
-    """(3, 3) rotation ``Ry(pitch) Rx(roll)`` taking B vectors into the yaw frame H.
+def tilt_matrix(roll_rad: float, pitch_rad: float) -> Rows3:
+    """Rows of the rotation ``Ry(pitch) Rx(roll)`` taking B vectors into the yaw frame H.
 
     H shares B's origin and heading but is level (z along gravity up); with Z-Y-X Euler angles
     ``R_WB = Rz(yaw) Ry(pitch) Rx(roll)``, so ``p_H = tilt @ p_B`` and ``p_B = tilt.T @ p_H``.
     """
-    cr, sr = np.cos(roll_rad), np.sin(roll_rad)
-    cp, sp = np.cos(pitch_rad), np.sin(pitch_rad)
-    return np.array(
-        [[cp, sp * sr, sp * cr], [0.0, cr, -sr], [-sp, cp * sr, cp * cr]], dtype=np.float64
-    )
+    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
+    cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
+    return ((cp, sp * sr, sp * cr), (0.0, cr, -sr), (-sp, cp * sr, cp * cr))
 
 
-def hip_velocities(v_xy: FloatArray, yaw_rate_rad_s: float, p_ref_xy: FloatArray) -> FloatArray:
-    """(4, 2) horizontal velocity of each reference point: ``v + omega_z x p_ref`` [m/s]."""
-    return np.asarray(v_xy + yaw_rate_rad_s * (p_ref_xy @ _Z_CROSS), dtype=np.float64)
+def to_level(tilt: Rows3, p: tuple[float, float, float] | list[float]) -> list[float]:
+    """``tilt @ p``: a point in B expressed in H."""
+    x, y, z = p
+    return [r[0] * x + r[1] * y + r[2] * z for r in tilt]
+
+
+def to_body(tilt: Rows3, p: tuple[float, float, float] | list[float]) -> list[float]:
+    """``tilt.T @ p``: a point in H expressed in B."""
+    x, y, z = p
+    (a, b, c), (d, e, f), (g, h, i) = tilt
+    return [a * x + d * y + g * z, b * x + e * y + h * z, c * x + f * y + i * z]
+
+
+def hip_velocity(vx: float, vy: float, yaw_rate_rad_s: float, px: float, py: float) -> Vec2:
+    """Horizontal velocity of the point (px, py): ``v + omega_z x p`` [m/s]."""
+    return vx - yaw_rate_rad_s * py, vy + yaw_rate_rad_s * px
 
 
 def raibert_placement(
-    p_ref_xy: FloatArray,
-    v_xy: FloatArray,
-    v_des_xy: FloatArray,
+    p_ref_xy: Vec2,
+    v_xy: Vec2,
+    v_des_xy: Vec2,
     *,
     horizon_s: float,
     gain_s: float,
     max_step_m: float,
-) -> FloatArray:
-    """(4, 2) touch-down points ``p_ref + v T/2 + k (v - v_d)``, offset clipped to +-max_step_m.
+) -> Vec2:
+    """Touch-down point ``p_ref + v T/2 + k (v - v_d)`` of one foot, offset clipped to +-max_step_m.
 
     Args:
-        p_ref_xy: (4, 2) reference foot positions [m].
-        v_xy: (4, 2) or (2,) measured hip velocity [m/s].
-        v_des_xy: (4, 2) or (2,) desired hip velocity [m/s].
+        p_ref_xy: reference foot position [m].
+        v_xy: measured hip velocity [m/s].
+        v_des_xy: desired hip velocity [m/s].
         horizon_s: T [s] (stance duration or period, see the module docstring).
         gain_s: k [s], the velocity-error feedback gain.
         max_step_m: per-axis bound on ``p_d - p_ref`` [m].
     """
-    offset = (0.5 * horizon_s + gain_s) * v_xy - gain_s * v_des_xy
-    return np.asarray(p_ref_xy + np.minimum(np.maximum(offset, -max_step_m), max_step_m))
+    k_v = 0.5 * horizon_s + gain_s
+    ox = min(max(k_v * v_xy[0] - gain_s * v_des_xy[0], -max_step_m), max_step_m)
+    oy = min(max(k_v * v_xy[1] - gain_s * v_des_xy[1], -max_step_m), max_step_m)
+    return p_ref_xy[0] + ox, p_ref_xy[1] + oy
 
 
 def posture_dz(
-    p_xy: FloatArray,
+    p_xy: Vec2 | list[float],
     pitch_rad: float,
     roll_rad: float,
     *,
     k_pitch: float,
     k_roll: float,
     max_dz_m: float,
-) -> FloatArray:
-    """(4,) foot z corrections in B [m]: ``p_i^T diag(-k_pitch, k_roll) (pitch, roll)``, clipped.
+) -> float:
+    """One foot's z correction in B [m]: ``p^T diag(-k_pitch, k_roll) (pitch, roll)``, clipped.
 
-    ``p_xy`` (4, 2) are the feet's horizontal positions in B [m]; gains are in 1/rad.
+    ``p_xy`` is the foot's horizontal position in B [m] (extra entries are ignored); gains are
+    in 1/rad.
     """
-    gain = np.array([-k_pitch, k_roll], dtype=np.float64)
-    e = np.array([pitch_rad, roll_rad], dtype=np.float64)
-    dz = p_xy @ (gain * e)
-    return np.asarray(np.minimum(np.maximum(dz, -max_dz_m), max_dz_m), dtype=np.float64)
+    dz = p_xy[0] * (-k_pitch * pitch_rad) + p_xy[1] * (k_roll * roll_rad)
+    return min(max(dz, -max_dz_m), max_dz_m)

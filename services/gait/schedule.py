@@ -5,20 +5,16 @@ once per cycle; leg ``i`` has phase ``frac(global + offset_i)`` and is in stance
 is below the duty factor. The stance part of a leg's cycle is therefore ``[0, duty)`` and its
 swing part ``[duty, 1)``. Leg order follows ``shared.layout.LEGS``.
 
-Pure: time comes in as the plant's sim time (``t_s``), never from a clock.
+Pure: time comes in as the plant's sim time (``t_s``), never from a clock. Per-leg values are
+Python lists (4 floats): at four legs that beats numpy's per-call overhead on every tick.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numpy as np
-import numpy.typing as npt
-
 from shared.config.gait import GaitParams
-
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,22 +46,22 @@ class Timing:
         return (1.0 - self.duty_factor) / self.frequency_hz
 
 
-def leg_phases(global_phase: float, timing: Timing) -> FloatArray:
-    """(4,) phase of each leg within its own cycle, in [0, 1)."""
-    phases = np.mod(global_phase + np.asarray(timing.phase_offsets, dtype=np.float64), 1.0)
-    return np.asarray(phases, dtype=np.float64)
+def leg_phases(global_phase: float, timing: Timing) -> list[float]:
+    """Phase of each leg (4) within its own cycle, in [0, 1)."""
+    return [(global_phase + offset) % 1.0 for offset in timing.phase_offsets]
 
 
-def stance_flags(phases: FloatArray, timing: Timing) -> BoolArray:
-    """(4,) True where the leg is in stance (phase below the duty factor)."""
-    return np.asarray(phases < timing.duty_factor, dtype=np.bool_)
-
-
-def swing_progress(phases: FloatArray, timing: Timing) -> FloatArray:
-    """(4,) progress through the swing, 0 at lift-off and 1 at touch-down (0 in stance)."""
+def stance_flags(phases: Sequence[float], timing: Timing) -> list[bool]:
+    """True where the leg is in stance (phase below the duty factor), per leg."""
     duty = timing.duty_factor
-    tau = (phases - duty) / (1.0 - duty)
-    return np.asarray(np.minimum(np.maximum(tau, 0.0), 1.0), dtype=np.float64)
+    return [phase < duty for phase in phases]
+
+
+def swing_progress(phases: Sequence[float], timing: Timing) -> list[float]:
+    """Progress through the swing per leg: 0 at lift-off and 1 at touch-down (0 in stance)."""
+    duty = timing.duty_factor
+    swing = 1.0 - duty
+    return [min(max((phase - duty) / swing, 0.0), 1.0) for phase in phases]
 
 
 class PhaseClock:

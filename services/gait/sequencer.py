@@ -15,16 +15,11 @@ one gait). Transitions, all decided on sim time:
 
 from __future__ import annotations
 
-import numpy as np
-import numpy.typing as npt
-
-from services.gait.command import Command
+from services.gait.command import Command, Vel3
 from services.gait.schedule import PhaseClock, Timing, leg_phases
 from services.gait.servo_ff import ramp_targets
 from shared.config.gait import STAND, GaitConfig, GaitParams
 from shared.layout import N_LEGS
-
-FloatArray = npt.NDArray[np.float64]
 
 
 class Sequencer:
@@ -58,13 +53,13 @@ class Sequencer:
         self._walk_at_s = t_s + self._cfg.start_delay_s
         self._start_at_s = None
 
-    def velocity_target(self) -> FloatArray:
-        """(3,) where the velocity ramp heads: the command within the gait's limits, or zero."""
+    def velocity_target(self) -> Vel3:
+        """Where the velocity ramp heads: the command within the gait's limits, or zero."""
         if self.stopping or self.gait is None:
-            return np.zeros(3)
+            return (0.0, 0.0, 0.0)
         lim, yaw_lim = self.gait.max_speed_m_s, self.gait.max_yaw_rate_rad_s
-        v = self.command.velocity()
-        return np.minimum(np.maximum(v, [-lim, -lim, -yaw_lim]), [lim, lim, yaw_lim])
+        vx, vy, w = self.command.velocity()
+        return min(max(vx, -lim), lim), min(max(vy, -lim), lim), min(max(w, -yaw_lim), yaw_lim)
 
     def note_velocity(self, is_zero: bool) -> None:
         """Tell the sequencer whether this tick's commanded velocity was exactly zero."""
@@ -108,16 +103,16 @@ class Sequencer:
             self._start_at_s = None
             self.stopping = False
 
-    def load_target(self, t_s: float) -> FloatArray:
-        """(4,) where each leg's feedforward load weight heads (see :class:`LoadRamp`)."""
+    def load_target(self, t_s: float) -> list[float]:
+        """Where each leg's feedforward load weight heads (see :class:`LoadRamp`)."""
         if self.clock is not None:
             timing = self.clock.timing
             ramp = self._cfg.load_ramp_s * timing.frequency_hz  # as a share of the cycle
             return ramp_targets(leg_phases(self.clock.phase, timing), timing.duty_factor, ramp)
         pending, start = self.pending, self._start_at_s
         if pending is None or pending.is_stand or start is None:
-            return np.ones(N_LEGS)
+            return [1.0] * N_LEGS
         if t_s < start - self._cfg.load_ramp_s - 1e-9:
-            return np.ones(N_LEGS)
+            return [1.0] * N_LEGS
         timing = Timing.of(self._cfg.gaits[pending.gait])  # preload: unload the first swingers
         return ramp_targets(leg_phases(0.0, timing), timing.duty_factor, 0.0)

@@ -20,21 +20,22 @@ The offset is capped per joint and the command kept within the joint limits.
 
 from __future__ import annotations
 
-import numpy as np
-import numpy.typing as npt
+from collections.abc import Sequence
 
-from services.gait.ik import LegIK
+import numpy as np
+
+from services.gait.ik import LegIK, LegJacobians
 from shared.config.robot import ServoParams
 from shared.layout import JOINTS_PER_LEG, N_LEGS
 
-FloatArray = npt.NDArray[np.float64]
 _NJ = len(JOINTS_PER_LEG)
 
 
-def ramp_targets(phases: FloatArray, duty: float, ramp: float) -> FloatArray:
-    """(4,) where each leg's load weight is heading: 1 in stance until ``ramp`` (a fraction of
-    the cycle) before lift-off, 0 from then on and through the swing."""
-    return np.asarray(phases < duty - ramp, dtype=np.float64)
+def ramp_targets(phases: Sequence[float], duty: float, ramp: float) -> list[float]:
+    """Where each leg's load weight is heading: 1 in stance until ``ramp`` (a fraction of the
+    cycle) before lift-off, 0 from then on and through the swing."""
+    end = duty - ramp
+    return [1.0 if phase < end else 0.0 for phase in phases]
 
 
 class LoadRamp:
@@ -46,42 +47,53 @@ class LoadRamp:
     """
 
     def __init__(self) -> None:
-        self.value = np.ones(N_LEGS)
+        self.value = [1.0] * N_LEGS
 
     def reset(self) -> None:
         """All legs loaded (standing)."""
-        self.value = np.ones(N_LEGS)
+        self.value = [1.0] * N_LEGS
 
-    def update(self, target: FloatArray, ramp_s: float, dt_s: float) -> FloatArray:
-        """Move toward ``target`` (4,) by at most ``dt_s / ramp_s``; return the weights."""
+    def update(self, target: Sequence[float], ramp_s: float, dt_s: float) -> list[float]:
+        """Move toward ``target`` (4) by at most ``dt_s / ramp_s``; return the weights."""
         step = dt_s / ramp_s if ramp_s > 0.0 else 1.0
-        self.value = self.value + np.minimum(np.maximum(target - self.value, -step), step)
+        self.value = [
+            v + min(max(t - v, -step), step) for v, t in zip(self.value, target, strict=True)
+        ]
         return self.value
 
 
 def vertical_loads(
-    feet_xy: FloatArray, weights: FloatArray, com_x_m: float, total_n: float
-) -> FloatArray:
-    """(4,) vertical ground reactions [N] carrying ``total_n`` with the pitch moment balanced.
+    feet_xy: Sequence[Sequence[float]], weights: Sequence[float], com_x_m: float, total_n: float
+) -> list[float]:
+    """Vertical ground reactions per leg [N] carrying ``total_n`` with the pitch moment balanced.
 
     The weighted minimum-norm split ``f = W A^T (A W A^T)^-1 b`` of ``sum f = total_n`` and
-    ``sum f x = total_n com_x`` over the feet with weight > 0 (feet xy in B [m]). Roll cannot be
-    balanced on a diagonal pair, so only the sagittal moment is; negative shares are clipped.
+    ``sum f x = total_n com_x`` over the feet with weight > 0 (feet xy in B [m]; extra entries
+    per foot are ignored). Roll cannot be balanced on a diagonal pair, so only the sagittal
+    moment is; negative shares are clipped.
     """
-    x = feet_xy[:, 0]
-    wx = weights * x
+    x = [p[0] for p in feet_xy]
+    wx = [w * xi for w, xi in zip(weights, x, strict=True)]
     # A W A^T + 1e-9 I with A = [1; x] (2 x N_LEGS), solved in closed form (2 x 2, every tick)
-    s0, s1, s2 = float(weights.sum()) + 1e-9, float(wx.sum()), float(wx @ x) + 1e-9
+    s0 = sum(weights) + 1e-9
+    s1 = sum(wx)
+    s2 = sum(a * b for a, b in zip(wx, x, strict=True)) + 1e-9
     b0, b1 = total_n, total_n * com_x_m
     det = s0 * s2 - s1 * s1
     lam0, lam1 = (s2 * b0 - s1 * b1) / det, (s0 * b1 - s1 * b0) / det
-    f = np.maximum(weights * lam0 + wx * lam1, 0.0)
-    total = float(f.sum())
-    return np.asarray(f * (total_n / total) if total > 0.0 else f, dtype=np.float64)
+    f = [max(w * lam0 + a * lam1, 0.0) for w, a in zip(weights, wx, strict=True)]
+    total = sum(f)
+    if total <= 0.0:
+        return f
+    scale = total_n / total
+    return [v * scale for v in f]
 
 
 class ServoFeedforward:
-    """Computes ``q_cmd`` from ``q_des`` for the servo gains of :class:`ServoParams`."""
+    """Computes ``q_cmd`` from ``q_des`` for the servo gains of :class:`ServoParams`.
+
+    Joint vectors are 12 floats in ``shared.layout`` order.
+    """
 
     def __init__(
         self,
@@ -92,14 +104,14 @@ class ServoFeedforward:
         max_offset_rad: float,
     ) -> None:
         self._ik = ik
-        self._kp = np.asarray(servo.kp_nm_per_rad(), dtype=np.float64)
-        self._kd = np.asarray(servo.kd_nm_s_per_rad(), dtype=np.float64)
+        self._kp: list[float] = np.asarray(servo.kp_nm_per_rad(), dtype=np.float64).tolist()
+        self._kd: list[float] = np.asarray(servo.kd_nm_s_per_rad(), dtype=np.float64).tolist()
         self._weight_n = weight_n
         self._com_x_m = com_x_m
         self._max_offset = max_offset_rad
-        self._q_prev: FloatArray | None = None
-        self._lower = ik.lower.reshape(-1)
-        self._upper = ik.upper.reshape(-1)
+        self._q_prev: list[float] | None = None
+        self._lower: list[float] = ik.lower.reshape(-1).tolist()
+        self._upper: list[float] = ik.upper.reshape(-1).tolist()
 
     def reset(self) -> None:
         """Forget the previous target (no velocity term on the next call)."""
@@ -107,39 +119,41 @@ class ServoFeedforward:
 
     def command(
         self,
-        q_des: FloatArray,
-        feet_xy: FloatArray,
-        weights: FloatArray,
+        q_des: list[float],
+        feet_xy: Sequence[Sequence[float]],
+        weights: Sequence[float],
         dt_s: float,
-        jacobians: FloatArray | None = None,
-    ) -> FloatArray:
-        """(12,) servo targets for kinematic targets ``q_des`` (12,), with the velocity term.
+        jacobians: LegJacobians | None = None,
+    ) -> list[float]:
+        """Servo targets for kinematic targets ``q_des``, with the velocity term.
 
-        ``feet_xy`` (4, 2) are the feet in B [m], ``weights`` (4,) the load weights
+        ``feet_xy`` (4 x (x, y, ...)) are the feet in B [m], ``weights`` (4) the load weights
         (:class:`LoadRamp`); ``dt_s`` the time since the previous call (its ``q_des`` gives the
-        velocity; none on the first call after :meth:`reset`). ``jacobians`` (4, 3, 3) at
+        velocity; none on the first call after :meth:`reset`). ``jacobians`` (4 x 3 x 3) at
         ``q_des``, if the caller has them (the IK does), saves a Pinocchio pass.
         """
-        qdot = np.zeros_like(q_des)
-        if self._q_prev is not None and dt_s > 0.0:
-            qdot = (q_des - self._q_prev) / dt_s
-        self._q_prev = q_des.copy()
+        prev = self._q_prev
+        if prev is not None and dt_s > 0.0:
+            qdot = [(q - p) / dt_s for q, p in zip(q_des, prev, strict=True)]
+        else:
+            qdot = [0.0] * len(q_des)
+        self._q_prev = list(q_des)
         return self._targets(q_des, feet_xy, weights, qdot, jacobians)
 
     def static_command(
-        self, q_des: FloatArray, feet_xy: FloatArray, weights: FloatArray
-    ) -> FloatArray:
-        """(12,) servo targets holding ``q_des`` still under the load (no velocity term)."""
-        return self._targets(q_des, feet_xy, weights, np.zeros_like(q_des), None)
+        self, q_des: list[float], feet_xy: Sequence[Sequence[float]], weights: Sequence[float]
+    ) -> list[float]:
+        """Servo targets holding ``q_des`` still under the load (no velocity term)."""
+        return self._targets(q_des, feet_xy, weights, [0.0] * len(q_des), None)
 
     def _targets(
         self,
-        q_des: FloatArray,
-        feet_xy: FloatArray,
-        weights: FloatArray,
-        qdot: FloatArray,
-        jacobians: FloatArray | None,
-    ) -> FloatArray:
+        q_des: list[float],
+        feet_xy: Sequence[Sequence[float]],
+        weights: Sequence[float],
+        qdot: list[float],
+        jacobians: LegJacobians | None,
+    ) -> list[float]:
         """``q_des + (tau_ff + kd qdot) / kp``, capped and within the limits.
 
         The weight is split by :func:`vertical_loads` with ``weights`` and scaled by
@@ -147,11 +161,19 @@ class ServoFeedforward:
         continuous in the weights, also where every weight passes through 0 (the touch-down
         instant of a trot without double support) and constant through a cross-fade.
         """
-        jac = self._ik.jacobians(q_des) if jacobians is None else jacobians
-        scale = min(1.0, float(weights.sum()) / 2.0)
-        force_z = scale * vertical_loads(feet_xy, weights, self._com_x_m, self._weight_n)
-        tau = self._ik.leg_gravity(q_des) - (jac[:, 2, :] * force_z[:, None]).reshape(-1)
-        offset = (tau + self._kd * qdot) / self._kp
-        offset = np.minimum(np.maximum(offset, -self._max_offset), self._max_offset)
-        q = np.minimum(np.maximum(q_des + offset, self._lower), self._upper)
-        return np.asarray(q, dtype=np.float64)
+        if jacobians is None:
+            jacobians = self._ik.jacobians(np.asarray(q_des, dtype=np.float64)).tolist()
+        scale = min(1.0, sum(weights) / 2.0)
+        loads = vertical_loads(feet_xy, weights, self._com_x_m, self._weight_n)
+        gravity: list[float] = self._ik.leg_gravity(q_des).tolist()
+        cap = self._max_offset
+        out = []
+        for leg in range(N_LEGS):
+            force_z = scale * loads[leg]
+            row_z = jacobians[leg][2]  # d(foot z)/dq: J^T F for a vertical F
+            for j in range(_NJ):
+                i = _NJ * leg + j
+                tau = gravity[i] - row_z[j] * force_z
+                offset = min(max((tau + self._kd[i] * qdot[i]) / self._kp[i], -cap), cap)
+                out.append(min(max(q_des[i] + offset, self._lower[i]), self._upper[i]))
+        return out

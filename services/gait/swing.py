@@ -16,68 +16,55 @@ at both ends, so the vertical velocity is zero at both contacts.
 
 from __future__ import annotations
 
-import numpy as np
-import numpy.typing as npt
-
-FloatArray = npt.NDArray[np.float64]
+from collections.abc import Sequence
 
 
-# Rows: the coefficients of h00, h10, h01, h11, s, b on the monomials 1, tau, ..., tau^5, so one
-# matrix product evaluates all six basis functions (this runs for every swing foot every tick).
-_BASIS = np.array(
-    [
-        [1.0, 0.0, -3.0, 2.0, 0.0, 0.0],  # h00
-        [0.0, 1.0, -2.0, 1.0, 0.0, 0.0],  # h10
-        [0.0, 0.0, 3.0, -2.0, 0.0, 0.0],  # h01
-        [0.0, 0.0, -1.0, 1.0, 0.0, 0.0],  # h11
-        [0.0, 0.0, 0.0, 10.0, -15.0, 6.0],  # s, the minimum-jerk blend
-        [0.0, 0.0, 16.0, -32.0, 16.0, 0.0],  # b = 16 tau^2 (1 - tau)^2
-    ]
-).T
+def _basis(tau: float) -> tuple[float, float, float, float, float, float]:
+    """h00, h10, h01, h11, s and b at ``tau`` (clipped to [0, 1])."""
+    t = min(max(tau, 0.0), 1.0)
+    t2 = t * t
+    t3 = t2 * t
+    t4 = t3 * t
+    return (
+        1.0 - 3.0 * t2 + 2.0 * t3,
+        t - 2.0 * t2 + t3,
+        3.0 * t2 - 2.0 * t3,
+        t3 - t2,
+        10.0 * t3 - 15.0 * t4 + 6.0 * t4 * t,  # s, the minimum-jerk blend
+        16.0 * t2 - 32.0 * t3 + 16.0 * t4,  # b = 16 t^2 (1 - t)^2
+    )
 
 
-def _basis(tau: FloatArray) -> FloatArray:
-    """(n, 6) values of h00, h10, h01, h11, s and b at ``tau`` (clipped to [0, 1])."""
-    powers = np.empty((len(tau), 6))
-    powers[:, 0] = 1.0
-    powers[:, 1:] = np.minimum(np.maximum(tau, 0.0), 1.0)[:, None]
-    np.multiply.accumulate(powers, axis=1, out=powers)  # 1, t, t^2, ..., t^5
-    return np.asarray(powers @ _BASIS, dtype=np.float64)
-
-
-def blend(tau: FloatArray) -> FloatArray:
+def blend(tau: float) -> float:
     """Minimum-jerk blend s(tau) on [0, 1] (tau is clipped)."""
-    return np.asarray(_basis(np.atleast_1d(tau))[:, 4].reshape(np.shape(tau)), dtype=np.float64)
+    return _basis(tau)[4]
 
 
-def bump(tau: FloatArray) -> FloatArray:
+def bump(tau: float) -> float:
     """Height profile b(tau) = 16 tau^2 (1 - tau)^2, 0 at both ends and 1 at tau = 1/2."""
-    return np.asarray(_basis(np.atleast_1d(tau))[:, 5].reshape(np.shape(tau)), dtype=np.float64)
+    return _basis(tau)[5]
 
 
-def swing_positions(
-    start_m: FloatArray,
-    end_m: FloatArray,
-    tau: FloatArray,
+def swing_position(
+    start_m: Sequence[float],
+    end_m: Sequence[float],
+    tau: float,
     clearance_m: float,
     *,
-    start_vel_m_s: FloatArray,
-    end_vel_m_s: FloatArray,
+    start_vel_m_s: Sequence[float],
+    end_vel_m_s: Sequence[float],
     duration_s: float,
-) -> FloatArray:
-    """(n, 3) swing-foot positions between ``start_m`` and ``end_m`` (n, 3) at progress ``tau``.
+) -> list[float]:
+    """One swing foot's position (x, y, z) between ``start_m`` and ``end_m`` at progress ``tau``.
 
-    ``start_vel_m_s`` and ``end_vel_m_s`` (n, 2) are the horizontal velocities at the ends,
+    ``start_vel_m_s`` and ``end_vel_m_s`` are the horizontal velocities (x, y) at the ends,
     ``duration_s`` the swing duration T (it scales them into the unit-time curve).
     """
-    w = _basis(tau)
-    out = np.empty_like(start_m)
-    out[:, :2] = (
-        w[:, 0:1] * start_m[:, :2]
-        + w[:, 2:3] * end_m[:, :2]
-        + (w[:, 1:2] * duration_s) * start_vel_m_s
-        + (w[:, 3:4] * duration_s) * end_vel_m_s
-    )
-    z0 = start_m[:, 2]
-    out[:, 2] = z0 + (end_m[:, 2] - z0) * w[:, 4] + clearance_m * w[:, 5]
-    return out
+    h00, h10, h01, h11, s, b = _basis(tau)
+    k0, k1 = h10 * duration_s, h11 * duration_s
+    z0 = start_m[2]
+    return [
+        h00 * start_m[0] + h01 * end_m[0] + k0 * start_vel_m_s[0] + k1 * end_vel_m_s[0],
+        h00 * start_m[1] + h01 * end_m[1] + k0 * start_vel_m_s[1] + k1 * end_vel_m_s[1],
+        z0 + (end_m[2] - z0) * s + clearance_m * b,
+    ]

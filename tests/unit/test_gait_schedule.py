@@ -44,8 +44,8 @@ def test_trot_and_cat_timing_and_width() -> None:
 
 def test_swing_progress_runs_zero_to_one_over_the_swing() -> None:
     timing = Timing(2.0, 0.5, (0.0, 0.5, 0.5, 0.0))
-    phases = np.array([0.1, 0.5, 0.75, 0.999])
-    np.testing.assert_allclose(swing_progress(phases, timing), [0.0, 0.0, 0.5, 0.998])
+    progress = swing_progress([0.1, 0.5, 0.75, 0.999], timing)
+    np.testing.assert_allclose(np.array(progress), np.array([0.0, 0.0, 0.5, 0.998]))
 
 
 def test_clock_advances_with_sim_time_and_wraps() -> None:
