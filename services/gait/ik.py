@@ -95,6 +95,10 @@ class LegIK:
         self.upper = robot.joint_upper_rad.reshape(N_LEGS, _NJ)
         self._lower_list: list[float] = robot.joint_lower_rad.tolist()
         self._upper_list: list[float] = robot.joint_upper_rad.tolist()
+        self._leg_limits = [  # per leg: (lower, upper), 3 joints each
+            (tuple(lo), tuple(hi))
+            for lo, hi in zip(self.lower.tolist(), self.upper.tolist(), strict=True)
+        ]
 
     def forward(self, q_rad: FloatArray) -> FloatArray:
         """(4, 3) foot positions in B for joint angles ``q_rad`` (12,)."""
@@ -170,25 +174,27 @@ class LegIK:
                 break
             q_new: list[float] = []
             moved = 0.0
-            for leg in range(N_LEGS):
-                i0 = _NJ * leg
-                ql = q[i0 : i0 + _NJ]
-                lo, hi = lower[i0 : i0 + _NJ], upper[i0 : i0 + _NJ]
+            for leg, ((l0, l1, l2), (u0, u1, u2)) in enumerate(self._leg_limits):
+                v0, v1, v2 = q[_NJ * leg : _NJ * leg + _NJ]
                 lam_sq = damping_sq + err_sq[leg]
-                dq = _dls_step(jac[leg], err[leg], lam_sq, _ALL_FREE)
-                free = tuple(
-                    not ((v <= a and d < 0.0) or (v >= b and d > 0.0))
-                    for v, a, b, d in zip(ql, lo, hi, dq, strict=True)
-                )
-                if not all(free):  # a joint on a limit pushing out: freeze it, step again
-                    dq = _dls_step(jac[leg], err[leg], lam_sq, free)
-                step = max(abs(d) for d in dq)
+                d0, d1, d2 = _dls_step(jac[leg], err[leg], lam_sq, _ALL_FREE)
+                if v0 <= l0 or v0 >= u0 or v1 <= l1 or v1 >= u1 or v2 <= l2 or v2 >= u2:
+                    free = (
+                        not ((v0 <= l0 and d0 < 0.0) or (v0 >= u0 and d0 > 0.0)),
+                        not ((v1 <= l1 and d1 < 0.0) or (v1 >= u1 and d1 > 0.0)),
+                        not ((v2 <= l2 and d2 < 0.0) or (v2 >= u2 and d2 > 0.0)),
+                    )
+                    if not all(free):  # a joint on a limit pushing out: freeze it, step again
+                        d0, d1, d2 = _dls_step(jac[leg], err[leg], lam_sq, free)
+                step = max(abs(d0), abs(d1), abs(d2))
                 if step > max_step:
-                    dq = [d * (max_step / step) for d in dq]
-                for v, d, a, b in zip(ql, dq, lo, hi, strict=True):
-                    nv = min(max(v + d, a), b)
-                    moved = max(moved, abs(nv - v))
-                    q_new.append(nv)
+                    scale = max_step / step
+                    d0, d1, d2 = d0 * scale, d1 * scale, d2 * scale
+                n0 = min(max(v0 + d0, l0), u0)
+                n1 = min(max(v1 + d1, l1), u1)
+                n2 = min(max(v2 + d2, l2), u2)
+                moved = max(moved, abs(n0 - v0), abs(n1 - v1), abs(n2 - v2))
+                q_new += (n0, n1, n2)
             if moved < 1e-9:
                 break
             q = q_new
@@ -199,13 +205,13 @@ class LegIK:
 
 def _dls_step(
     jac: list[list[float]], err: list[float], lam_sq: float, free: tuple[bool, ...]
-) -> list[float]:
+) -> tuple[float, float, float]:
     """One leg's DLS step ``J^T (J J^T + lam_sq I)^-1 e`` with the non-``free`` columns of J zeroed.
 
     ``J J^T + lam_sq I`` is symmetric positive definite (lam_sq > 0), solved by its adjugate.
     """
     (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = jac
-    if not all(free):
+    if free is not _ALL_FREE:
         f0, f1, f2 = (1.0 if f else 0.0 for f in free)
         a0, b0, c0 = a0 * f0, b0 * f0, c0 * f0
         a1, b1, c1 = a1 * f1, b1 * f1, c1 * f1
@@ -227,4 +233,4 @@ def _dls_step(
     y0 = (k00 * e0 + k01 * e1 + k02 * e2) * inv_det
     y1 = (k01 * e0 + k11 * e1 + k12 * e2) * inv_det
     y2 = (k02 * e0 + k12 * e1 + k22 * e2) * inv_det
-    return [a0 * y0 + b0 * y1 + c0 * y2, a1 * y0 + b1 * y1 + c1 * y2, a2 * y0 + b2 * y1 + c2 * y2]
+    return a0 * y0 + b0 * y1 + c0 * y2, a1 * y0 + b1 * y1 + c1 * y2, a2 * y0 + b2 * y1 + c2 * y2

@@ -167,13 +167,23 @@ class ServoFeedforward:
         loads = vertical_loads(feet_xy, weights, self._com_x_m, self._weight_n)
         gravity: list[float] = self._ik.leg_gravity(q_des).tolist()
         cap = self._max_offset
-        out = []
-        for leg in range(N_LEGS):
-            force_z = scale * loads[leg]
-            row_z = jacobians[leg][2]  # d(foot z)/dq: J^T F for a vertical F
-            for j in range(_NJ):
-                i = _NJ * leg + j
-                tau = gravity[i] - row_z[j] * force_z
-                offset = min(max((tau + self._kd[i] * qdot[i]) / self._kp[i], -cap), cap)
-                out.append(min(max(q_des[i] + offset, self._lower[i]), self._upper[i]))
+        out: list[float] = []
+        for leg, (load, jac) in enumerate(zip(loads, jacobians, strict=True)):
+            force_z = scale * load
+            row_z = jac[2]  # d(foot z)/dq: J^T F for a vertical F
+            i0 = _NJ * leg
+            for j, (g, kp, kd, qd, q, lo, hi) in enumerate(
+                zip(
+                    gravity[i0 : i0 + _NJ],
+                    self._kp[i0 : i0 + _NJ],
+                    self._kd[i0 : i0 + _NJ],
+                    qdot[i0 : i0 + _NJ],
+                    q_des[i0 : i0 + _NJ],
+                    self._lower[i0 : i0 + _NJ],
+                    self._upper[i0 : i0 + _NJ],
+                    strict=True,
+                )
+            ):
+                offset = min(max((g - row_z[j] * force_z + kd * qd) / kp, -cap), cap)
+                out.append(min(max(q + offset, lo), hi))
         return out
