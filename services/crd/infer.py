@@ -91,26 +91,31 @@ class CrdInference:
         self._sign = layout.input_signs().reshape(s, ell, -1).astype(dtype)
         self._force_mult = layout.force_signs() * float(a["force_scale"])
         self._force_mult_list: list[list[float]] = self._force_mult.tolist()
-        self._flat: tuple[list[AnyFloat], ...] | None = None
-        if s == 1:  # 2-D views of the same buffers
+        self._flat: tuple[AnyFloat, AnyFloat, list[tuple[AnyFloat, AnyFloat, AnyFloat]]] | None = (
+            None
+        )
+        if s == 1:  # 2-D views of the same buffers, as (input, weight, output) per layer
             self._flat = (
-                [a[0] for a in self._act],
-                [w[0] for w in self._w],
-                [p[0] for p in self._pre],
+                self._sign[0],
+                self._input_view[0],
+                [(a[0], w[0], p[0]) for a, w, p in zip(self._act, self._w, self._pre, strict=True)],
             )
 
     def _logits(self, features: AnyFloat) -> AnyFloat:
         """(4, 4) raw head outputs: force (3, before scaling and mirroring) + contact logit."""
+        if self._flat is not None:  # one subnet: 2-D np.dot dispatches ~2 µs faster
+            sign, into, layers = self._flat
+            np.multiply(features, sign, out=into, casting="same_kind")
+            dot, relu = np.dot, np.maximum
+            for a, w, out in layers[:-1]:
+                dot(a, w, out=out)
+                relu(out, _ZERO, out=out)
+            a, w, out = layers[-1]
+            dot(a, w, out=out)
+            return out
         x = np.asarray(features).reshape(self._sign.shape)
         np.multiply(x, self._sign, out=self._input_view, casting="same_kind")
         last = len(self._w) - 1
-        if self._flat is not None:  # one subnet: 2-D np.dot dispatches ~2 µs faster
-            acts, weights, pres = self._flat
-            for k, w in enumerate(weights):
-                np.dot(acts[k], w, out=pres[k])
-                if k < last:
-                    np.maximum(pres[k], _ZERO, out=pres[k])
-            return self._pre[last].reshape(N_LEGS, 4)
         for k, w in enumerate(self._w):
             np.matmul(self._act[k], w, out=self._pre[k])
             if k < last:
