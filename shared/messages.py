@@ -126,6 +126,9 @@ class CrdPrediction(Msg, frozen=True, kw_only=True):
     residual_thrust_jacobian: Annotated[
         tuple[float, ...], msgspec.Meta(min_length=3 * N_PROPS, max_length=3 * N_PROPS)
     ] = (0.0,) * (3 * N_PROPS)
+    # The largest |z-score| of this tick's input features against the model's training split
+    # (its normalisation): how far outside its data the network is answering. 0: not computed.
+    feature_z_max: NonNeg = 0.0
 
 
 class MpcDiagnostics(Msg, frozen=True, kw_only=True):

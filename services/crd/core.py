@@ -65,6 +65,7 @@ class CrdPredictor:
             model_id=self.inference.model_id,
             infer_us=(t2 - t1) * 1e6,
             residual_thrust_jacobian=tuple(jac.ravel().tolist()) if jac is not None else _NO_JAC,
+            feature_z_max=self.inference.feature_z(features),
         )
 
 

@@ -89,6 +89,10 @@ class CrdInference:
         # layer k's input: the ones-padded features, then each hidden layer's output in place
         self._act = [self._input, *self._pre[:-1]]
         self._sign = layout.input_signs().reshape(s, ell, -1).astype(dtype)
+        # per leg (subnet-major, as the sign layout): where the training split's features sat
+        self._z_sign = layout.input_signs().reshape(N_LEGS, -1).astype(np.float64)
+        self._z_mean = np.repeat(mean, ell, axis=0)
+        self._z_inv_std = 1.0 / np.repeat(std, ell, axis=0)
         self._force_mult = layout.force_signs() * float(a["force_scale"])
         self._force_mult_list: list[list[float]] = self._force_mult.tolist()
         self._flat: tuple[AnyFloat, AnyFloat, list[tuple[AnyFloat, AnyFloat, AnyFloat]]] | None = (
@@ -121,6 +125,16 @@ class CrdInference:
             if k < last:
                 np.maximum(self._pre[k], _ZERO, out=self._pre[k])
         return self._pre[last].reshape(N_LEGS, 4)
+
+    def feature_z(self, features: AnyFloat) -> float:
+        """The largest |z-score| of ``features`` (4, N_FEATURES) against the training split.
+
+        Each (mirrored) feature against the mean and standard deviation the network normalises
+        with: how far outside its training data this input is (the MPC trusts the residual
+        less beyond ``mpc.crd.trust_z``).
+        """
+        z = (np.asarray(features) * self._z_sign - self._z_mean) * self._z_inv_std
+        return float(np.abs(z).max())
 
     def forward(self, features: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(4, N_FEATURES) raw features -> force F_i (4, 3) [N, BODY] and contact probability C_i (4,)."""

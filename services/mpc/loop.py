@@ -188,6 +188,8 @@ class MpcLoop:
         limit = self.cfg.mpc.crd.residual_limit_rad_s2
         if float(np.abs(res).max()) > limit:
             return None, age, f"crd residual {np.abs(res).max():.3g} rad/s² > {limit}"
+        if self.cfg.mpc.crd.trust(crd.feature_z_max) == 0.0:
+            return None, age, f"crd features {crd.feature_z_max:.3g} sd outside the training data"
         return crd, age, ""
 
     def _model_terms(
@@ -202,10 +204,11 @@ class MpcLoop:
         m = self.thrust_models[used].acc_per_thrust(q, state.foot_contact)
         if crd is None:
             return m, np.zeros(3)
-        res = np.asarray(crd.residual_ang_acc_rad_s2, dtype=np.float64)
+        trust = self.cfg.mpc.crd.trust(crd.feature_z_max)  # 1 inside the trust region
+        res = trust * np.asarray(crd.residual_ang_acc_rad_s2, dtype=np.float64)
         if not self.cfg.mpc.crd.linearize_thrust:
             return m, res
-        jac = np.asarray(crd.residual_thrust_jacobian, dtype=np.float64).reshape(3, N_PROPS)
+        jac = trust * np.asarray(crd.residual_thrust_jacobian, dtype=np.float64).reshape(3, N_PROPS)
         tau = self.cfg.mpc.crd.jacobian_time_constant_s
         if tau is not None and self.last_jacobian is not None:
             a = math.exp(-self.cfg.mpc.dt_s / tau)

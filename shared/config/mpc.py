@@ -89,6 +89,21 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     residual_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.013
     # Low-pass on J across solves (exponential, this time constant); null: each solve's own J.
     jacobian_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.05
+    # Trust region (z_full, z_zero) on CrdPrediction.feature_z_max: the residual and J are used
+    # whole up to z_full, scaled down linearly to nothing at z_zero (then the nominal model is
+    # used). A network answers outside its training data at its own risk. null: always trusted.
+    trust_z: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if self.trust_z is not None and not 0.0 < self.trust_z[0] < self.trust_z[1]:
+            raise ValueError(f"mpc.crd.trust_z must be 0 < z_full < z_zero, got {self.trust_z}")
+
+    def trust(self, feature_z: float) -> float:
+        """The weight in [0, 1] the residual gets at ``feature_z`` (1 without a trust region)."""
+        if self.trust_z is None:
+            return 1.0
+        full, zero = self.trust_z
+        return min(1.0, max(0.0, (zero - feature_z) / (zero - full)))
 
 
 class MpcConfig(Config, frozen=True, kw_only=True):

@@ -1,0 +1,52 @@
+"""Where a CRD checkpoint's training inputs lie: the basis of ``mpc.crd.trust_z``.
+
+For every sample of the checkpoint's TRAINING split (the episode names its metadata records,
+read from ``data_dir``) this computes ``CrdInference.feature_z``, the largest |z-score| over
+the four legs' features, and prints its percentiles and which feature sets the maximum.
+The trust region is then fixed from these numbers alone (never from an evaluation result):
+whole trust up to the training split's 99.9th percentile, none at twice that.
+
+    .venv/bin/python scripts/feature_range.py models/crd_default.npz data/crd/train_x2
+"""
+
+from __future__ import annotations
+
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from services.crd.checkpoint import load_checkpoint
+from services.crd.episodes import load_episodes
+from services.crd.infer import CrdInference
+from shared.config import load_stack
+from shared.config.robot import load_robot_params
+from shared.features import FEATURE_NAMES
+from shared.robot import RobotModel
+
+
+def main(checkpoint: Path, data_dir: Path) -> None:
+    """Print the percentiles of the per-sample feature z over the training split."""
+    ckpt = load_checkpoint(checkpoint)
+    train = {e["name"] for e in ckpt.meta["data"]["split"]["train"]}
+    inf = CrdInference(ckpt, dtype=np.float64)
+    cfg = load_stack()
+    params = load_robot_params(cfg.path(cfg.robot_model))
+    model = RobotModel.load(params.urdf_path(Path(cfg.configs_dir)))
+    eps = load_episodes(data_dir, model, params, cfg.crd.data, cfg.rates.control_dt_s)
+    feats = np.concatenate([e.samples.features for e in eps if e.name in train])
+    z = np.array([inf.feature_z(f) for f in feats])
+    sign, mean, inv_std = inf._z_sign, inf._z_mean, inf._z_inv_std  # noqa: SLF001
+    slot = np.abs((feats * sign - mean) * inv_std).max(axis=1).argmax(axis=1)
+    print(f"{len(z)} training samples from {len(train)} episodes ({ckpt.model_id})")
+    for q in (50.0, 90.0, 99.0, 99.9, 99.99, 100.0):
+        print(f"  p{q:g}: {np.percentile(z, q):.2f}")
+    top = Counter(FEATURE_NAMES[i] for i in slot[z > np.percentile(z, 99.0)]).most_common(5)
+    print("  max-z feature above p99:", ", ".join(f"{n} {c}" for n, c in top))
+    p999 = float(np.percentile(z, 99.9))
+    print(f"trust_z: [{p999:.1f}, {2.0 * p999:.1f}]")
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]), Path(sys.argv[2]))
