@@ -76,6 +76,18 @@ crd:
   # at before choosing. The nominal MPC got the same effort on its smoothing knob, the thrust
   # rate weight, on the same run ({1e-3, 1e-2, 1e-1}: 0.63 / 0.65 / 0.75 deg): default kept.
   jacobian_time_constant_s: 0.05
+  # Trust region on CrdPrediction.feature_z_max (the input's largest z-score against the
+  # model's training split): residual and J whole up to 7.45, faded linearly to none at 14.9.
+  # FROM THE TRAINING DATA of the shipped model (scripts/feature_range.py models/crd_default.npz
+  # data/crd/train_x2: per-sample max z p50 2.1, p99 7.45, p99.9 19.8; the largest z come from
+  # tau_hip_sagittal, roll, pitch): whole trust to p99, none at twice that. A new model needs
+  # its own numbers. Chosen among {off, p99, p99.9} by a rule fixed before the runs (best
+  # validation success, ties: off) on a validation push set the sweep does not contain
+  # (17.5/22.5/27.5/32.5 N x 4 directions x 5 onsets shifted by 0.05 s): off 0.5625, p99 0.575,
+  # p99.9 0.5375 (nominal 0.55), one trial of 80 apart, i.e. within noise. Kept for the reason
+  # it exists: a failing 30 N -y sweep case answered z 11-16 with a 106-177 rad/s^2 roll
+  # residual (training RMS ~15) and overshot into a fall.
+  trust_z: [7.45, 14.9]
 excitation:                # random thrust on top of the command, for `thrustwalk collect` only
   std_n: 0.0               # off; collect sets crd.collect.excitation_std_n
   hold_s: 0.05
