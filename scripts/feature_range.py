@@ -35,11 +35,14 @@ def main(checkpoint: Path, data_dir: Path) -> None:
     params = load_robot_params(cfg.path(cfg.robot_model))
     model = RobotModel.load(params.urdf_path(Path(cfg.configs_dir)))
     eps = load_episodes(data_dir, model, params, cfg.crd.data, cfg.rates.control_dt_s)
-    feats = np.concatenate([e.samples.features for e in eps if e.name in train])
-    z = np.array([inf.feature_z(f) for f in feats])
-    sign, mean, inv_std = inf._z_sign, inf._z_mean, inf._z_inv_std  # noqa: SLF001
-    slot = np.abs((feats * sign - mean) * inv_std).max(axis=1).argmax(axis=1)
-    print(f"{len(z)} training samples from {len(train)} episodes ({ckpt.model_id})")
+    used = [e for e in eps if e.name in train]
+    feats = np.concatenate([e.samples.features for e in used])
+    scores = np.abs(np.stack([inf.feature_z_scores(f) for f in feats]))  # (N, 4, features)
+    z = scores.max(axis=(1, 2))  # = inf.feature_z per sample
+    slot = scores.max(axis=1).argmax(axis=1)
+    print(
+        f"{len(z)} samples from {len(used)} of the {len(train)} training episodes ({ckpt.model_id})"
+    )
     for q in (50.0, 90.0, 99.0, 99.9, 99.99, 100.0):
         print(f"  p{q:g}: {np.percentile(z, q):.2f}")
     top = Counter(FEATURE_NAMES[i] for i in slot[z > np.percentile(z, 99.0)]).most_common(5)

@@ -126,15 +126,19 @@ class CrdInference:
                 np.maximum(self._pre[k], _ZERO, out=self._pre[k])
         return self._pre[last].reshape(N_LEGS, 4)
 
-    def feature_z(self, features: AnyFloat) -> float:
-        """The largest |z-score| of ``features`` (4, N_FEATURES) against the training split.
+    def feature_z_scores(self, features: AnyFloat) -> FloatArray:
+        """(4, N_FEATURES) z-scores of ``features`` against the training split.
 
         Each (mirrored) feature against the mean and standard deviation the network normalises
-        with: how far outside its training data this input is (the MPC trusts the residual
-        less beyond ``mpc.crd.trust_z``).
+        with: how far outside its training data this input is.
         """
         z = (np.asarray(features) * self._z_sign - self._z_mean) * self._z_inv_std
-        return float(np.abs(z).max())
+        return np.asarray(z, dtype=np.float64)
+
+    def feature_z(self, features: AnyFloat) -> float:
+        """The largest |z-score| of ``features`` (4, N_FEATURES): what the MPC's trust region
+        (``mpc.crd.trust_z``) reads."""
+        return float(np.abs(self.feature_z_scores(features)).max())
 
     def forward(self, features: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(4, N_FEATURES) raw features -> force F_i (4, 3) [N, BODY] and contact probability C_i (4,)."""

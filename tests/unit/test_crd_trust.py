@@ -51,6 +51,8 @@ def test_feature_z_is_the_largest_z_score_of_the_mirrored_features(sharing: str)
     assert inf.feature_z(moved) == pytest.approx(3.0, rel=1e-5)
     moved[3, 0] -= 5.0 * std[3, 0] * sign[3, 0]  # the largest over legs and features
     assert inf.feature_z(moved) == pytest.approx(5.0, rel=1e-5)
+    scores = inf.feature_z_scores(moved)
+    assert scores[3, 0] == pytest.approx(-5.0, rel=1e-5) and scores[1, ROLL] == pytest.approx(3.0)
     assert ckpt_mean.shape[0] == len(set(SUBNET[sharing]))
 
 
