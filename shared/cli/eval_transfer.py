@@ -33,7 +33,9 @@ def base_model(args: argparse.Namespace, configured: str | None) -> Path:
     if args.model is not None:
         return Path(args.model)
     text = configured or load_stack(list(args.overrides), configs_dir=args.configs).crd.checkpoint
-    return resolve_checkpoint_path(text, args.configs)
+    path = resolve_checkpoint_path(text, args.configs)
+    cwd = Path.cwd()  # relative when it can be: the report's commands are rerun from a checkout
+    return path.relative_to(cwd) if path.is_relative_to(cwd) else path
 
 
 def run(args: argparse.Namespace) -> int:
