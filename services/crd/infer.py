@@ -90,7 +90,7 @@ class CrdInference:
         self._act = [self._input, *self._pre[:-1]]
         self._sign = layout.input_signs().reshape(s, ell, -1).astype(dtype)
         # per leg (subnet-major, as the sign layout): where the training split's features sat
-        self._z_sign = layout.input_signs().reshape(N_LEGS, -1).astype(np.float64)
+        self._z_sign = self._sign.reshape(N_LEGS, -1).astype(np.float64)
         self._z_mean = np.repeat(mean, ell, axis=0)
         self._z_inv_std = 1.0 / np.repeat(std, ell, axis=0)
         self._force_mult = layout.force_signs() * float(a["force_scale"])

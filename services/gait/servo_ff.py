@@ -26,9 +26,7 @@ import numpy as np
 
 from services.gait.ik import LegIK, LegJacobians
 from shared.config.robot import ServoParams
-from shared.layout import JOINTS_PER_LEG, N_LEGS
-
-_NJ = len(JOINTS_PER_LEG)
+from shared.layout import N_LEGS
 
 
 def ramp_targets(phases: Sequence[float], duty: float, ramp: float) -> list[float]:
@@ -167,23 +165,22 @@ class ServoFeedforward:
         loads = vertical_loads(feet_xy, weights, self._com_x_m, self._weight_n)
         gravity: list[float] = self._ik.leg_gravity(q_des).tolist()
         cap = self._max_offset
+        # per joint, J^T F for the vertical load F of its leg (row z of the leg's Jacobian)
+        load_torque = [
+            jz * (scale * load) for load, jac in zip(loads, jacobians, strict=True) for jz in jac[2]
+        ]
         out: list[float] = []
-        for leg, (load, jac) in enumerate(zip(loads, jacobians, strict=True)):
-            force_z = scale * load
-            row_z = jac[2]  # d(foot z)/dq: J^T F for a vertical F
-            i0 = _NJ * leg
-            for j, (g, kp, kd, qd, q, lo, hi) in enumerate(
-                zip(
-                    gravity[i0 : i0 + _NJ],
-                    self._kp[i0 : i0 + _NJ],
-                    self._kd[i0 : i0 + _NJ],
-                    qdot[i0 : i0 + _NJ],
-                    q_des[i0 : i0 + _NJ],
-                    self._lower[i0 : i0 + _NJ],
-                    self._upper[i0 : i0 + _NJ],
-                    strict=True,
-                )
-            ):
-                offset = min(max((g - row_z[j] * force_z + kd * qd) / kp, -cap), cap)
-                out.append(min(max(q + offset, lo), hi))
+        for g, lt, kp, kd, qd, q, lo, hi in zip(
+            gravity,
+            load_torque,
+            self._kp,
+            self._kd,
+            qdot,
+            q_des,
+            self._lower,
+            self._upper,
+            strict=True,
+        ):
+            offset = min(max((g - lt + kd * qd) / kp, -cap), cap)
+            out.append(min(max(q + offset, lo), hi))
         return out
