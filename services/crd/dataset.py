@@ -181,8 +181,11 @@ def build_samples(
     drag = drag_coefficients_m(params.thruster) if cfg.nominal_rotor_drag else None
     radius = params.contact.foot_radius_m
     rows: dict[str, list[FloatArray]] = {f.name: [] for f in fields(Samples)}
-    labelled = True
-    for s0, s1 in consecutive_pairs(states):
+    kept = list(states)
+    # Decided by the recording, not by its pairs: a hardware recording in which a loaded machine
+    # left no consecutive ticks still has no labels (and its empty Samples must say so).
+    labelled = all(s.foot_contact is not None and s.foot_force_world_n is not None for s in kept)
+    for s0, s1 in consecutive_pairs(kept):
         if s0.estop or max(abs(s0.base_rpy_rad[0]), abs(s0.base_rpy_rad[1])) > cfg.fall_tilt_rad:
             break
         kin = model.kinematics(np.asarray(s0.joint_pos_rad))
@@ -206,9 +209,7 @@ def build_samples(
             drag_m=drag,
         )
         rows["ang_acc_nominal"].append(m @ mean_thrust)
-        if s1.foot_contact is None or s1.foot_force_world_n is None:
-            labelled = False
-        elif labelled:
+        if labelled and s1.foot_contact is not None and s1.foot_force_world_n is not None:
             rows["contact"].append(np.asarray(s1.foot_contact, dtype=np.float64))
             forces = np.reshape(s1.foot_force_world_n, (N_LEGS, 3))
             rows["force_body_n"].append(world_to_body(s1, forces))

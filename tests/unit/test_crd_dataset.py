@@ -91,6 +91,9 @@ def test_hardware_without_ground_truth() -> None:
     assert s.contact is None and s.force_body_n is None
     expected = (np.asarray(states[2].base_ang_vel_rad_s) - states[1].base_ang_vel_rad_s) / DT
     np.testing.assert_allclose(s.ang_acc_true[1], expected)
+    # A loaded machine can skip every other tick: no pairs, and still no labels (not empty ones).
+    gappy = _build(states[::2])
+    assert len(gappy) == 0 and gappy.contact is None and gappy.force_body_n is None
 
 
 def _record(path: Path, states: list[RobotState], t0_ns: int) -> None:
