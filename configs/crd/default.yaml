@@ -17,6 +17,7 @@ train:
   grad_clip: 10.0
   split: [0.7, 0.15, 0.15]   # train / val / test, by episode, stratified by gait
   split_seed: 0
+  target_scale: per_axis # L_GRF divisor: per_axis (axes weigh the same), common (the paper's plain norm)
   threads: 1             # torch threads; 2 is ~9x slower than 1 when the cores are shared
 data:
   nominal_rotor_drag: true   # same nominal model as the MPC (mpc.model.rotor_drag)

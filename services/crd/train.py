@@ -80,9 +80,16 @@ def feature_stats(net: CrdNetwork, features: FloatArray) -> tuple[FloatArray, Fl
     return mean, std
 
 
-def target_scale(target: FloatArray) -> FloatArray:
-    """(3,) per-axis RMS of the residual target (floored at 1e-3 rad/s²)."""
-    return np.asarray(np.maximum(np.sqrt(np.mean(target * target, axis=0)), 1e-3))
+def target_scale(target: FloatArray, mode: str = "per_axis") -> FloatArray:
+    """(3,) L_GRF's divisor (``crd.train.target_scale``), floored at 1e-3 rad/s².
+
+    ``per_axis``: each axis's RMS of the residual target; ``common``: the RMS over all three
+    axes, repeated (then ‖err / σ‖² is the paper's ‖err‖² / σ²).
+    """
+    ms = np.mean(target * target, axis=0)
+    if mode == "common":
+        ms = np.full(3, np.mean(ms))
+    return np.asarray(np.maximum(np.sqrt(ms), 1e-3))
 
 
 @dataclass
@@ -170,7 +177,7 @@ def train_network(
         net.feat_std.copy_(torch.as_tensor(std))
     if freeze_contact:
         net.freeze_contact_head()
-    scale_np = target_scale(train.target)
+    scale_np = target_scale(train.target, cfg.target_scale)
     scale = torch.as_tensor(scale_np, dtype=torch.float32)
     tr, va = to_tensors(train), to_tensors(val)
     params = [p for p in net.parameters() if p.requires_grad]

@@ -48,6 +48,10 @@ class CrdTrainConfig(Config, frozen=True, kw_only=True):
     grad_clip: Positive = 10.0
     split: tuple[Fraction, Fraction, Fraction] = (0.7, 0.15, 0.15)  # train/val/test episodes
     split_seed: Annotated[int, msgspec.Meta(ge=0)] = 0
+    # L_GRF's per-axis divisor: "per_axis" = each axis's training RMS (the three axes weigh the
+    # same); "common" = one RMS over all three (the paper's plain squared norm, up to a constant,
+    # so roll, with the largest ω̇, weighs most). Both give L_GRF ≈ 3 for a zero predictor.
+    target_scale: Literal["per_axis", "common"] = "per_axis"
     threads: Annotated[int, msgspec.Meta(ge=1)] = 1  # torch CPU threads (1: no oversubscription)
     # Exponential moving average of the weights, updated every optimiser step; when set, the
     # average is what is validated, early-stopped and saved (null: the raw weights)

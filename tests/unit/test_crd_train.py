@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from services.crd.network import CrdNetwork
-from services.crd.train import _ema_update, train_network
+from services.crd.train import _ema_update, target_scale, train_network
 from shared.config.crd import CrdNetConfig, CrdTrainConfig
 from tests.unit.crd_helpers import synthetic_samples
 
@@ -109,3 +109,16 @@ def test_with_ema_the_kept_weights_are_the_average_not_the_last_step() -> None:
     )
     assert len(avg.history) == len(raw.history)
     assert avg.history[-1]["train_total"] == pytest.approx(raw.history[-1]["train_total"])
+
+
+def test_common_target_scale_is_one_rms_over_the_axes() -> None:
+    """``common`` weighs the axes as the paper's plain squared norm: one divisor for all three."""
+    rng = np.random.default_rng(0)
+    target = rng.normal(size=(4000, 3)) * np.array([17.0, 11.0, 5.0])
+    per_axis = target_scale(target)
+    common = target_scale(target, "common")
+    np.testing.assert_allclose(per_axis, [17.0, 11.0, 5.0], rtol=0.05)
+    np.testing.assert_allclose(common, np.sqrt(np.mean(per_axis**2)), rtol=1e-12)
+    # a zero predictor scores 3 either way (α keeps its meaning)
+    for scale in (per_axis, common):
+        assert np.mean(np.sum((target / scale) ** 2, axis=1)) == pytest.approx(3.0)
