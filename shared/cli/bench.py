@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -20,7 +21,10 @@ BENCHES: dict[str, str] = {
     "crd": "shared.benchmarks.crd:bench_crd",
     "mpc": "shared.benchmarks.mpc:bench_mpc",
     "gait": "shared.benchmarks.gait:bench_gait",
+    "dashboard_rtf": "shared.benchmarks.dashboard_rtf:bench_dashboard_rtf",
 }
+#: Run only when named in ``--only``: they take minutes or need a browser.
+OPT_IN = frozenset({"dashboard_rtf"})
 
 
 def load_bench(name: str) -> Callable[[argparse.Namespace], dict[str, Any]]:
@@ -33,18 +37,35 @@ def load_bench(name: str) -> Callable[[argparse.Namespace], dict[str, Any]]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``bench [--json] [--only NAME ...] [--n N]``."""
+    """``bench [--json] [--only NAME ...] [--n N] [--pairs P]``."""
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--only", nargs="*", default=None, help=f"subset of {sorted(BENCHES)}")
     parser.add_argument("--n", type=int, default=2000, help="samples per measurement")
+    parser.add_argument(
+        "--pairs", type=int, default=5, help="dashboard_rtf: closed/open trial pairs"
+    )
+
+
+def selected(only: list[str] | None) -> list[str]:
+    """The benches to run, in registry order: every default one, or those named in ``only``."""
+    if only is None:
+        return [name for name in BENCHES if name not in OPT_IN]
+    unknown = sorted(set(only) - set(BENCHES))
+    if unknown:
+        raise ValueError(f"unknown bench {unknown}; choose from {sorted(BENCHES)}")
+    return [name for name in BENCHES if name in only]
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the selected benches and print their results."""
+    try:
+        names = selected(args.only)
+    except ValueError as err:
+        print(f"bench: {err}", file=sys.stderr)
+        return 2
     out: dict[str, Any] = {}
-    for name in BENCHES:
-        if args.only is None or name in args.only:
-            out.update(load_bench(name)(args))
+    for name in names:
+        out.update(load_bench(name)(args))
     if args.json:
         print(json.dumps(out, indent=2))
     else:
