@@ -4,8 +4,8 @@ Runs N lockstep episodes of the real stack (``shared.episode.run_episode``: rout
 mpc and recorder as processes on a private router, each stack under its own robot name
 ``collect_<i>``), with the paper's randomisation planned by
 ``services.crd.collect_plan.plan_episode(crd.collect, seed, i)``. Each episode is recorded to
-``DIR/episode_<i>.mcap`` with a ``DIR/episode_<i>.json`` sidecar (plan, overrides, metrics);
-``DIR/manifest.json`` records the command. Up to J episodes run at once, each in its own
+``DIR/episode_<i>.mcap`` with a ``DIR/episode_<i>.json`` sidecar (plan, overrides, metrics,
+``shared.provenance.code_version``); ``DIR/manifest.json`` records the command. Up to J episodes run at once, each in its own
 worker process. Episodes whose sidecar already matches the plan are skipped (resume); the
 same seed gives the same plans, and the lockstep stack the same states.
 """
@@ -27,6 +27,7 @@ from services.crd.collect_plan import plan_episode
 from shared.cli.common import add_config_args, load_from_args
 from shared.config import ConfigError
 from shared.episode import EpisodeError, EpisodeSpec, run_episode
+from shared.provenance import code_version
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -70,6 +71,7 @@ def run_one(plan: dict[str, Any], out_dir: str, settings: dict[str, Any]) -> dic
         "controller": settings["controller"],
         "overrides": overrides,
         "excitation": settings["excitation"],
+        "code_version": settings["code_version"],
         "metrics": result.metrics,
     }
 
@@ -94,6 +96,14 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     col = cfg.crd.collect
+    code = code_version()
+    if code.endswith("+dirty"):
+        print(
+            f"collect: warning: this checkout ({code}) has uncommitted changes, and every episode "
+            "starts its services from it: do not edit it until collect ends (or collect from a "
+            "`git worktree` snapshot)",
+            file=sys.stderr,
+        )
     plans = [plan_episode(col, args.seed, i) for i in range(args.first, args.first + args.episodes)]
     jobs: list[tuple[dict[str, Any], dict[str, Any]]] = []
     for p in plans:
@@ -106,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
                 "configs_dir": str(args.configs),
                 "excitation": col.excitation_std_n > 0,
                 "retries": max(args.retries, 0),
+                "code_version": code,
             }
             jobs.append((doc, settings))
     manifest = {
@@ -113,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "episodes": args.episodes,
         "first": args.first,
+        "code_version": code,
         "collect_config": msgspec.to_builtins(col),
     }
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1))

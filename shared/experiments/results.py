@@ -26,6 +26,7 @@ from typing import Any
 import msgspec
 
 from shared.config.stack import StackConfig
+from shared.provenance import code_version
 
 JSON = Any  # a value msgspec can encode (an episode row: run_episode's metrics + verdict)
 
@@ -149,33 +150,8 @@ def versions() -> dict[str, str]:
             out[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:
             out[name] = "not installed"
-    out["thrustwalk_commit"] = _git_commit()
+    out["thrustwalk_commit"] = code_version()
     return out
-
-
-def _git_commit() -> str:
-    import subprocess  # noqa: PLC0415
-    from pathlib import Path  # noqa: PLC0415
-
-    root = Path(__file__).resolve().parents[2]
-    try:
-        head = subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return f"{head}{'+dirty' if dirty else ''}"
 
 
 def encode(result: EvalResult) -> bytes:

@@ -9,6 +9,7 @@ import pytest
 
 from services.crd.checkpoint import load_checkpoint
 from shared.cli.main import main
+from shared.provenance import code_version
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -20,6 +21,8 @@ def test_collect_train_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert sorted(p.name for p in data.glob("*.mcap")) == [f"episode_000{i}.mcap" for i in range(3)]
     sidecar = json.loads((data / "episode_0000.json").read_text())
     assert sidecar["gait"] == "trot" and sidecar["metrics"]["ticks"] == 1251
+    manifest = json.loads((data / "manifest.json").read_text())
+    assert sidecar["code_version"] == manifest["code_version"] == code_version()
 
     train = ["train", "--data", str(data), "--out", str(model_path), "--json"]
     assert main([*train, "--set", "crd.train.max_epochs=2"]) == 0

@@ -1,0 +1,30 @@
+"""Which code produced a result: the checkout's git commit, marked when it has local edits.
+
+Recorded with eval results and with each collected episode. ``collect`` and ``eval`` start
+their services from this checkout, so an episode that ran while the tree was being edited ran
+whatever the files held when its processes started; ``+dirty`` says that was possible.
+"""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def code_version(root: Path = ROOT) -> str:
+    """``<short commit>`` or ``<short commit>+dirty`` (tracked files changed); ``unknown``
+    outside a git checkout (e.g. an installed wheel or a container without .git)."""
+    try:
+        head = _git(root, "rev-parse", "--short", "HEAD")
+        dirty = _git(root, "status", "--porcelain", "--untracked-files=no")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return f"{head}{'+dirty' if dirty else ''}"
+
+
+def _git(root: Path, *args: str) -> str:
+    return subprocess.run(
+        ["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10, check=True
+    ).stdout.strip()
