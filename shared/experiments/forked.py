@@ -28,7 +28,7 @@ import numpy as np
 
 from shared.config.scenario import PushSpec
 from shared.config.sim import DomainConfig
-from shared.config.stack import StackConfig
+from shared.config.stack import RatesConfig, StackConfig
 from shared.episode import EpisodeSpec
 from shared.experiments.criteria import PushOutcome, judge_push
 from shared.experiments.inproc import Chain, new_metrics, run_to, summary
@@ -70,6 +70,16 @@ def trial_config(base: StackConfig, t: ForkTrial) -> StackConfig:
     scenario = msgspec.structs.replace(base.scenario, pushes=(t.push,), duration_s=t.episode_s)
     sim = msgspec.structs.replace(base.sim, seed=t.spec.seed)
     return msgspec.structs.replace(base, scenario=scenario, sim=sim)
+
+
+def fork_tick(start_s: float, rates: RatesConfig) -> int:
+    """The control tick to fork a push at: the one whose physics steps contain its first step.
+
+    The plant schedules a push in whole physics steps (``round(start_s * physics_hz)``,
+    services/sim/pushes.py), so an onset between two control ticks (2.075 s at 500 Hz) starts
+    inside the earlier tick's interval; forking after it would put the push in the past.
+    """
+    return round(start_s * rates.physics_hz) // rates.physics_per_control
 
 
 def prefix_config(cfg: StackConfig) -> StackConfig:
@@ -140,10 +150,9 @@ def run_forked(
             chain = Chain(base, group[0].spec.controller)
             metrics = new_metrics(base, keep_trace=True)
             metrics.add(chain.state)
-            hz = base.rates.control_hz
-            for tick in sorted({round(t.push.start_s * hz) for t in group}):
+            for tick in sorted({fork_tick(t.push.start_s, base.rates) for t in group}):
                 run_to(chain, metrics, tick, stop_on_fall=False)
-                for t in (t for t in group if round(t.push.start_s * hz) == tick):
+                for t in (t for t in group if fork_tick(t.push.start_s, base.rates) == tick):
                     while len(running) >= max(n_jobs, 1):
                         reap()
                     path = Path(tmp) / f"{len(results) + len(running)}.json"

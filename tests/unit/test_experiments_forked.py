@@ -1,7 +1,8 @@
 """A trial forked from a shared prefix equals the same trial run from the start.
 
-Runs the real cores in this process (no Zenoh): two short nominal-MPC trials whose pushes start
-at different ticks, forked from one prefix, against two fresh ``run_inproc`` episodes. With the
+Runs the real cores in this process (no Zenoh): three short nominal-MPC trials whose pushes start
+at different ticks (one between two control ticks), forked from one prefix, against fresh
+``run_inproc`` episodes. With the
 OSQP backend, which is bit-reproducible: proxsuite's answers differ in the last bits between two
 identical episodes (~1e-23 N, measured), which the gait's contacts amplify, so with it no two
 runs of any backend are bit-equal (reported to the MPC owner).
@@ -39,10 +40,12 @@ def test_forked_trials_equal_fresh_runs() -> None:
     trials = [
         PushTrial("nominal", 20.0, "+y", 0, onset_s=0.6, duration_s=0.2, window_s=0.3),
         PushTrial("nominal", 30.0, "-x", 1, onset_s=0.7, duration_s=0.2, window_s=0.2),
+        # between two control ticks (500 Hz): the push starts at a physics step inside one
+        PushTrial("nominal", 25.0, "-y", 2, onset_s=0.655, duration_s=0.2, window_s=0.2),
     ]
     done: list[JobResult] = []
     forked = run_forked([fork_trial(t) for t in trials], n_jobs=2, on_done=done.append)
-    assert len(done) == 2 and all(r.error is None for r in forked)
+    assert len(done) == 3 and all(r.error is None for r in forked), [r.error for r in forked]
     for t, r in zip(trials, forked, strict=True):
         fresh = run_inproc(t.spec("push", EXACT), stop_on_fall=True)
         a = {k: v for k, v in r.metrics.items() if k not in VOLATILE}
