@@ -214,6 +214,9 @@ class MpcLoop:
             a = math.exp(-self.cfg.mpc.dt_s / tau)
             jac = a * self.last_jacobian + (1.0 - a) * jac
         self.last_jacobian = jac
+        floor = self.cfg.mpc.crd.roll_authority_floor
+        if floor is not None:
+            jac = floor_roll_authority(m, jac, floor)
         applied = np.asarray(state.thrust_n, dtype=np.float64)
         return m + jac, res - jac @ applied
 
@@ -312,3 +315,20 @@ class MpcLoop:
 
 def _vec3(a: FloatArray) -> tuple[float, float, float]:
     return (float(a[0]), float(a[1]), float(a[2]))
+
+
+def floor_roll_authority(m: FloatArray, jac: FloatArray, floor: float) -> FloatArray:
+    """J with its roll row raised where it would leave prop i less than ``floor`` of its
+    nominal roll authority: sign(M_0i) (M + J)_0i >= floor |M_0i| (``mpc.crd.roll_authority_floor``).
+
+    Only lowers the learned correction's magnitude; entries already above the floor, and
+    pitch and yaw, are unchanged.
+    """
+    nominal = m[0]
+    sign = np.sign(nominal)
+    shortfall = floor * np.abs(nominal) - sign * (nominal + jac[0])
+    if not (shortfall > 0.0).any():
+        return jac
+    out = jac.copy()
+    out[0] += sign * np.maximum(shortfall, 0.0)
+    return out

@@ -93,6 +93,12 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     # whole up to z_full, scaled down linearly to nothing at z_zero (then the nominal model is
     # used). A network answers outside its training data at its own risk. null: always trusted.
     trust_z: tuple[float, float] | None = None
+    # Floor on the learned roll authority: each prop keeps at least this fraction of its
+    # nominal roll entry, same sign, in M + J (roll row). The network's derivative is not
+    # trained and can cancel a prop's roll moment that the contacts cannot cancel (a swinging
+    # leg's prop); the MPC then uses that prop "for free" against the roll it makes worse.
+    # null: J is used as it comes.
+    roll_authority_floor: Annotated[float, msgspec.Meta(ge=0.0, le=1.0)] | None = None
 
     def __post_init__(self) -> None:
         if self.trust_z is not None and not 0.0 < self.trust_z[0] < self.trust_z[1]:
