@@ -88,6 +88,12 @@ crd:
   # it exists: a failing 30 N -y sweep case answered z 11-16 with a 106-177 rad/s^2 roll
   # residual (training RMS ~15) and overshot into a fall.
   trust_z: [7.45, 14.9]
+  # Each prop keeps at least this fraction of its nominal roll entry (same sign) in M + J. It
+  # removes the 30 N -y failure, where J erased a swinging leg's prop's roll moment, but it was
+  # not adopted. Rule fixed before the runs: summed success on two validation push sets
+  # (80 + 320 trials, none of them the sweep's). Result: off 175, 0.5 170 (0.25: 43 against
+  # 46 on the first set). docs/results/findings.md
+  roll_authority_floor: null
 excitation:                # random thrust on top of the command, for `thrustwalk collect` only
   std_n: 0.0               # off; collect sets crd.collect.excitation_std_n
   hold_s: 0.05
