@@ -6,8 +6,11 @@ import numpy as np
 import pytest
 
 from services.mpc.loop import floor_roll_authority
+from services.mpc.service import build_loop
 from shared.config import ConfigError, load_stack
 from shared.config.mpc import MpcCrdConfig
+from shared.messages import CrdPrediction
+from tests.unit.test_mpc_loop import one, state
 
 # The support model's roll row at a trot stance (left props negative, right positive)
 M = np.array([[-0.28, 0.28, -0.28, 0.28], [0.0, 0.0, 0.05, 0.1], [0.4, -0.4, -1.0, 1.0]])
@@ -40,3 +43,37 @@ def test_the_floor_is_a_fraction_set_from_the_command_line() -> None:
     assert cfg.mpc.crd.roll_authority_floor == 0.5
     with pytest.raises(ConfigError, match="roll_authority_floor"):
         load_stack(["mpc.crd.roll_authority_floor=1.5"])
+
+
+def _crd_answer(floor: str, jac_roll: list[float]) -> tuple[float, ...]:
+    loop = build_loop(load_stack(["mpc.mode=crd", f"mpc.crd.roll_authority_floor={floor}"]))
+    jac = np.zeros((3, 4))
+    jac[0] = jac_roll
+    loop.on_crd(
+        CrdPrediction(
+            tick=5,
+            force_body_n=(0.0, 0.0, 16.0) * 4,
+            contact_prob=(1.0,) * 4,
+            residual_ang_acc_rad_s2=(30.0, 0.0, 0.0),
+            model_id="test",
+            infer_us=1.0,
+            residual_thrust_jacobian=tuple(jac.ravel().tolist()),
+        )
+    )
+    thrust, diag = one(loop.on_state(state(5), 0.0))
+    assert diag.mode_used == "crd"
+    return thrust.thrust_n
+
+
+def test_the_mpc_solves_with_the_floored_authority() -> None:
+    """A J that erases every prop's roll moment, floored at 1, is the same as no J at all."""
+    s = state(5)
+    m = (
+        build_loop(load_stack(["mpc.mode=crd"]))
+        .thrust_models["crd"]
+        .acc_per_thrust(np.asarray(s.joint_pos_rad), s.foot_contact)
+    )
+    erase = (-m[0]).tolist()
+    restored = _crd_answer("1.0", erase)
+    assert restored == pytest.approx(_crd_answer("null", [0.0] * 4), abs=1e-9)
+    assert _crd_answer("null", erase) != pytest.approx(restored, abs=1e-3)
