@@ -27,7 +27,7 @@ from torch import Tensor
 from services.crd.dataset import Samples
 from services.crd.loss import LossTerms, crd_loss
 from services.crd.network import CrdNetwork
-from shared.config.crd import CrdNetConfig, CrdTrainConfig
+from shared.config.crd import CrdNetConfig, CrdTrainConfig, TargetScale
 from shared.features import FEATURE_SLOTS, N_FEATURES
 
 FloatArray = npt.NDArray[np.float64]
@@ -80,7 +80,7 @@ def feature_stats(net: CrdNetwork, features: FloatArray) -> tuple[FloatArray, Fl
     return mean, std
 
 
-def target_scale(target: FloatArray, mode: str = "per_axis") -> FloatArray:
+def target_scale(target: FloatArray, mode: TargetScale = "per_axis") -> FloatArray:
     """(3,) L_GRF's divisor (``crd.train.target_scale``), floored at 1e-3 rad/s².
 
     ``per_axis``: each axis's RMS of the residual target; ``common``: the RMS over all three

@@ -5,9 +5,10 @@ mpc and recorder as processes on a private router, each stack under its own robo
 ``collect_<i>``), with the paper's randomisation planned by
 ``services.crd.collect_plan.plan_episode(crd.collect, seed, i)``. Each episode is recorded to
 ``DIR/episode_<i>.mcap`` with a ``DIR/episode_<i>.json`` sidecar (plan, overrides, metrics,
-``shared.provenance.code_version``); ``DIR/manifest.json`` records the command. Up to J episodes run at once, each in its own
-worker process. Episodes whose sidecar already matches the plan are skipped (resume); the
-same seed gives the same plans, and the lockstep stack the same states.
+``shared.provenance.code_version``); ``DIR/manifest.json`` records the command. Up to J
+episodes run at once, each in its own worker process. Episodes whose sidecar already matches
+the plan are skipped (resume); the same seed gives the same plans, and the lockstep stack the
+same states.
 """
 
 from __future__ import annotations

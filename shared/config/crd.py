@@ -19,6 +19,7 @@ NonNegative = Annotated[float, msgspec.Meta(ge=0.0)]
 Fraction = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
 Range = tuple[float, float]
 Sharing = Literal["mirror", "separate", "shared"]
+TargetScale = Literal["per_axis", "common"]
 
 
 class CrdNetConfig(Config, frozen=True, kw_only=True):
@@ -51,7 +52,7 @@ class CrdTrainConfig(Config, frozen=True, kw_only=True):
     # L_GRF's per-axis divisor: "per_axis" = each axis's training RMS (the three axes weigh the
     # same); "common" = one RMS over all three (the paper's plain squared norm, up to a constant,
     # so roll, with the largest ω̇, weighs most). Both give L_GRF ≈ 3 for a zero predictor.
-    target_scale: Literal["per_axis", "common"] = "per_axis"
+    target_scale: TargetScale = "per_axis"
     threads: Annotated[int, msgspec.Meta(ge=1)] = 1  # torch CPU threads (1: no oversubscription)
     # Exponential moving average of the weights, updated every optimiser step; when set, the
     # average is what is validated, early-stopped and saved (null: the raw weights)

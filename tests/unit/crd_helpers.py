@@ -16,7 +16,7 @@ from shared.benchmarks.sample import sample_state
 from shared.config import StackConfig, load_stack
 from shared.config.robot import RobotParams
 from shared.features import N_FEATURES
-from shared.messages import RobotState
+from shared.messages import CrdPrediction, RobotState
 from shared.robot import RobotModel
 
 FloatArray = npt.NDArray[np.float64]
@@ -94,4 +94,26 @@ def synthetic_samples(n: int, seed: int, labels: bool = True) -> Samples:
         ang_acc_nominal=np.ones((n, 3)),
         contact=contact if labels else None,
         force_body_n=force * contact[..., None] if labels else None,
+    )
+
+
+def crd_prediction(
+    tick: int,
+    *,
+    jac: npt.NDArray[np.float64] | None = None,
+    residual: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    feature_z_max: float = 0.0,
+) -> CrdPrediction:
+    """A hand-made prediction for the MPC's tests: every leg in contact at m g / 4, the given
+    residual, J (3, 4) or the message's "not computed" zeros, and z-score."""
+    extra = {} if jac is None else {"residual_thrust_jacobian": tuple(jac.ravel().tolist())}
+    return CrdPrediction(
+        tick=tick,
+        force_body_n=(0.0, 0.0, 16.0) * 4,
+        contact_prob=(1.0,) * 4,
+        residual_ang_acc_rad_s2=residual,
+        model_id="test",
+        infer_us=1.0,
+        feature_z_max=feature_z_max,
+        **extra,
     )

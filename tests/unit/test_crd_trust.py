@@ -13,6 +13,7 @@ from shared.config import load_stack
 from shared.config.mpc import MpcCrdConfig
 from shared.features import FEATURE_NAMES, MIRROR_SIGNS, N_FEATURES
 from shared.messages import CrdPrediction
+from tests.unit.crd_helpers import crd_prediction
 from tests.unit.test_mpc_loop import one, state
 
 ROLL = FEATURE_NAMES.index("roll")
@@ -64,21 +65,10 @@ def test_trust_weight_is_whole_then_linear_then_zero() -> None:
         MpcCrdConfig(trust_z=(8.0, 4.0))
 
 
-def _prediction(tick: int, z: float) -> CrdPrediction:
-    return CrdPrediction(
-        tick=tick,
-        force_body_n=(0.0, 0.0, 16.0) * 4,
-        contact_prob=(1.0,) * 4,
-        residual_ang_acc_rad_s2=(30.0, 0.0, 0.0),  # a strong roll residual the MPC acts on
-        model_id="test",
-        infer_us=1.0,
-        feature_z_max=z,
-    )
-
-
 def _answer(z: float, trust_z: str = "[4.0, 8.0]") -> tuple[tuple[float, ...], str, str]:
     loop = build_loop(load_stack(["mpc.mode=crd", f"mpc.crd.trust_z={trust_z}"]))
-    loop.on_crd(_prediction(5, z))
+    # a strong roll residual the MPC acts on
+    loop.on_crd(crd_prediction(5, residual=(30.0, 0.0, 0.0), feature_z_max=z))
     thrust, diag = one(loop.on_state(state(5), 0.0))
     return thrust.thrust_n, diag.mode_used, diag.fallback_reason
 
@@ -102,6 +92,6 @@ def test_the_mpc_fades_the_residual_out_beyond_the_trust_region() -> None:
 
 
 def test_old_predictions_without_the_field_decode_as_not_computed() -> None:
-    raw = msgspec.json.encode(_prediction(3, 2.5))
+    raw = msgspec.json.encode(crd_prediction(3, feature_z_max=2.5))
     legacy = msgspec.json.decode(raw.replace(b',"feature_z_max":2.5', b""), type=CrdPrediction)
     assert legacy.feature_z_max == 0.0

@@ -9,27 +9,15 @@ from services.mpc.excitation import ThrustExcitation
 from services.mpc.service import build_loop
 from shared.config import load_stack
 from shared.config.mpc import MpcExcitationConfig
-from shared.messages import CrdPrediction
+from tests.unit.crd_helpers import crd_prediction
 from tests.unit.test_mpc_loop import one, state
-
-
-def prediction(tick: int, jac: np.ndarray) -> CrdPrediction:
-    return CrdPrediction(
-        tick=tick,
-        force_body_n=(0.0, 0.0, 16.0) * 4,
-        contact_prob=(1.0,) * 4,
-        residual_ang_acc_rad_s2=(0.0, 0.0, 0.0),
-        model_id="test",
-        infer_us=1.0,
-        residual_thrust_jacobian=tuple(jac.ravel().tolist()),
-    )
 
 
 def thrust_for(jac: np.ndarray, linearize: bool) -> tuple[float, ...]:
     loop = build_loop(
         load_stack(["mpc.mode=crd", f"mpc.crd.linearize_thrust={str(linearize).lower()}"])
     )
-    loop.on_crd(prediction(5, jac))
+    loop.on_crd(crd_prediction(5, jac=jac))
     thrust, diag = one(loop.on_state(state(5), 0.0))
     assert diag.mode_used == "crd" and diag.status == "solved"
     return thrust.thrust_n
@@ -84,16 +72,16 @@ def test_the_jacobian_is_low_passed_across_solves() -> None:
     m_roll[0] = [1.0, -1.0, 1.0, -1.0]
     cfg = ["mpc.mode=crd", "mpc.crd.jacobian_time_constant_s=0.05"]
     loop = build_loop(load_stack(cfg))
-    loop.on_crd(prediction(5, np.zeros((3, 4))))
+    loop.on_crd(crd_prediction(5, jac=np.zeros((3, 4))))
     one(loop.on_state(state(5), 0.0))
-    loop.on_crd(prediction(10, m_roll))
+    loop.on_crd(crd_prediction(10, jac=m_roll))
     one(loop.on_state(state(10), 0.0))
     a = np.exp(-loop.cfg.mpc.dt_s / 0.05)
     assert loop.last_jacobian is not None
     np.testing.assert_allclose(loop.last_jacobian, (1.0 - a) * m_roll)
     raw = build_loop(load_stack([*cfg[:1], "mpc.crd.jacobian_time_constant_s=null"]))
-    raw.on_crd(prediction(5, np.zeros((3, 4))))
+    raw.on_crd(crd_prediction(5, jac=np.zeros((3, 4))))
     one(raw.on_state(state(5), 0.0))
-    raw.on_crd(prediction(10, m_roll))
+    raw.on_crd(crd_prediction(10, jac=m_roll))
     one(raw.on_state(state(10), 0.0))
     np.testing.assert_allclose(raw.last_jacobian, m_roll)  # type: ignore[arg-type]

@@ -9,7 +9,7 @@ from services.mpc.loop import floor_roll_authority
 from services.mpc.service import build_loop
 from shared.config import ConfigError, load_stack
 from shared.config.mpc import MpcCrdConfig
-from shared.messages import CrdPrediction
+from tests.unit.crd_helpers import crd_prediction
 from tests.unit.test_mpc_loop import one, state
 
 # The support model's roll row at a trot stance (left props negative, right positive)
@@ -49,17 +49,7 @@ def _crd_answer(floor: str, jac_roll: list[float]) -> tuple[float, ...]:
     loop = build_loop(load_stack(["mpc.mode=crd", f"mpc.crd.roll_authority_floor={floor}"]))
     jac = np.zeros((3, 4))
     jac[0] = jac_roll
-    loop.on_crd(
-        CrdPrediction(
-            tick=5,
-            force_body_n=(0.0, 0.0, 16.0) * 4,
-            contact_prob=(1.0,) * 4,
-            residual_ang_acc_rad_s2=(30.0, 0.0, 0.0),
-            model_id="test",
-            infer_us=1.0,
-            residual_thrust_jacobian=tuple(jac.ravel().tolist()),
-        )
-    )
+    loop.on_crd(crd_prediction(5, jac=jac, residual=(30.0, 0.0, 0.0)))
     thrust, diag = one(loop.on_state(state(5), 0.0))
     assert diag.mode_used == "crd"
     return thrust.thrust_n
