@@ -57,6 +57,7 @@ class CrdOutput:
     force_body_n: Tensor  # (N, 4, 3) F_i before multiplying by C_i
     contact_logit: Tensor  # (N, 4)
     contact_prob: Tensor  # (N, 4) C_i = sigmoid(logit)
+    leg_residual_rad_s2: Tensor  # (N, 4, 3) leg i's share I⁻¹ (d_i × C_i F_i)
     residual_rad_s2: Tensor  # (N, 3) I⁻¹ Σ C_i d_i × F_i
 
 
@@ -132,9 +133,9 @@ class CrdNetwork(nn.Module):
         force = self._from_groups(self.force_head(h), n) * (self.out_sign * self.force_scale)
         logit = self._from_groups(self.contact_head(h), n)[..., 0]
         prob = torch.sigmoid(logit)
-        torque = torch.linalg.cross(lever_m, force * prob[..., None], dim=-1).sum(dim=1)
-        residual = torch.bmm(inertia_inv, torque[..., None])[..., 0]
-        return CrdOutput(force, logit, prob, residual)
+        torque = torch.linalg.cross(lever_m, force * prob[..., None], dim=-1)  # (N, 4, 3)
+        per_leg = torch.einsum("nij,nlj->nli", inertia_inv, torque)
+        return CrdOutput(force, logit, prob, per_leg, per_leg.sum(dim=1))
 
     def freeze_contact_head(self) -> None:
         """Freeze the contact head (the paper's transfer learning); the trunk still trains."""

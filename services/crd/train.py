@@ -25,7 +25,7 @@ import torch
 from torch import Tensor
 
 from services.crd.dataset import Samples
-from services.crd.loss import LossTerms, crd_loss
+from services.crd.loss import LossTerms, crd_loss, swing_jacobian_loss
 from services.crd.network import CrdNetwork
 from shared.config.crd import CrdNetConfig, CrdTrainConfig, TargetScale
 from shared.features import FEATURE_SLOTS, N_FEATURES
@@ -36,6 +36,7 @@ FloatArray = npt.NDArray[np.float64]
 STD_FLOOR = np.full(N_FEATURES, 0.01)
 for _slot in ("foot_pos", "prop_pos"):
     STD_FLOOR[FEATURE_SLOTS[_slot][0]] = 0.005
+_THRUST = FEATURE_SLOTS["thrust"][0]
 
 
 @dataclass
@@ -104,30 +105,55 @@ class TrainResult:
 
 
 def _evaluate(
-    net: CrdNetwork, data: Tensors, scale: Tensor, alpha: float, use_contact: bool
+    net: CrdNetwork, data: Tensors, scale: Tensor, cfg: CrdTrainConfig, use_contact: bool
 ) -> dict[str, float]:
     net.eval()
-    sums = {"total": 0.0, "grf": 0.0, "contact": 0.0}
+    sums = dict.fromkeys(_TERMS, 0.0)
     with torch.no_grad():
         for start in range(0, len(data), 8192):
             b = data.batch(torch.arange(start, min(start + 8192, len(data))))
-            terms = _loss(net, b, scale, alpha, use_contact)
-            w = len(b)
-            sums["total"] += float(terms.total) * w
-            sums["grf"] += float(terms.grf) * w
-            sums["contact"] += float(terms.contact) * w if terms.contact is not None else 0.0
+            _accumulate(sums, _loss(net, b, scale, cfg, use_contact), len(b))
     return {k: v / max(len(data), 1) for k, v in sums.items()}
 
 
-def _loss(net: CrdNetwork, b: Tensors, scale: Tensor, alpha: float, use_contact: bool) -> LossTerms:
+_TERMS = ("total", "grf", "contact", "swing")
+
+
+def _accumulate(sums: dict[str, float], terms: LossTerms, weight: int) -> None:
+    """Add ``weight`` times each (detached) term to ``sums``; absent terms add 0."""
+    for name in _TERMS:
+        value: Tensor | None = getattr(terms, name)
+        if value is not None:
+            sums[name] += float(value.detach()) * weight
+
+
+def _raised_thrust(features: Tensor, delta_n: float) -> Tensor:
+    """``features`` with every leg's thrust feature raised by ``delta_n`` newtons."""
+    raised = features.clone()
+    raised[..., _THRUST] += delta_n
+    return raised
+
+
+def _loss(
+    net: CrdNetwork, b: Tensors, scale: Tensor, cfg: CrdTrainConfig, use_contact: bool
+) -> LossTerms:
     out = net(b.features, b.lever, b.inertia_inv)
+    label = b.contact if use_contact else None
+    swing = None
+    if label is not None and cfg.swing_jacobian_weight > 0.0:
+        raised = net(_raised_thrust(b.features, cfg.swing_jacobian_delta_n), b.lever, b.inertia_inv)
+        swing = swing_jacobian_loss(
+            out.leg_residual_rad_s2, raised.leg_residual_rad_s2, label, scale
+        )
     return crd_loss(
         residual_pred=out.residual_rad_s2,
         residual_target=b.target,
         target_scale=scale,
         contact_logit=out.contact_logit,
-        contact_label=b.contact if use_contact else None,
-        alpha=alpha,
+        contact_label=label,
+        alpha=cfg.alpha,
+        swing=swing,
+        swing_weight=cfg.swing_jacobian_weight,
     )
 
 
@@ -185,7 +211,7 @@ def train_network(
     gen = torch.Generator().manual_seed(cfg.seed)
     # the weights that are judged and kept: the raw ones, or their moving average
     judged = copy.deepcopy(net) if cfg.ema_decay is not None else net
-    best = _evaluate(judged, va, scale, cfg.alpha, use_contact)["total"]
+    best = _evaluate(judged, va, scale, cfg, use_contact)["total"]
     result = TrainResult(copy.deepcopy(judged), 0, best)
     since_best = 0
     for epoch in range(1, cfg.max_epochs + 1):
@@ -196,22 +222,18 @@ def train_network(
             group["lr"] = lr
         net.train()
         perm = torch.randperm(len(tr), generator=gen)
-        run = {"total": 0.0, "grf": 0.0, "contact": 0.0}
+        run = dict.fromkeys(_TERMS, 0.0)
         for start in range(0, len(tr), cfg.batch_size):
             b = tr.batch(perm[start : start + cfg.batch_size])
-            terms = _loss(net, b, scale, cfg.alpha, use_contact)
+            terms = _loss(net, b, scale, cfg, use_contact)
             opt.zero_grad(set_to_none=True)
             terms.total.backward()  # type: ignore[no-untyped-call]
             torch.nn.utils.clip_grad_norm_(params, cfg.grad_clip)
             opt.step()
             if cfg.ema_decay is not None:
                 _ema_update(judged, net, cfg.ema_decay)
-            w = len(b)
-            run["total"] += float(terms.total.detach()) * w
-            run["grf"] += float(terms.grf.detach()) * w
-            if terms.contact is not None:
-                run["contact"] += float(terms.contact.detach()) * w
-        v = _evaluate(judged, va, scale, cfg.alpha, use_contact)
+            _accumulate(run, terms, len(b))
+        v = _evaluate(judged, va, scale, cfg, use_contact)
         row = {
             "epoch": float(epoch),
             "lr": lr,
