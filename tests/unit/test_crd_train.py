@@ -8,9 +8,12 @@ import numpy as np
 import pytest
 import torch
 
+from services.crd.dataset import Samples
+from services.crd.layout import sharing_layout
 from services.crd.network import CrdNetwork
-from services.crd.train import _ema_update, target_scale, train_network
+from services.crd.train import _ema_update, _evaluate, target_scale, to_tensors, train_network
 from shared.config.crd import CrdNetConfig, CrdTrainConfig
+from shared.features import FEATURE_SLOTS
 from tests.unit.crd_helpers import synthetic_samples
 
 NET = CrdNetConfig(hidden=(32, 64))  # the properties under test do not depend on width
@@ -122,3 +125,39 @@ def test_common_target_scale_is_one_rms_over_the_axes() -> None:
     # a zero predictor scores 3 either way (α keeps its meaning)
     for scale in (per_axis, common):
         assert np.mean(np.sum((target / scale) ** 2, axis=1)) == pytest.approx(3.0)
+
+
+def _thrust_law_samples(n: int, seed: int) -> Samples:
+    """:func:`synthetic_samples` whose vertical force also falls 2 N per unit of the leg's
+    thrust feature: the stance legs show a thrust dependence, the swinging ones none."""
+    s = synthetic_samples(n, seed)
+    assert s.contact is not None
+    layout = sharing_layout("shared")
+    thrust = (s.features * layout.input_signs())[..., FEATURE_SLOTS["thrust"][0]][..., 0]
+    extra = np.zeros((n, 4, 3))
+    extra[..., 2] = -2.0 * thrust
+    torque = np.cross(s.lever_m, extra * layout.force_signs() * s.contact[..., None]).sum(1)
+    s.ang_acc_true = s.ang_acc_true + np.einsum("nij,nj->ni", s.inertia_inv, torque)
+    return s
+
+
+def test_swing_penalty_flattens_the_swinging_legs_thrust_sensitivity() -> None:
+    """With β the network learns that a leg in the air does not answer its own thrust, which
+    the data alone leaves to the shared weights (the stance legs do answer it)."""
+    train, val = _thrust_law_samples(1500, 0), _thrust_law_samples(300, 1)
+    cfg = CrdTrainConfig(max_epochs=30, batch_size=128, patience=30, lr=3e-3, alpha=0.2)
+    measure = msgspec.structs.replace(cfg, swing_jacobian_weight=1.0)
+    swing = {}
+    for beta in (0.0, 10.0):
+        result, scale = train_network(
+            train,
+            val,
+            cfg=msgspec.structs.replace(cfg, swing_jacobian_weight=beta),
+            net_cfg=CrdNetConfig(hidden=(64, 64)),
+            force_scale_n=16.0,
+        )
+        sigma = torch.as_tensor(scale, dtype=torch.float32)
+        terms = _evaluate(result.net, to_tensors(val), sigma, measure, True)
+        swing[beta] = terms["swing"]
+        assert terms["grf"] < 0.1 * 3.0, "the force law itself must still be learned"
+    assert swing[10.0] < 0.2 * swing[0.0], swing
