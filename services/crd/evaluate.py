@@ -5,6 +5,9 @@ Errors are against the simulator's ground truth ω̇_true (the mean over each co
 BODY frame, rad/s²): nominal = ω̇_true - ω̇_nominal, CRD = ω̇_true - (ω̇_nominal + ω̇_res).
 When ground-truth contact forces are present, ``oracle`` is the same physics layer fed with
 the TRUE forces and contacts, I⁻¹ Σ d_i × F_i: how much of the residual contact forces explain.
+With contact labels, ``thrust_sensitivity_rad_s2_per_n`` is how much each leg's share of ω̇_res
+moves per newton of its own thrust (the derivative the MPC linearises with), split by the
+label: a leg out of contact has no ground reaction, so there physics says zero.
 """
 
 from __future__ import annotations
@@ -17,9 +20,11 @@ import numpy.typing as npt
 
 from services.crd.dataset import Samples
 from services.crd.infer import CrdInference
+from shared.features import FEATURE_SLOTS
 
 FloatArray = npt.NDArray[np.float64]
 AXES = ("roll", "pitch", "yaw")
+_THRUST = FEATURE_SLOTS["thrust"][0]
 
 
 @dataclass
@@ -82,10 +87,41 @@ def metrics(s: Samples, pred: Predictions) -> dict[str, Any]:
     return out
 
 
+def _leg_shares(inf: CrdInference, features: FloatArray, s: Samples) -> FloatArray:
+    """(N, 4, 3) each leg's share of ω̇_res, I⁻¹ (d_i × C_i F_i), for ``features`` (N, 4, F)."""
+    force, contact = inf.forward_batch(features)
+    torque = np.cross(s.lever_m, force * contact[..., None])
+    return np.asarray(np.einsum("nij,nlj->nli", s.inertia_inv, torque))
+
+
+def thrust_sensitivity(
+    inf: CrdInference, s: Samples, delta_n: float = 4.0, chunk: int = 4096
+) -> dict[str, list[float]] | None:
+    """Per-axis RMS over (sample, leg) of Δ(leg share) / δ for the leg's thrust raised by δ
+    [rad/s² per N], for legs labelled in and out of contact; None without labels."""
+    if s.contact is None:
+        return None
+    parts = []
+    for i in range(0, len(s), chunk):
+        sub = s.take(slice(i, i + chunk))
+        raised = sub.features.copy()
+        raised[..., _THRUST] += delta_n
+        parts.append(_leg_shares(inf, raised, sub) - _leg_shares(inf, sub.features, sub))
+    slope = np.concatenate(parts) / delta_n
+    down = s.contact > 0.5
+    return {
+        "in_contact": rmse(slope[down]),
+        "out_of_contact": rmse(slope[~down]),
+    }
+
+
 def evaluate(inf: CrdInference, s: Samples, mpc_every: int | None = None) -> dict[str, Any]:
     """:func:`metrics` on all samples, and on MPC ticks only (``tick % mpc_every == 0``)."""
     pred = predict_samples(inf, s)
     out = metrics(s, pred)
+    sensitivity = thrust_sensitivity(inf, s)
+    if sensitivity is not None:
+        out["thrust_sensitivity_rad_s2_per_n"] = sensitivity
     if mpc_every and mpc_every > 1:
         idx = np.flatnonzero(s.tick % mpc_every == 0)
         sub = Predictions(pred.force_body_n[idx], pred.contact_prob[idx], pred.residual[idx])
