@@ -39,8 +39,9 @@ def _model() -> tuple[CrdNetwork, CrdInference]:
         "model_id": "test",
         "net": {"hidden": [16, 16], "sharing": "shared"},
     }
-    arrays = {k: v.astype(np.float64) for k, v in network_arrays(net).items()}
-    return net, CrdInference(Checkpoint(arrays, meta), dtype=np.float64)
+    ckpt = Checkpoint(network_arrays(net), meta)
+    ckpt.arrays = {k: v.astype(np.float64) for k, v in ckpt.arrays.items()}
+    return net, CrdInference(ckpt, dtype=np.float64)
 
 
 def _samples() -> Samples:
