@@ -3,6 +3,8 @@
 Recorded with eval results and with each collected episode. ``collect`` and ``eval`` start
 their services from this checkout, so an episode that ran while the tree was being edited ran
 whatever the files held when its processes started; ``+dirty`` says that was possible.
+Edits to documentation (``docs/``, ``*.md``) do not count: they run nothing, and ``eval all
+--out docs/results`` rewrites tracked files there while it runs.
 """
 
 from __future__ import annotations
@@ -11,14 +13,17 @@ import subprocess
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+#: git pathspecs of the files that cannot change what runs
+NOT_CODE = (":(exclude)docs", ":(exclude,glob)**/*.md")
 
 
 def code_version(root: Path = ROOT) -> str:
-    """``<short commit>`` or ``<short commit>+dirty`` (tracked files changed); ``unknown``
-    outside a git checkout (e.g. an installed wheel or a container without .git)."""
+    """``<short commit>`` or ``<short commit>+dirty`` (tracked files other than
+    :data:`NOT_CODE` changed); ``unknown`` outside a git checkout (e.g. an installed wheel or
+    a container without .git)."""
     try:
         head = _git(root, "rev-parse", "--short", "HEAD")
-        dirty = _git(root, "status", "--porcelain", "--untracked-files=no")
+        dirty = _git(root, "status", "--porcelain", "--untracked-files=no", "--", ".", *NOT_CODE)
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return f"{head}{'+dirty' if dirty else ''}"

@@ -19,11 +19,19 @@ def test_commit_then_dirty_then_unknown(tmp_path: Path) -> None:
     repo.mkdir()
     _git(repo, "init", "-q")
     (repo / "a.py").write_text("x = 1\n")
-    _git(repo, "add", "a.py")
+    (repo / "docs" / "results").mkdir(parents=True)
+    (repo / "docs" / "results" / "sweep.json").write_text("{}")
+    (repo / "sub").mkdir()
+    (repo / "sub" / "README.md").write_text("#")
+    _git(repo, "add", ".")
     _git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "a")
     head = _git(repo, "rev-parse", "--short", "HEAD")
     assert code_version(repo) == head
     (repo / "new.py").write_text("")  # untracked files do not run as services: still clean
+    assert code_version(repo) == head
+    # an eval writing its results, or an edited README, runs nothing: still clean
+    (repo / "docs" / "results" / "sweep.json").write_text('{"new": 1}')
+    (repo / "sub" / "README.md").write_text("# edited")
     assert code_version(repo) == head
     (repo / "a.py").write_text("x = 2\n")
     assert code_version(repo) == f"{head}+dirty"
