@@ -28,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--data", type=Path, default=None, help=f"episodes (default {DEFAULT_DATA})"
     )
-    parser.add_argument("--episodes", type=int, default=6, help="held-out episodes to collect")
+    parser.add_argument("--episodes", type=int, default=8, help="held-out episodes to collect")
     parser.add_argument("--seed", type=int, default=DEFAULT_SEED, help="held-out collection seed")
     parser.add_argument("--jobs", type=int, default=2, help="parallel episodes when collecting")
     parser.add_argument("--out", type=Path, default=Path("artifacts/eval_offline"))
