@@ -21,6 +21,7 @@ import hashlib
 import importlib.metadata
 import platform
 from collections.abc import Iterable
+from pathlib import Path
 from typing import Any
 
 import msgspec
@@ -136,14 +137,38 @@ def combine_hashes(hashes: Iterable[str]) -> str:
     return hashlib.sha256("\n".join(items).encode()).hexdigest()[:16]
 
 
+#: CPU features that select different numpy / OpenBLAS / Bullet kernels (and so roundings).
+_SIMD_FLAGS = ("sse4_2", "avx", "avx2", "fma", "avx512f")
+
+
+def cpu_description(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
+    """The CPU model and its SIMD level, e.g. ``"AMD EPYC; avx avx2 fma"``.
+
+    Why: identical package versions on two CPUs with different SIMD kernels give results that
+    differ in rounding, and the sweep's trials at the edge of recovery amplify that (measured:
+    the same commit moved E2's numbers between two machines), so a result names its CPU.
+    """
+    try:
+        text = cpuinfo.read_text()
+    except OSError:
+        return platform.processor() or "unknown"
+    fields = dict(
+        (k.strip(), v.strip()) for k, _, v in (line.partition(":") for line in text.splitlines())
+    )
+    flags = set(fields.get("flags", "").split())
+    simd = " ".join(f for f in _SIMD_FLAGS if f in flags)
+    return f"{fields.get('model name', 'unknown')}; {simd or 'no simd flags'}"
+
+
 def versions() -> dict[str, str]:
-    """Python, platform, CPU count and the versions of the packages the numbers depend on."""
+    """Python, platform, CPU and the versions of the packages the numbers depend on."""
     import os  # noqa: PLC0415
 
     out = {
         "python": platform.python_version(),
         "platform": platform.platform(),
         "cpus": str(os.cpu_count()),
+        "cpu": cpu_description(),
     }
     for name in _PACKAGES:
         try:

@@ -19,6 +19,7 @@ from shared.experiments.results import (
     TransferMetrics,
     combine_hashes,
     config_hash,
+    cpu_description,
     decode,
     encode,
 )
@@ -143,3 +144,11 @@ def test_push_metrics_over_seeds() -> None:
     assert m.fell and not m.recovered and m.n_recovered == 1 and m.recovery_time_s == 0.8
     assert m.max_roll_deg == 61.0 and m.fall_time_s == 3.2
     assert push_metrics([job("c", None)]) is None
+
+
+def test_cpu_description_names_model_and_simd_level(tmp_path: Path) -> None:
+    info = tmp_path / "cpuinfo"
+    block = "processor\t: {i}\nmodel name\t: AMD EPYC\nflags\t\t: fpu sse4_2 avx avx2 fma\n\n"
+    info.write_text(block.format(i=0) + block.format(i=1))
+    assert cpu_description(info) == "AMD EPYC; sse4_2 avx avx2 fma"
+    assert cpu_description(tmp_path / "missing") != ""
