@@ -21,6 +21,7 @@ from shared.bus import Bus
 from shared.config import CONFIGS_DIR, StackConfig, load_stack
 from shared.config.robot import load_robot_params
 from shared.launcher import ProcessGroup, free_port, wait_for_tcp
+from shared.mcap_io import is_complete
 from shared.messages import RobotState
 from shared.metrics import EpisodeMetrics, Trace
 from shared.topics import STATE
@@ -36,6 +37,10 @@ CONTROLLER_SERVICES: dict[str, tuple[str, ...]] = {
 
 #: The liveliness name of the runner's state listener; the plant waits for it (no missed ticks).
 OBSERVER = "episode"
+#: How long stopped services get before SIGKILL. The recorder drains its queue and finishes the
+#: file on SIGTERM, which took longer than the launcher's 5 s on a loaded 2-core machine: a
+#: `collect` episode was reported done with its MCAP cut before the footer.
+STOP_TIMEOUT_S = 30.0
 
 
 class EpisodeError(RuntimeError):
@@ -154,7 +159,9 @@ def run_episode(
             wall_s = time.monotonic() - t_start
             time.sleep(0.2)  # the last states in flight
     finally:
-        group.stop()
+        group.stop(timeout_s=STOP_TIMEOUT_S)
+    if spec.record is not None:
+        _check_recording(group, spec.record)
     expected_ticks = round(cfg.scenario.duration_s * cfg.rates.control_hz) + 1
     with lock:
         if metrics.ticks != expected_ticks:
@@ -179,3 +186,11 @@ def _raise_if_exited(group: ProcessGroup, except_: str | None = None) -> None:
         if name != except_:
             tail = "\n".join(group.children[name].tail)
             raise EpisodeError(f"{name} exited early with code {rc}:\n{tail}")
+
+
+def _check_recording(group: ProcessGroup, path: Path) -> None:
+    """Raise EpisodeError unless the recorder exited cleanly and left a finished file."""
+    rc = group.children["recorder"].proc.returncode
+    if rc != 0 or not is_complete(path):
+        tail = "\n".join(group.children["recorder"].tail)
+        raise EpisodeError(f"recording {path} is incomplete (recorder exit code {rc}):\n{tail}")

@@ -233,6 +233,27 @@ class RawRecord:
     schema_data: bytes
 
 
+#: MCAP's magic: the first and last 8 bytes of every finished file.
+_MAGIC = b"\x89MCAP0\r\n"
+
+
+def is_complete(path: Path) -> bool:
+    """Whether ``path`` is a finished MCAP file (starts and ends with the magic).
+
+    A writer killed before it wrote the summary and footer leaves a file without the trailing
+    magic; checking the two ends costs two small reads, not a parse.
+    """
+    try:
+        with path.open("rb") as f:
+            head = f.read(len(_MAGIC))
+            if f.seek(0, 2) < 2 * len(_MAGIC):
+                return False
+            f.seek(-len(_MAGIC), 2)
+            return head == _MAGIC and f.read(len(_MAGIC)) == _MAGIC
+    except OSError:
+        return False
+
+
 def iter_records(path: Path, *, allow_truncated: bool = False) -> Iterator[RawRecord]:
     """Every message of ``path`` in file (= receive) order, with its schema.
 

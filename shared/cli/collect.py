@@ -28,6 +28,7 @@ from services.crd.collect_plan import plan_episode
 from shared.cli.common import add_config_args, load_from_args
 from shared.config import ConfigError
 from shared.episode import EpisodeError, EpisodeSpec, run_episode
+from shared.mcap_io import is_complete
 from shared.provenance import code_version
 
 
@@ -79,7 +80,7 @@ def run_one(plan: dict[str, Any], out_dir: str, settings: dict[str, Any]) -> dic
 
 def _done(out: Path, plan: dict[str, Any]) -> bool:
     sidecar = out / f"{plan['name']}.json"
-    if not sidecar.is_file() or not (out / f"{plan['name']}.mcap").is_file():
+    if not sidecar.is_file() or not is_complete(out / f"{plan['name']}.mcap"):
         return False
     try:
         return bool(json.loads(sidecar.read_text()).get("plan") == plan)

@@ -17,6 +17,7 @@ from shared.mcap_io import (
     McapFileWriter,
     RotatingWriter,
     TruncatedRecordingError,
+    is_complete,
     iter_messages,
     iter_typed,
     recover,
@@ -166,12 +167,18 @@ def test_truncated_file_raises_then_recovers_to_a_clean_prefix(tmp_path: Path) -
     cut.write_bytes(data[: int(len(data) * 0.6)])
     with pytest.raises(TruncatedRecordingError):
         list(iter_messages(cut))
+    assert is_complete(path)
+    assert not is_complete(cut)
+    assert not is_complete(tmp_path / "missing.mcap")
+    (tmp_path / "empty.mcap").write_bytes(b"")
+    assert not is_complete(tmp_path / "empty.mcap")
     fixed = tmp_path / "fixed.mcap"
     result = recover(cut, fixed)
     assert result.truncated
     kept = list(iter_messages(fixed))
     assert kept == stream[: len(kept)]
     assert result.messages == len(kept) > 0.5 * len(stream)
+    assert is_complete(fixed)
     with fixed.open("rb") as f:
         summary = make_reader(f).get_summary()
     assert summary is not None and summary.statistics is not None
