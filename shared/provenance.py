@@ -33,3 +33,13 @@ def _git(root: Path, *args: str) -> str:
     return subprocess.run(
         ["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10, check=True
     ).stdout.strip()
+
+
+def cwd_relative(path: Path) -> Path:
+    """``path`` relative to the working directory when it lies under it, else unchanged.
+
+    Result documents name their inputs this way, so the commands in a report rerun from any
+    checkout (an absolute path names the working copy the eval happened to run in).
+    """
+    cwd = Path.cwd()
+    return path.relative_to(cwd) if path.is_absolute() and path.is_relative_to(cwd) else path

@@ -28,6 +28,7 @@ from services.crd.infer import CrdInference
 from services.crd.plot import plot_offline
 from shared.cli.common import load_from_args
 from shared.config import ConfigError
+from shared.provenance import cwd_relative
 
 PLOT_START_S = 1.0  # after the start transient
 PLOT_WINDOW_S = 3.0
@@ -104,7 +105,7 @@ def run_offline(args: argparse.Namespace, data: Path) -> int:
     inf = CrdInference(ckpt)
     out: dict[str, Any] = {
         "model_id": ckpt.model_id,
-        "checkpoint": str(path),
+        "checkpoint": str(cwd_relative(Path(path))),
         "data": str(data),
         "episodes": [e.name for e in held],
         "excluded_trained_episodes": len(episodes) - len(held),

@@ -29,13 +29,12 @@ def base_model(args: argparse.Namespace, configured: str | None) -> Path:
     """``--model``, else the protocol's ``base_model``, else ``crd.checkpoint``."""
     from services.crd.checkpoint import resolve_checkpoint_path  # noqa: PLC0415
     from shared.config import load_stack  # noqa: PLC0415
+    from shared.provenance import cwd_relative  # noqa: PLC0415
 
     if args.model is not None:
         return Path(args.model)
     text = configured or load_stack(list(args.overrides), configs_dir=args.configs).crd.checkpoint
-    path = resolve_checkpoint_path(text, args.configs)
-    cwd = Path.cwd()  # relative when it can be: the report's commands are rerun from a checkout
-    return path.relative_to(cwd) if path.is_relative_to(cwd) else path
+    return cwd_relative(resolve_checkpoint_path(text, args.configs))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,11 +1,13 @@
-"""The code version names the commit and says when tracked files were edited."""
+"""The code version names the commit and says when tracked files were edited; paths in results."""
 
 from __future__ import annotations
 
 import subprocess
 from pathlib import Path
 
-from shared.provenance import code_version
+import pytest
+
+from shared.provenance import code_version, cwd_relative
 
 
 def _git(root: Path, *args: str) -> str:
@@ -36,3 +38,12 @@ def test_commit_then_dirty_then_unknown(tmp_path: Path) -> None:
     (repo / "a.py").write_text("x = 2\n")
     assert code_version(repo) == f"{head}+dirty"
     assert code_version(tmp_path / "not_a_repo") == "unknown"
+
+
+def test_cwd_relative_only_under_the_working_directory(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert cwd_relative(tmp_path / "models" / "m.npz") == Path("models/m.npz")
+    assert cwd_relative(Path("/elsewhere/m.npz")) == Path("/elsewhere/m.npz")
+    assert cwd_relative(Path("data/x")) == Path("data/x")
