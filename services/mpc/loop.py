@@ -34,6 +34,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import numpy.typing as npt
 
+from services.mpc.consistency import ConsistencyGate
 from services.mpc.controller import MpcOutput, RobotThrustModel, ThrustMpc
 from services.mpc.excitation import ThrustExcitation
 from shared.config.stack import StackConfig
@@ -81,6 +82,8 @@ class MpcLoop:
         self.counts = {"solves": 0, "failures": 0, "fallbacks": 0, "repeats": 0, "resets": 0}
         self.last_residual_age = -1
         self.last_jacobian: FloatArray | None = None  # the J last used (smoothed), crd mode
+        tau = cfg.mpc.crd.consistency_time_constant_s
+        self.gate = None if tau is None else ConsistencyGate(tau, cfg.mpc.dt_s, self.every)
 
     # ---------------------------------------------------------------- inputs
 
@@ -122,6 +125,8 @@ class MpcLoop:
         if mode != self.mode:
             self.mode = mode
             self.mpc.reset()
+            if self.gate is not None:
+                self.gate.reset()
         if mode == "crd":
             return []
         return self._flush("")
@@ -165,6 +170,8 @@ class MpcLoop:
         self.last_reply = None
         self.last_tick = -1
         self.last_jacobian = None
+        if self.gate is not None:
+            self.gate.reset()
         self.mpc.reset()
 
     def _residual(
@@ -204,8 +211,14 @@ class MpcLoop:
         m = self.thrust_models[used].acc_per_thrust(q, state.foot_contact)
         if crd is None:
             return m, np.zeros(3)
+        raw = np.asarray(crd.residual_ang_acc_rad_s2, dtype=np.float64)
         trust = self.cfg.mpc.crd.trust(crd.feature_z_max)  # 1 inside the trust region
-        res = trust * np.asarray(crd.residual_ang_acc_rad_s2, dtype=np.float64)
+        if self.gate is not None:
+            applied_n = np.asarray(state.thrust_n, dtype=np.float64)
+            omega = np.asarray(state.base_ang_vel_rad_s, dtype=np.float64)
+            self.gate.observe(state.tick, omega, applied_n, m, raw)
+            trust *= self.gate.weight()
+        res = trust * raw
         if not self.cfg.mpc.crd.linearize_thrust:
             return m, res
         jac = trust * np.asarray(crd.residual_thrust_jacobian, dtype=np.float64).reshape(3, N_PROPS)

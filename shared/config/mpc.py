@@ -99,6 +99,10 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     # leg's prop); the MPC then uses that prop "for free" against the roll it makes worse.
     # null: J is used as it comes.
     roll_authority_floor: Annotated[float, msgspec.Meta(ge=0.0, le=1.0)] | None = None
+    # Online consistency check (services/mpc/consistency.py): the learned term is faded while
+    # its recent one-step predictions of ω̇ are worse than the nominal model's, averaged with
+    # this time constant. null: off.
+    consistency_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = None
 
     def __post_init__(self) -> None:
         if self.trust_z is not None and not 0.0 < self.trust_z[0] < self.trust_z[1]:

@@ -1,0 +1,45 @@
+"""services/mpc/consistency.py: the learned term keeps its weight only while it predicts better."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from services.mpc.consistency import ConsistencyGate
+
+DT_S = 0.01
+M = np.array([[-0.28, 0.28, -0.28, 0.28], [0.1, 0.1, -0.1, -0.1], [0.0, 0.0, 0.0, 0.0]])
+THRUST_N = np.full(4, 5.0)
+
+
+def _run(gate: ConsistencyGate, true_residual: np.ndarray, predicted: np.ndarray) -> None:
+    """Ten steps of a body whose ω̇ is the thrust model plus ``true_residual``."""
+    omega = np.zeros(3)
+    for k in range(10):
+        gate.observe(5 * k, omega.copy(), THRUST_N, M, predicted)
+        omega = omega + DT_S * (M @ THRUST_N + true_residual)
+
+
+def test_a_right_residual_keeps_full_weight_a_wrong_one_is_faded() -> None:
+    true = np.array([20.0, -5.0, 1.0])
+    right = ConsistencyGate(0.03, DT_S, every_ticks=5)
+    _run(right, true, true)
+    assert right.err_crd < 1e-9 < right.err_nominal
+    assert right.weight() == 1.0
+    wrong = ConsistencyGate(0.03, DT_S, every_ticks=5)
+    _run(wrong, true, -true)  # error 2x the residual: |e_crd|² = 4 |e_nom|²
+    assert wrong.err_crd > 2.0 * wrong.err_nominal
+    assert wrong.weight() == 0.0
+    half = ConsistencyGate(0.03, DT_S, every_ticks=5)
+    _run(half, true, -0.2 * true)  # |e_crd|² = 1.44 |e_nom|²: weight 2 - 1.44
+    assert abs(half.weight() - 0.56) < 1e-9
+
+
+def test_a_gap_between_solves_is_not_scored_and_reset_forgets() -> None:
+    gate = ConsistencyGate(0.03, DT_S, every_ticks=5)
+    gate.observe(0, np.zeros(3), THRUST_N, M, np.zeros(3))
+    gate.observe(15, np.ones(3), THRUST_N, M, np.zeros(3))  # 3 steps later: another interval
+    assert gate.err_nominal == gate.err_crd == 0.0
+    gate.observe(20, np.full(3, 2.0), THRUST_N, M, np.zeros(3))
+    assert gate.err_nominal > 0.0
+    gate.reset()
+    assert gate.err_nominal == gate.err_crd == 0.0 and gate.weight() == 1.0
