@@ -5,6 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from services.mpc.consistency import ConsistencyGate
+from services.mpc.service import build_loop
+from shared.config import load_stack
+from tests.unit.crd_helpers import crd_prediction
+from tests.unit.test_mpc_loop import one, state
 
 DT_S = 0.01
 M = np.array([[-0.28, 0.28, -0.28, 0.28], [0.1, 0.1, -0.1, -0.1], [0.0, 0.0, 0.0, 0.0]])
@@ -43,3 +47,21 @@ def test_a_gap_between_solves_is_not_scored_and_reset_forgets() -> None:
     assert gate.err_nominal > 0.0
     gate.reset()
     assert gate.err_nominal == gate.err_crd == 0.0 and gate.weight() == 1.0
+
+
+def test_the_mpc_loop_scores_each_solve_and_fades_a_residual_the_body_does_not_follow() -> None:
+    answers = {}
+    for tau in ("null", "0.03"):
+        loop = build_loop(
+            load_stack(["mpc.mode=crd", f"mpc.crd.consistency_time_constant_s={tau}"])
+        )
+        for tick in (5, 10):  # a strong roll residual, and the body's rate does not change
+            loop.on_crd(crd_prediction(tick, residual=(30.0, 0.0, 0.0)))
+            thrust, diag = one(loop.on_state(state(tick), 0.0))
+            assert diag.mode_used == "crd"
+        answers[tau] = thrust.thrust_n
+        if tau == "0.03":
+            assert loop.gate is not None and loop.gate.weight() == 0.0
+        else:
+            assert loop.gate is None
+    assert answers["null"] != answers["0.03"]
