@@ -94,6 +94,11 @@ crd:
   # (80 + 320 trials, none of them the sweep's). Result: off 175, 0.5 170 (0.25: 43 against
   # 46 on the first set). docs/results/findings.md
   roll_authority_floor: null
+  # Fade the learned term while its one-step omega-dot predictions, averaged over this time
+  # constant, are worse than the nominal model's (services/mpc/consistency.py). Not adopted:
+  # one candidate (0.03 s), rule fixed before the runs (validation sets 1 + 2, this machine):
+  # on 47 + 131 = 178 against off 48 + 132 = 180. docs/results/findings.md
+  consistency_time_constant_s: null
 excitation:                # random thrust on top of the command, for `thrustwalk collect` only
   std_n: 0.0               # off; collect sets crd.collect.excitation_std_n
   hold_s: 0.05
