@@ -21,7 +21,7 @@ import numpy as np
 
 from shared.config.stack import CONFIGS_DIR
 from shared.experiments.common import gait_period_s
-from shared.experiments.grid import PushTrial, onset_s
+from shared.experiments.grid import PushTrial, trial
 from shared.experiments.inproc import Chain
 from shared.experiments.protocol import Direction, PushProtocol, load_protocol
 from shared.messages import CrdPrediction, RobotState
@@ -85,17 +85,16 @@ def main(force_n: float, case: str) -> None:
     """Trace the nominal, then the CRD MPC on one DIRECTION:SEED trial."""
     protocol = load_protocol(PushProtocol, "push")
     direction, seed_text = case.split(":")
-    t0 = onset_s(protocol, int(seed_text), gait_period_s(protocol.scenario, (), CONFIGS_DIR))
+    period_s = gait_period_s(protocol.scenario, (), CONFIGS_DIR)
     for controller in ("nominal", "crd"):
         trace(
-            PushTrial(
+            trial(
+                protocol,
                 controller=controller,
                 force_n=force_n,
                 direction=cast(Direction, direction),
                 seed=int(seed_text),
-                onset_s=t0,
-                duration_s=protocol.duration_s,
-                window_s=protocol.window_s,
+                gait_period_s=period_s,
             )
         )
 

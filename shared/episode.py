@@ -38,8 +38,8 @@ CONTROLLER_SERVICES: dict[str, tuple[str, ...]] = {
 #: The liveliness name of the runner's state listener; the plant waits for it (no missed ticks).
 OBSERVER = "episode"
 #: How long stopped services get before SIGKILL. The recorder drains its queue and finishes the
-#: file on SIGTERM, which took longer than the launcher's 5 s on a loaded 2-core machine: a
-#: `collect` episode was reported done with its MCAP cut before the footer.
+#: file on SIGTERM; a `collect` episode on a loaded 2-core machine was reported done with its
+#: MCAP cut before the footer, most likely a recorder killed at the launcher's default 5 s.
 STOP_TIMEOUT_S = 30.0
 
 

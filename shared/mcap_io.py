@@ -24,7 +24,7 @@ from typing import IO, Any, TypeVar
 import msgspec
 from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import NonSeekingReader
-from mcap.writer import CompressionType, Writer
+from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 
 from shared.messages import Msg
 from shared.topics import Topic, topic_for_key
@@ -233,10 +233,6 @@ class RawRecord:
     schema_data: bytes
 
 
-#: MCAP's magic: the first and last 8 bytes of every finished file.
-_MAGIC = b"\x89MCAP0\r\n"
-
-
 def is_complete(path: Path) -> bool:
     """Whether ``path`` is a finished MCAP file (starts and ends with the magic).
 
@@ -245,11 +241,11 @@ def is_complete(path: Path) -> bool:
     """
     try:
         with path.open("rb") as f:
-            head = f.read(len(_MAGIC))
-            if f.seek(0, 2) < 2 * len(_MAGIC):
+            head = f.read(len(MCAP0_MAGIC))
+            if f.seek(0, 2) < 2 * len(MCAP0_MAGIC):
                 return False
-            f.seek(-len(_MAGIC), 2)
-            return head == _MAGIC and f.read(len(_MAGIC)) == _MAGIC
+            f.seek(-len(MCAP0_MAGIC), 2)
+            return head == MCAP0_MAGIC and f.read(len(MCAP0_MAGIC)) == MCAP0_MAGIC
     except OSError:
         return False
 

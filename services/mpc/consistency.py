@@ -81,4 +81,4 @@ class ConsistencyGate:
             return 1.0
         if self.err_nominal <= 0.0:
             return 0.0
-        return min(1.0, max(0.0, 2.0 - self.err_crd / self.err_nominal))
+        return max(0.0, 2.0 - self.err_crd / self.err_nominal)

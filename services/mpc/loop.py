@@ -212,11 +212,11 @@ class MpcLoop:
         if crd is None:
             return m, np.zeros(3)
         raw = np.asarray(crd.residual_ang_acc_rad_s2, dtype=np.float64)
+        applied = np.asarray(state.thrust_n, dtype=np.float64)
         trust = self.cfg.mpc.crd.trust(crd.feature_z_max)  # 1 inside the trust region
         if self.gate is not None:
-            applied_n = np.asarray(state.thrust_n, dtype=np.float64)
             omega = np.asarray(state.base_ang_vel_rad_s, dtype=np.float64)
-            self.gate.observe(state.tick, omega, applied_n, m, raw)
+            self.gate.observe(state.tick, omega, applied, m, raw)
             trust *= self.gate.weight()
         res = trust * raw
         if not self.cfg.mpc.crd.linearize_thrust:
@@ -230,7 +230,6 @@ class MpcLoop:
         floor = self.cfg.mpc.crd.roll_authority_floor
         if floor is not None:
             jac = floor_roll_authority(m, jac, floor)
-        applied = np.asarray(state.thrust_n, dtype=np.float64)
         return m + jac, res - jac @ applied
 
     def _answer(self, state: RobotState, crd: CrdPrediction | None, reason: str) -> Reply:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import platform
 from pathlib import Path
 
 import msgspec
@@ -151,4 +152,4 @@ def test_cpu_description_names_model_and_simd_level(tmp_path: Path) -> None:
     block = "processor\t: {i}\nmodel name\t: AMD EPYC\nflags\t\t: fpu sse4_2 avx avx2 fma\n\n"
     info.write_text(block.format(i=0) + block.format(i=1))
     assert cpu_description(info) == "AMD EPYC; sse4_2 avx avx2 fma"
-    assert cpu_description(tmp_path / "missing") != ""
+    assert cpu_description(tmp_path / "missing") == (platform.processor() or "unknown")
