@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
 import sys
 from concurrent import futures
 from pathlib import Path
@@ -30,6 +29,7 @@ from shared.config import ConfigError
 from shared.episode import EpisodeError, EpisodeSpec, run_episode
 from shared.mcap_io import is_complete
 from shared.provenance import code_version
+from shared.worker_pool import spawn_pool
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -131,9 +131,8 @@ def run(args: argparse.Namespace) -> int:
     }
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
     failed: list[str] = []
-    ctx = multiprocessing.get_context("spawn")
     bar = tqdm(total=len(plans), initial=len(plans) - len(jobs), desc="collect", unit="ep")
-    with futures.ProcessPoolExecutor(max_workers=max(args.jobs, 1), mp_context=ctx) as pool:
+    with spawn_pool(args.jobs) as pool:
         pending = {pool.submit(run_one, doc, str(out), s): doc for doc, s in jobs}
         for fut in futures.as_completed(pending):
             doc = pending[fut]

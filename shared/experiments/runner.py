@@ -13,7 +13,6 @@ the plant published is such a failure: its metrics would be wrong, not just inco
 
 from __future__ import annotations
 
-import multiprocessing
 import sys
 import time
 from collections.abc import Sequence
@@ -27,6 +26,7 @@ from shared.episode import EpisodeError, EpisodeResult, EpisodeSpec, run_episode
 from shared.experiments.criteria import PushOutcome, judge_push
 from shared.experiments.results import config_hash
 from shared.metrics import Trace
+from shared.worker_pool import spawn_pool
 
 Backend = Literal["stack", "inproc"]
 BACKENDS: tuple[Backend, ...] = ("stack", "inproc")
@@ -118,8 +118,7 @@ def run_jobs(
             for job in jobs:
                 out[job.key] = _note(run_job(job, backend), bar)
         else:
-            ctx = multiprocessing.get_context("spawn")
-            with futures.ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx) as pool:
+            with spawn_pool(n_jobs) as pool:
                 pending = {pool.submit(run_job, job, backend): job for job in jobs}
                 try:
                     for fut in futures.as_completed(pending):
