@@ -4,7 +4,8 @@ For every sample of the checkpoint's TRAINING split (the episode names its metad
 read from ``data_dir``) this computes ``CrdInference.feature_z``, the largest |z-score| over
 the four legs' features, and prints its percentiles and which feature sets the maximum.
 The trust region is then fixed from these numbers alone (never from an evaluation result):
-whole trust up to the training split's 99.9th percentile, none at twice that.
+whole trust up to the training split's 99th percentile, none at twice that (the candidate
+chosen among off, p99 and p99.9 by validation pushes; configs/mpc/default.yaml).
 
     .venv/bin/python scripts/feature_range.py models/crd_default.npz data/crd/train_x2
 """
@@ -47,8 +48,8 @@ def main(checkpoint: Path, data_dir: Path) -> None:
         print(f"  p{q:g}: {np.percentile(z, q):.2f}")
     top = Counter(FEATURE_NAMES[i] for i in slot[z > np.percentile(z, 99.0)]).most_common(5)
     print("  max-z feature above p99:", ", ".join(f"{n} {c}" for n, c in top))
-    p999 = float(np.percentile(z, 99.9))
-    print(f"trust_z: [{p999:.1f}, {2.0 * p999:.1f}]")
+    p99 = float(np.percentile(z, 99.0))
+    print(f"trust_z: [{p99:.2f}, {2.0 * p99:.2f}]")
 
 
 if __name__ == "__main__":
