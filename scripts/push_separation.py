@@ -83,10 +83,14 @@ def main(data_dir: Path, min_force_n: float, mode: str, time_constant_s: float) 
         inside.append(value[valid & strong])
         outside.append(value[valid & ~near])
     print(f"{data_dir}: {mode}, tau {time_constant_s} s, lateral pushes >= {min_force_n} N")
-    for name, parts in (("in pushes", inside), ("outside", outside)):
-        v = np.concatenate(parts)
+    v_in, v_out = np.concatenate(inside), np.concatenate(outside)
+    for name, v in (("in pushes", v_in), ("outside", v_out)):
         qs = " ".join(f"p{q:g} {np.percentile(v, q):.1f}" for q in (50.0, 90.0, 99.0))
         print(f"  {name}: {len(v)} MPC steps, {qs} rad/s²")
+    # What a detector with its threshold at the unpushed p99 would see of the pushes.
+    print(
+        f"  in-push steps above the outside p99: {np.mean(v_in > np.percentile(v_out, 99.0)):.1%}"
+    )
 
 
 if __name__ == "__main__":
