@@ -6,7 +6,11 @@ the autocorrelation of each axis of the target at lags of j MPC steps, pooled ov
 split's episodes, and the time constant τ of the exponential e^{-jΔt/τ} that fits the roll
 curve best (least squares over j = 1..H).
 
-    .venv/bin/python scripts/residual_memory.py data/crd/train_x
+    .venv/bin/python scripts/residual_memory.py data/crd/train_x2
+    .venv/bin/python scripts/residual_memory.py data/crd/train_x2 crd.data.moment_reference=com
+
+Extra arguments are config overrides (as ``--set``): the target depends on the nominal model it
+is taken against, and so does its memory (support 5.1 ms, free body 12.8 ms on train_x2).
 """
 
 from __future__ import annotations
@@ -23,9 +27,9 @@ from shared.config.robot import load_robot_params
 from shared.robot import RobotModel
 
 
-def main(data_dir: Path) -> None:
+def main(data_dir: Path, overrides: list[str]) -> None:
     """Print per-axis autocorrelations at MPC-step lags and the fitted τ for roll."""
-    cfg = load_stack()
+    cfg = load_stack(overrides)
     params = load_robot_params(cfg.path(cfg.robot_model))
     model = RobotModel.load(params.urdf_path(Path(cfg.configs_dir)))
     window = target_window_ticks(cfg)
@@ -58,4 +62,4 @@ def main(data_dir: Path) -> None:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]))
+    main(Path(sys.argv[1]), sys.argv[2:])
