@@ -67,9 +67,13 @@ crd:
   # it the residual acts as a thrust-independent disturbance and the loop falls (models/README.md)
   linearize_thrust: true
   # The residual's thrust-independent part decays over the horizon with this time constant:
-  # the training split's roll target decorrelates that fast (scripts/residual_memory.py on
-  # data/crd/train_x: lag-1 step 0.45, lag-2 0.20; exponential fit 0.0128 s). null holds it.
-  residual_time_constant_s: 0.013
+  # the training target's own memory (scripts/residual_memory.py data/crd/train_x2, the shipped
+  # model's training split: roll lag-1 autocorrelation 0.18, negative from lag 2; exponential
+  # fit 0.0051 s). It was 0.013 s until session 8: the fit on an older data set against the
+  # free-body target (the same script on train_x2 with crd.data.moment_reference=com gives
+  # 0.0128 s), kept when the target moved to the support model. Adopted by a rule fixed before
+  # the runs: validation push sets 1 + 2, 181 against 180 (docs/results/findings.md). null holds it.
+  residual_time_constant_s: 0.0051
   # Low-pass on J across solves: the per-solve network derivative is noisy (10-90 % of the
   # learned roll authority crosses zero). CHOSEN ON AN EVAL SCENARIO: of {null, 0.05, 0.2} on
   # E4 trot seed 0 (roll RMSE 1.42 / 0.46 / 0.48 deg); cat, E2 and the sweep were not looked

@@ -86,7 +86,7 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     # The residual's part not explained by thrust (ω̇_res - J f_applied) enters prediction step j
     # as exp(-j dt / tau) times itself; null holds it over the horizon (the paper). The network
     # is trained on the mean over ONE step (10 ms) and touchdown transients last a few steps.
-    residual_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.013
+    residual_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.0051
     # Low-pass on J across solves (exponential, this time constant); null: each solve's own J.
     jacobian_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.05
     # Trust region (z_full, z_zero) on CrdPrediction.feature_z_max: the residual and J are used
