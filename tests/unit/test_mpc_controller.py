@@ -19,7 +19,7 @@ from services.mpc.condense import condense, unconstrained_solution
 from services.mpc.controller import RobotThrustModel, ThrustMpc
 from services.mpc.plant import AttitudePlant
 from shared.config import load_stack
-from shared.config.mpc import MpcConfig, MpcSolverConfig, MpcWeights
+from shared.config.mpc import MpcConfig, MpcCrdConfig, MpcSolverConfig, MpcWeights
 from shared.config.robot import ThrusterParams, load_robot_params
 from shared.robot import RobotModel
 
@@ -131,8 +131,11 @@ def test_inactive_bounds_give_the_closed_form_solution(backend: Backend) -> None
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_active_bounds_keep_thrust_in_range(backend: Backend) -> None:
+    # The residual below must outlast a few steps so that it drives the props to both bounds;
+    # 13 ms, not the shipped memory, keeps that independent of the shipped value.
     cfg = MpcConfig(input_blocks=load_stack().mpc.input_blocks,
-                    solver=MpcSolverConfig(backend=backend))  # fmt: skip
+                    solver=MpcSolverConfig(backend=backend),
+                    crd=MpcCrdConfig(residual_time_constant_s=0.013))  # fmt: skip
     mpc = make_mpc(cfg)
     for roll in (-0.4, 0.4, 0.0):
         out = mpc.solve(np.array([roll, 0.0, 0.0]), np.array([-5.0 * np.sign(roll), 0, 0]),
