@@ -183,8 +183,11 @@ def build_samples(
     rows: dict[str, list[FloatArray]] = {f.name: [] for f in fields(Samples)}
     kept = list(states)
     # Decided by the recording, not by its pairs: a hardware recording in which a loaded machine
-    # left no consecutive ticks still has no labels (and its empty Samples must say so).
-    labelled = all(s.foot_contact is not None and s.foot_force_world_n is not None for s in kept)
+    # left no consecutive ticks still has no labels (and its empty Samples must say so). A
+    # recording without a single state has none either.
+    labelled = bool(kept) and all(
+        s.foot_contact is not None and s.foot_force_world_n is not None for s in kept
+    )
     for s0, s1 in consecutive_pairs(kept):
         if s0.estop or max(abs(s0.base_rpy_rad[0]), abs(s0.base_rpy_rad[1])) > cfg.fall_tilt_rad:
             break

@@ -94,6 +94,9 @@ def test_hardware_without_ground_truth() -> None:
     # A loaded machine can skip every other tick: no pairs, and still no labels (not empty ones).
     gappy = _build(states[::2])
     assert len(gappy) == 0 and gappy.contact is None and gappy.force_body_n is None
+    # A recording that stopped before its first state (a loaded fresh clone made one).
+    empty = _build([])
+    assert len(empty) == 0 and empty.contact is None and empty.force_body_n is None
 
 
 def _record(path: Path, states: list[RobotState], t0_ns: int) -> None:
