@@ -22,10 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+from services.crd.core import load_robot
 from services.crd.episodes import load_episodes
 from shared.config import load_stack
-from shared.config.robot import load_robot_params
-from shared.robot import RobotModel
 
 #: A push's first 50 ms are left out: no causal low-pass has seen it yet.
 ONSET_SKIP_S = 0.05
@@ -39,18 +38,15 @@ def detector_values(
     """The detector's value at each MPC step of one episode; restarts at every gap in ``tick``."""
     out = np.full(len(tick), np.nan)
     for phase in range(every):
-        state = np.zeros(3)
+        power, mean = 0.0, np.zeros(3)  # running mean of |e|², of e
         prev = -1
         for i in np.flatnonzero((tick - tick[0]) % every == phase):
             if prev >= 0 and tick[i] - tick[prev] != every:
-                state = np.zeros(3)
+                power, mean = 0.0, np.zeros(3)
             e = target[i]
-            if mode == "power":
-                state[0] = decay * state[0] + (1.0 - decay) * float(e @ e)
-                out[i] = math.sqrt(state[0])
-            else:
-                state = decay * state + (1.0 - decay) * e
-                out[i] = float(np.linalg.norm(state))
+            power = decay * power + (1.0 - decay) * float(e @ e)
+            mean = decay * mean + (1.0 - decay) * e
+            out[i] = math.sqrt(power) if mode == "power" else float(np.linalg.norm(mean))
             prev = int(i)
     return out
 
@@ -60,8 +56,7 @@ def main(data_dir: Path, min_force_n: float, mode: str, time_constant_s: float) 
     if mode not in ("power", "signed"):
         raise SystemExit(f"mode must be power or signed, got {mode!r}")
     cfg = load_stack()
-    params = load_robot_params(cfg.path(cfg.robot_model))
-    model = RobotModel.load(params.urdf_path(Path(cfg.configs_dir)))
+    model, params = load_robot(cfg)
     dt_s = cfg.rates.control_dt_s
     every = round(cfg.mpc.dt_s / dt_s)
     decay = math.exp(-cfg.mpc.dt_s / time_constant_s)

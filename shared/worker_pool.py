@@ -17,6 +17,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable
 from concurrent import futures
 from types import FrameType
@@ -40,12 +41,10 @@ def _exit(_signum: int, _frame: FrameType | None) -> None:
 
 
 def _watch_parent(parent_pid: int) -> None:
-    stop = threading.Event()
-    while not stop.wait(PARENT_POLL_S):
-        if os.getppid() != parent_pid:
-            # Delivered to this process, the handler runs in the main thread (the episode's).
-            os.kill(os.getpid(), signal.SIGTERM)
-            return
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_POLL_S)
+    # Delivered to this process, the handler runs in the main thread (the episode's).
+    os.kill(os.getpid(), signal.SIGTERM)
 
 
 def _init_worker(parent_pid: int) -> None:
