@@ -29,6 +29,7 @@ data:
   fall_tilt_rad: 0.8         # drop the rest of an episode once |roll| or |pitch| exceeds this
   stride_ticks: 1            # every control tick is a sample
   target_window_ticks: null  # mean ω̇ over the MPC's step (mpc.dt_s = 5 ticks): what it uses
+  max_tick_gap: 1            # consecutive states only (lockstep); hardware skips ticks: docs/hardware.md
 collect:
   duration_s: 8.0
   gaits: [trot, cat]

@@ -30,6 +30,15 @@ per-control-period value. Contact labels become the fraction of the window in co
 Samples need consecutive ticks (k+1 = k + 1): lockstep resends (same tick again) are dropped,
 a plant reset (tick going back) starts a new segment. After a fall (|roll| or |pitch| above
 ``crd.data.fall_tilt_rad``) or an e-stop the rest of the episode is dropped.
+
+Skipped ticks. A realtime plant that falls behind skips ticks (the hardware service does, and
+counts them), so its recording has states k and k+g with nothing between. With
+``crd.data.max_tick_gap`` G > 1, such a pair with g <= G is one interval of g ticks: ω̇_true
+is (ω_k+g - ω_k) / (g Δt), the exact mean over it; ω̇_nominal takes the trapezoid of the
+thrust over it. A window of W ticks from t_k then ends at the first recorded state at or past
+t_k+W, and its ground truth is the duration-weighted mean over [t_k, that state] (at most
+G - 1 ticks longer than W). G = 1 (the default; lockstep never skips) is the rule above,
+bit for bit.
 """
 
 from __future__ import annotations
@@ -74,7 +83,7 @@ class Samples:
         features: (N, 4, 21) shared.features layout.
         lever_m: (N, 4, 3) CoM -> contact point d_i [m].
         inertia_inv: (N, 3, 3) I⁻¹ about the CoM [1/(kg m²)].
-        ang_acc_true: (N, 3) mean ω̇ over [t_k, t_k+1] [rad/s²].
+        ang_acc_true: (N, 3) mean ω̇ over the target window from t_k [rad/s²].
         ang_acc_nominal: (N, 3) thrust-only model at the mean applied thrust [rad/s²].
         contact: (N, 4) ground-truth contact in {0, 1}, or None (no labels, e.g. hardware).
         force_body_n: (N, 4, 3) ground-truth contact forces in B, or None.
@@ -116,14 +125,17 @@ class Samples:
         return Samples(**out)  # type: ignore[arg-type]
 
 
-def consecutive_pairs(states: Iterable[RobotState]) -> list[tuple[RobotState, RobotState]]:
-    """(state(k), state(k+1)) pairs in order; resends dropped, resets start a new segment."""
+def consecutive_pairs(
+    states: Iterable[RobotState], max_gap: int = 1
+) -> list[tuple[RobotState, RobotState]]:
+    """(state(k), state(k+g)) pairs in order, 1 <= g <= ``max_gap``; resends dropped, resets
+    (and gaps past ``max_gap``) start a new segment."""
     pairs: list[tuple[RobotState, RobotState]] = []
     prev: RobotState | None = None
     for s in states:
         if prev is not None and s.tick == prev.tick:
             continue  # lockstep resend
-        if prev is not None and s.tick == prev.tick + 1:
+        if prev is not None and 1 <= s.tick - prev.tick <= max_gap:
             pairs.append((prev, s))
         prev = s
     return pairs
@@ -138,21 +150,37 @@ def target_window_ticks(cfg: StackConfig) -> int:
     return max(round(dt_mpc / cfg.rates.control_dt_s), 1)
 
 
-def window_average(s: Samples, window: int) -> Samples:
-    """Ground truth averaged over [t_k, t_k+W] (W consecutive per-tick rows); inputs stay at k.
+def window_average(
+    s: Samples, window: int, span_ticks: npt.NDArray[np.int64] | None = None
+) -> Samples:
+    """Ground truth averaged over [t_k, t_k+W]; inputs stay at k.
 
-    Row k is kept only if rows k..k+W-1 exist with consecutive ticks.
+    Row r covers ticks [tick_r, tick_r + span_r] (span 1 unless ticks were skipped, module
+    docstring). Row k is kept if rows k, k+1, ... follow each other without a hole up to the
+    first row ending at or past tick_k + W; its ground truth is the span-weighted mean of
+    those rows. With every span 1 that is rows k..k+W-1 with consecutive ticks.
     """
-    if window == 1 or len(s) == 0:
+    n = len(s)
+    span = np.ones(n, dtype=np.int64) if span_ticks is None else span_ticks
+    if (window == 1 and bool((span == 1).all())) or n == 0:
         return s
-    n = len(s) - window + 1
-    if n <= 0:
-        return s.take(np.arange(0))
-    keep = np.flatnonzero(s.tick[window - 1 :] - s.tick[:n] == window - 1)
+    end = s.tick + span
+    breaks = np.flatnonzero(s.tick[1:] != end[:-1]) + 1
+    keep_parts, last_parts = [], []
+    for a, b in zip(np.r_[0, breaks], np.r_[breaks, n], strict=True):
+        last = a + np.searchsorted(end[a:b], s.tick[a:b] + window, side="left")
+        ok = last < b
+        keep_parts.append(np.arange(a, b)[ok])
+        last_parts.append(last[ok])
+    keep, last = np.concatenate(keep_parts), np.concatenate(last_parts)
+    duration = end[last] - s.tick[keep]
+    weight = span.astype(np.float64)
 
     def mean(a: FloatArray) -> FloatArray:
-        c = np.concatenate([np.zeros((1, *a.shape[1:])), np.cumsum(a, axis=0)])
-        return np.asarray((c[window:] - c[:-window])[keep] / window)
+        w = weight.reshape(-1, *(1,) * (a.ndim - 1))
+        c = np.concatenate([np.zeros((1, *a.shape[1:])), np.cumsum(w * a, axis=0)])
+        d = duration.reshape(-1, *(1,) * (a.ndim - 1))
+        return np.asarray((c[last + 1] - c[keep]) / d)
 
     out = s.take(keep)
     out.ang_acc_true = mean(s.ang_acc_true)
@@ -188,14 +216,18 @@ def build_samples(
     labelled = bool(kept) and all(
         s.foot_contact is not None and s.foot_force_world_n is not None for s in kept
     )
-    for s0, s1 in consecutive_pairs(kept):
+    spans: list[int] = []
+    for s0, s1 in consecutive_pairs(kept, cfg.max_tick_gap):
         if s0.estop or max(abs(s0.base_rpy_rad[0]), abs(s0.base_rpy_rad[1])) > cfg.fall_tilt_rad:
             break
         kin = model.kinematics(np.asarray(s0.joint_pos_rad))
-        if s1.base_ang_acc_rad_s2 is not None:
+        span = s1.tick - s0.tick
+        if span == 1 and s1.base_ang_acc_rad_s2 is not None:
             true = np.asarray(s1.base_ang_acc_rad_s2)
-        else:
-            true = (np.asarray(s1.base_ang_vel_rad_s) - s0.base_ang_vel_rad_s) / control_dt_s
+        else:  # the plant's ω̇ covers only the last period of a skipped stretch
+            dt = span * control_dt_s
+            true = (np.asarray(s1.base_ang_vel_rad_s) - s0.base_ang_vel_rad_s) / dt
+        spans.append(span)
         mean_thrust = 0.5 * (np.asarray(s0.thrust_n) + np.asarray(s1.thrust_n))
         rows["tick"].append(np.asarray(s0.tick))
         rows["t_s"].append(np.asarray(s0.t_s))
@@ -217,7 +249,7 @@ def build_samples(
             forces = np.reshape(s1.foot_force_world_n, (N_LEGS, 3))
             rows["force_body_n"].append(world_to_body(s1, forces))
     per_tick = _stack(rows, labelled)
-    windowed = window_average(per_tick, window_ticks)
+    windowed = window_average(per_tick, window_ticks, np.array(spans, dtype=np.int64))
     return windowed.take(np.arange(0, len(windowed), cfg.stride_ticks))
 
 

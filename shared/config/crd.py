@@ -74,6 +74,9 @@ class CrdDataConfig(Config, frozen=True, kw_only=True):
     stride_ticks: Annotated[int, msgspec.Meta(ge=1)] = 1  # keep every n-th control tick
     # Ground truth averaged over this many control ticks from t_k; null: the MPC's step mpc.dt_s
     target_window_ticks: Annotated[int, msgspec.Meta(ge=1)] | None = None
+    # States at most this many ticks apart still form one sample interval (a realtime plant that
+    # falls behind skips ticks, e.g. hardware; see services/crd/dataset.py). 1: consecutive only
+    max_tick_gap: Annotated[int, msgspec.Meta(ge=1)] = 1
 
 
 class CrdCollectConfig(Config, frozen=True, kw_only=True):

@@ -64,6 +64,9 @@ def test_gait_crd_mpc_drive_the_emulated_robot_and_the_recording_trains(
         f"crd.checkpoint={checkpoint}",
         f"recorder.path={record}",
         "recorder.rotate_s=3.0",
+        # A realtime run on a loaded machine skips ticks (counted by the hardware service; this
+        # machine has run it at 120-170 Hz of 500): states up to 8 ticks apart still make samples.
+        "crd.data.max_tick_gap=8",
     ]
     argv = ["--scenario", "trot", *(a for s in sets for a in ("--set", s))]
     cfg = load_stack(sets, scenario="trot")
@@ -128,17 +131,13 @@ def test_gait_crd_mpc_drive_the_emulated_robot_and_the_recording_trains(
         total += len(samples)
         path.with_suffix(".json").write_text(json.dumps({"gait": "trot", "plant": "hardware"}))
     print(f"{len(files)} episodes, {total} samples without contact labels")
-    assert total > 100  # consecutive-tick pairs only: fewer when a loaded machine skips ticks
+    assert total > 0.5 * len(run)  # only gaps past 8 ticks (and the first state) lose samples
     out = tmp_path / "tuned.npz"
     train = subprocess.run(
         [
             *(THRUSTWALK, "train", "--data", str(record.parent), "--out", str(out)),
             *("--init", str(checkpoint), "--freeze-contact", "--json"),
-            *("--set", "crd.train.max_epochs=2"),
-            # per-tick targets, as counted above: the default 5-tick window needs 5 consecutive
-            # ticks, and a realtime run on a loaded machine skips ticks (a fresh clone once kept
-            # only 2 of 4 episodes, too few to split)
-            *("--set", "crd.data.target_window_ticks=1"),
+            *("--set", "crd.train.max_epochs=2", "--set", "crd.data.max_tick_gap=8"),
         ],
         capture_output=True,
         text=True,

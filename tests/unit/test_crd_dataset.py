@@ -184,3 +184,32 @@ def test_support_nominal_is_the_nominal_mpcs_model_at_the_input_contacts() -> No
         np.testing.assert_allclose(s.ang_acc_nominal[i], m @ mean_thrust, rtol=1e-12, atol=1e-12)
         differs += not np.allclose(s.ang_acc_nominal[i], com.ang_acc_nominal[i])
     assert differs >= len(s) - 1  # tick 0 has no thrust, every other sample moves
+
+
+def test_skipped_ticks_are_intervals_up_to_max_tick_gap() -> None:
+    """A realtime plant skips ticks: a pair g <= G apart is one interval of g ticks, and a
+    window ends at the first state at or past t_k + W (span-weighted mean up to it)."""
+    states = _stream(14)
+    kept = [states[k] for k in (0, 1, 3, 4, 7, 8, 9, 13)]  # gaps of 2, 3 and 4 ticks
+    assert list(_build(kept).tick) == [0, 3, 7, 8]  # G = 1: consecutive pairs only
+    gap3 = CrdDataConfig(moment_reference="com", max_tick_gap=3)
+    per_pair = _build(kept, gap3)
+    assert list(per_pair.tick) == [0, 1, 3, 4, 7, 8]  # (9, 13) is 4 apart: a new segment
+    i = list(per_pair.tick).index(4)  # 4 -> 7: ω̇ from ω, not state 7's last-period ω̇
+    expected = (np.asarray(states[7].base_ang_vel_rad_s) - states[4].base_ang_vel_rad_s) / (3 * DT)
+    np.testing.assert_allclose(per_pair.ang_acc_true[i], expected)
+    model, params = robot()
+    windowed = build_samples(kept, model, params, gap3, DT, window_ticks=2)
+    assert list(windowed.tick) == [0, 1, 3, 4, 7]  # 8 -> 9 ends short of 10: dropped
+    # Sample 0: rows 0->1 (span 1) and 1->3 (span 2) reach tick 3 >= 2: weights 1 and 2.
+    row = {int(k): j for j, k in enumerate(per_pair.tick)}
+    for k, rows in {0: (0, 1), 1: (1,), 3: (3, 4), 4: (4,), 7: (7, 8)}.items():
+        w = np.array([{0: 1, 1: 2, 3: 1, 4: 3, 7: 1, 8: 1}[r] for r in rows], dtype=float)
+        want = (w[:, None] * per_pair.ang_acc_nominal[[row[r] for r in rows]]).sum(0) / w.sum()
+        j = list(windowed.tick).index(k)
+        np.testing.assert_allclose(windowed.ang_acc_nominal[j], want)
+    # G = 1 on a stream without gaps is unchanged: the same samples as before the option.
+    full = build_samples(states, model, params, CFG, DT, window_ticks=5)
+    same = build_samples(states, model, params, gap3, DT, window_ticks=5)
+    np.testing.assert_array_equal(full.ang_acc_true, same.ang_acc_true)
+    np.testing.assert_array_equal(full.tick, same.tick)
