@@ -19,12 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from services.crd.checkpoint import load_checkpoint
+from services.crd.core import load_robot
 from services.crd.episodes import load_episodes
 from services.crd.infer import CrdInference
 from shared.config import load_stack
-from shared.config.robot import load_robot_params
 from shared.features import FEATURE_NAMES
-from shared.robot import RobotModel
 
 
 def main(checkpoint: Path, data_dir: Path) -> None:
@@ -33,8 +32,7 @@ def main(checkpoint: Path, data_dir: Path) -> None:
     train = {e["name"] for e in ckpt.meta["data"]["split"]["train"]}
     inf = CrdInference(ckpt, dtype=np.float64)
     cfg = load_stack()
-    params = load_robot_params(cfg.path(cfg.robot_model))
-    model = RobotModel.load(params.urdf_path(Path(cfg.configs_dir)))
+    model, params = load_robot(cfg)
     eps = load_episodes(data_dir, model, params, cfg.crd.data, cfg.rates.control_dt_s)
     used = [e for e in eps if e.name in train]
     feats = np.concatenate([e.samples.features for e in used])

@@ -20,18 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
+from services.crd.core import load_robot
 from services.crd.dataset import target_window_ticks
 from services.crd.episodes import load_episodes, split_episodes
 from shared.config import load_stack
-from shared.config.robot import load_robot_params
-from shared.robot import RobotModel
 
 
 def main(data_dir: Path, overrides: list[str]) -> None:
     """Print per-axis autocorrelations at MPC-step lags and the fitted τ for roll."""
     cfg = load_stack(overrides)
-    params = load_robot_params(cfg.path(cfg.robot_model))
-    model = RobotModel.load(params.urdf_path(Path(cfg.configs_dir)))
+    model, params = load_robot(cfg)
     window = target_window_ticks(cfg)
     eps = load_episodes(
         data_dir, model, params, cfg.crd.data, cfg.rates.control_dt_s, window_ticks=window

@@ -21,8 +21,6 @@ from shared.features import contact_lever_arms, leg_features
 from shared.messages import CrdPrediction, RobotState
 from shared.robot import RobotModel
 
-_NO_JAC = (0.0,) * 12
-
 
 class CrdPredictor:
     """Builds the network inputs from a state and runs the network."""
@@ -57,6 +55,7 @@ class CrdPredictor:
             else None
         )
         self.last_total_us = (time.perf_counter() - t0) * 1e6
+        optional = {} if jac is None else {"residual_thrust_jacobian": tuple(jac.ravel().tolist())}
         return CrdPrediction(
             tick=state.tick,
             force_body_n=p.force_body_n,
@@ -64,8 +63,8 @@ class CrdPredictor:
             residual_ang_acc_rad_s2=p.residual_rad_s2,
             model_id=self.inference.model_id,
             infer_us=(t2 - t1) * 1e6,
-            residual_thrust_jacobian=tuple(jac.ravel().tolist()) if jac is not None else _NO_JAC,
             feature_z_max=self.inference.feature_z(features),
+            **optional,
         )
 
 
