@@ -45,6 +45,7 @@ FloatArray = npt.NDArray[np.float64]
 _ZERO3 = (0.0, 0.0, 0.0)
 _ZERO4 = (0.0, 0.0, 0.0, 0.0)
 _CRD_KEEP = 64  # predictions buffered by tick in lockstep
+_AXES = ("roll", "pitch", "yaw")  # J's rows (BODY x, y, z), as mpc.crd.jacobian_axes names them
 
 
 @dataclass(frozen=True, slots=True)
@@ -222,6 +223,7 @@ class MpcLoop:
         if not self.cfg.mpc.crd.linearize_thrust:
             return m, res
         jac = trust * np.asarray(crd.residual_thrust_jacobian, dtype=np.float64).reshape(3, N_PROPS)
+        jac[[a not in self.cfg.mpc.crd.jacobian_axes for a in _AXES]] = 0.0
         tau = self.cfg.mpc.crd.jacobian_time_constant_s
         if tau is not None and self.last_jacobian is not None:
             a = math.exp(-self.cfg.mpc.dt_s / tau)

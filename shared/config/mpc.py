@@ -87,6 +87,10 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     # as exp(-j dt / tau) times itself; null holds it over the horizon (the paper). The network
     # is trained on the mean over ONE step (10 ms) and touchdown transients last a few steps.
     residual_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.0051
+    # The rows (axes) of J the MPC uses; the others are zero, so on those axes the residual is a
+    # disturbance independent of the thrust (scripts/thrust_authority.py measures each prop's
+    # true authority in the sim, to compare M and M + J per axis).
+    jacobian_axes: tuple[Literal["roll", "pitch", "yaw"], ...] = ("roll", "pitch", "yaw")
     # Low-pass on J across solves (exponential, this time constant); null: each solve's own J.
     jacobian_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.05
     # Trust region (z_full, z_zero) on CrdPrediction.feature_z_max: the residual and J are used
@@ -105,6 +109,8 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     consistency_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = None
 
     def __post_init__(self) -> None:
+        if len(set(self.jacobian_axes)) != len(self.jacobian_axes):
+            raise ValueError(f"mpc.crd.jacobian_axes repeats an axis: {self.jacobian_axes}")
         if self.trust_z is not None and not 0.0 < self.trust_z[0] < self.trust_z[1]:
             raise ValueError(f"mpc.crd.trust_z must be 0 < z_full < z_zero, got {self.trust_z}")
 

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import msgspec
 import numpy as np
+import pytest
 
 from services.mpc.excitation import ThrustExcitation
 from services.mpc.service import build_loop
-from shared.config import load_stack
+from shared.config import ConfigError, load_stack
 from shared.config.mpc import MpcExcitationConfig
 from tests.unit.crd_helpers import crd_prediction
 from tests.unit.test_mpc_loop import one, state
@@ -85,3 +86,28 @@ def test_the_jacobian_is_low_passed_across_solves() -> None:
     raw.on_crd(crd_prediction(10, jac=m_roll))
     one(raw.on_state(state(10), 0.0))
     np.testing.assert_allclose(raw.last_jacobian, m_roll)  # type: ignore[arg-type]
+
+
+def test_jacobian_axes_keep_only_the_named_rows_of_j() -> None:
+    """Without roll in ``mpc.crd.jacobian_axes`` a J on the roll row changes nothing; a J on
+    the yaw row still does."""
+
+    def answer(axes: str, row: int) -> tuple[float, ...]:
+        loop = build_loop(load_stack(["mpc.mode=crd", f"mpc.crd.jacobian_axes={axes}"]))
+        jac = np.zeros((3, 4))
+        jac[row] = [-0.3, 0.3, -0.3, 0.3]
+        loop.on_crd(crd_prediction(5, jac=jac, residual=(30.0, 0.0, 0.0)))
+        thrust, diag = one(loop.on_state(state(5), 0.0))
+        assert diag.mode_used == "crd"
+        return thrust.thrust_n
+
+    def no_j() -> tuple[float, ...]:
+        loop = build_loop(load_stack(["mpc.mode=crd"]))
+        loop.on_crd(crd_prediction(5, jac=np.zeros((3, 4)), residual=(30.0, 0.0, 0.0)))
+        return one(loop.on_state(state(5), 0.0))[0].thrust_n
+
+    assert answer("[pitch, yaw]", 0) == no_j()
+    assert answer("[roll, pitch, yaw]", 0) != no_j()
+    assert answer("[pitch, yaw]", 2) != no_j()
+    with pytest.raises(ConfigError, match="jacobian_axes"):
+        load_stack(["mpc.crd.jacobian_axes=[roll, roll]"])
