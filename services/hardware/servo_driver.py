@@ -22,11 +22,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from dynamixel_sdk import COMM_RX_TIMEOUT, COMM_SUCCESS, Protocol2PacketHandler
+from dynamixel_sdk import COMM_RX_TIMEOUT, COMM_SUCCESS
 
 from services.hardware import dxl_table as tbl
 from services.hardware.dxl_line import IO_ERRORS, DxlLine
 from services.hardware.dxl_port import PacedPortHandler
+from services.hardware.dxl_protocol import StuffingSafePacketHandler
 from services.hardware.interfaces import DeviceError, FloatArray, IntArray, JointReading
 from services.hardware.units import POSITION_MAX_TICKS, JointMap
 from shared.config.hardware import ServoConfig
@@ -66,7 +67,7 @@ class ServoDriver:
         self.cfg = cfg
         self.map = joint_map
         self.write_enabled = write
-        self.ph = Protocol2PacketHandler()
+        self.ph = StuffingSafePacketHandler()
         index = {name: i for i, name in enumerate(JOINT_NAMES)}
         margin = cfg.reply_margin_ms if reply_margin_ms is None else reply_margin_ms
         self._buses = [
