@@ -48,9 +48,13 @@ class RobotThrustModel:
         rotor_drag: bool,
         moment_reference: Literal["com", "support"] = "com",
         foot_radius_m: float = 0.0,
+        *,
+        swing_roll_scale: float = 1.0,
     ) -> None:
-        """Drag torque included when ``rotor_drag``."""
+        """Drag torque included when ``rotor_drag``; ``swing_roll_scale`` multiplies the roll
+        entries of props whose leg is out of contact (``mpc.model.swing_roll_scale``)."""
         self.robot = robot
+        self.swing_roll_scale = swing_roll_scale
         self.drag_m = drag_coefficients_m(thruster) if rotor_drag else None
         self.support = moment_reference == "support"
         self.foot_radius_m = foot_radius_m
@@ -61,7 +65,7 @@ class RobotThrustModel:
     ) -> FloatArray:
         """M for joint angles ``q12`` (layout order) [rad]; ``contact`` per leg (None: all down)."""
         reference = "support" if self.support else "com"
-        return ang_acc_per_thrust_about(
+        m = ang_acc_per_thrust_about(
             self.robot.kinematics(q12),
             reference,
             contact=contact,
@@ -69,6 +73,9 @@ class RobotThrustModel:
             mass_kg=self.mass_kg,
             drag_m=self.drag_m,
         )
+        if contact is not None and self.swing_roll_scale != 1.0:
+            m[0, ~np.asarray(contact, dtype=bool)] *= self.swing_roll_scale  # prop i on leg i
+        return m
 
 
 @dataclass(frozen=True, slots=True)

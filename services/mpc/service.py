@@ -42,7 +42,12 @@ def build_loop(cfg: StackConfig) -> MpcLoop:
 
     def thrust_model(reference: Literal["com", "support"]) -> RobotThrustModel:
         return RobotThrustModel(
-            robot, th, cfg.mpc.model.rotor_drag, reference, params.contact.foot_radius_m
+            robot,
+            th,
+            cfg.mpc.model.rotor_drag,
+            reference,
+            params.contact.foot_radius_m,
+            swing_roll_scale=cfg.mpc.model.swing_roll_scale,
         )
 
     models: dict[ControllerMode, RobotThrustModel] = {

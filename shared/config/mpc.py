@@ -39,6 +39,10 @@ class MpcModelOptions(Config, frozen=True, kw_only=True):
     # under the feet in contact, where friction holds the thrust's lateral force; the CoM when
     # no foot touches). See configs/mpc/default.yaml for why it matters.
     moment_reference: Literal["com", "support"] = "support"
+    # Scale on the roll entries of M for props whose leg is out of contact. Measured in the sim
+    # (scripts/thrust_authority.py): such a prop first rolls the body the other way (to ~30 ms),
+    # and by ~100 ms as M says. 1: M as it is. The CRD's target is taken against M at 1.
+    swing_roll_scale: Annotated[float, msgspec.Meta(ge=-1.0, le=1.0)] = 1.0
 
 
 class MpcSolverConfig(Config, frozen=True, kw_only=True):

@@ -203,3 +203,16 @@ def test_hessian_refresh_tolerance_skips_small_changes() -> None:
     assert not mpc.solve(*args, m, np.zeros(3)).hessian_rebuilt  # set up with this M
     assert not mpc.solve(*args, m * 1.01, np.zeros(3)).hessian_rebuilt
     assert mpc.solve(*args, m * 1.2, np.zeros(3)).hessian_rebuilt
+
+
+def test_swing_roll_scale_touches_only_the_swinging_legs_props_roll_entries() -> None:
+    model, th, stand, radius = setup()
+    trot = (True, False, False, True)  # FL and RR down
+    plain = RobotThrustModel(model, th, True, "support", radius).acc_per_thrust(stand, trot)
+    scaled = RobotThrustModel(model, th, True, "support", radius, swing_roll_scale=-0.5)
+    m = scaled.acc_per_thrust(stand, trot)
+    np.testing.assert_allclose(m[0, [1, 2]], -0.5 * plain[0, [1, 2]])
+    np.testing.assert_array_equal(m[0, [0, 3]], plain[0, [0, 3]])
+    np.testing.assert_array_equal(m[1:], plain[1:])
+    all_down = RobotThrustModel(model, th, True, "support", radius).acc_per_thrust(stand)
+    np.testing.assert_array_equal(scaled.acc_per_thrust(stand), all_down)  # None: all down
