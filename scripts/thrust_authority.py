@@ -12,7 +12,7 @@ uses) and M + J (what the CRD MPC uses, before its trust weight and low-pass on 
     .venv/bin/python scripts/thrust_authority.py --scenario trot --controller crd \\
         --from 1.0 --to 4.0 --out /tmp/ta_trot.npz
     .venv/bin/python scripts/thrust_authority.py --scenario trot --controller crd \\
-        --push 30 -y 2.0625 --from 2.0 --to 2.7
+        --push=30,-y,2.2 --from 2.2 --to 2.7
 
 Prints, per axis and prop, the median true authority against M's and M + J's, for the prop's
 leg in stance and in swing (the state's contact flags), with each model's RMS error; saves
@@ -93,7 +93,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scenario", default="trot")
     ap.add_argument("--controller", default="crd", choices=["nominal", "crd"])
-    ap.add_argument("--push", nargs=3, metavar=("FORCE_N", "DIR", "ONSET_S"))
+    ap.add_argument("--push", metavar="FORCE_N,DIR,ONSET_S", help="e.g. 30,-y,2.2 (0.5 s long)")
     ap.add_argument("--from", dest="t0", type=float, default=1.0)
     ap.add_argument("--to", dest="t1", type=float, default=4.0)
     ap.add_argument("--every", type=int, default=5, help="probe period [control ticks]")
@@ -104,7 +104,7 @@ def main() -> None:
     args = ap.parse_args()
     extra = tuple(args.set)
     if args.push:
-        force, direction, onset = args.push
+        force, direction, onset = args.push.split(",")
         push = PushTrial(args.controller, float(force), direction, 0, float(onset), 0.5, 1.0)
         extra = (*push.overrides(), *extra)
     spec = EpisodeSpec(
