@@ -1,13 +1,25 @@
-"""Fixtures shared by the integration tests: a private Zenoh router per test module."""
+"""Fixtures shared by the integration tests: a private Zenoh router per test module.
+
+Also the hypothesis profile: under CI (``CI`` set, as .ci/run's runner sets it) the property
+tests draw the same examples every run, so a gate does not fail on a counterexample that a
+random draw happens to find that day (session 9's SDK unstuffing bug was found that way, in a
+developer's run). Developers' runs stay random and keep finding new ones.
+"""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 
 import pytest
+from hypothesis import settings
 
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import ProcessGroup, free_port, wait_for_tcp
+
+settings.register_profile("ci", derandomize=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 
 @pytest.fixture(scope="module")
