@@ -14,11 +14,14 @@ roll, thrust, contact probability vs truth, CRD residual, base velocity, MPC sol
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+import signal
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -77,7 +80,7 @@ class RerunBridge(ServiceBase):
         try:
             wait_for_tcp(f"tcp/{d.host}:{d.rerun_grpc_port}", 60.0)
         except TimeoutError:
-            self._viewer.kill()
+            self._stop_viewer(grace_s=0.0)
             raise
         rr.init(f"thrustwalk_{cfg.robot}", spawn=False)
         rr.connect_grpc(f"rerun+http://{d.host}:{d.rerun_grpc_port}/proxy")
@@ -170,11 +173,29 @@ class RerunBridge(ServiceBase):
         try:
             rr.disconnect()
         finally:
-            self._viewer.terminate()
+            self._stop_viewer(grace_s=5.0)
+
+    def _stop_viewer(self, grace_s: float) -> None:
+        """SIGTERM the viewer's process group; SIGKILL what is left of it after ``grace_s``.
+
+        The group, not the process: ``python -m rerun_cli`` runs the rerun binary as its child,
+        and a signal to the wrapper alone left the binary serving (a fresh clone's test suite
+        left one per run, holding its ports).
+        """
+        group = self._viewer.pid  # start_new_session: the wrapper leads its own group
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(group, signal.SIGTERM)
+        deadline = time.monotonic() + grace_s
+        while time.monotonic() < deadline:
+            self._viewer.poll()  # reap the wrapper, or it stays in the group as a zombie
             try:
-                self._viewer.wait(5.0)
-            except subprocess.TimeoutExpired:
-                self._viewer.kill()
+                os.killpg(group, 0)
+            except ProcessLookupError:
+                return
+            time.sleep(0.05)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(group, signal.SIGKILL)
+        self._viewer.wait(5.0)
 
 
 def main() -> int:

@@ -63,3 +63,6 @@ def test_bridge_serves_on_loopback_and_logs_live_frames(
         finally:
             group.stop()
     assert group.children["rerun"].proc.returncode == 0
+    # The viewer (the rerun binary, a child of the rerun_cli wrapper) went with the bridge.
+    assert wait_until(lambda: not listening_addresses(grpc_port), 10.0), "the viewer still serves"
+    assert not listening_addresses(web_port)
