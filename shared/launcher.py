@@ -7,7 +7,6 @@ its own session (process group) so that stopping it also stops anything it spawn
 from __future__ import annotations
 
 import collections
-import contextlib
 import os
 import signal
 import socket
@@ -130,8 +129,22 @@ class ProcessGroup:
 
     @staticmethod
     def _signal(child: Child, sig: signal.Signals) -> None:
-        with contextlib.suppress(ProcessLookupError, PermissionError):
-            os.killpg(child.proc.pid, sig)
+        signal_group(child.proc.pid, sig)
+
+
+def signal_group(pgid: int, sig: int) -> bool:
+    """Send ``sig`` to process group ``pgid`` (0: none, a check); False when none of it is left.
+
+    Children started with ``start_new_session`` lead their own group, and signalling the group
+    reaches what they started themselves (a wrapper's child, a service's helpers).
+    """
+    try:
+        os.killpg(pgid, sig)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # it exists, owned by someone else
+    return True
 
 
 def wait_until(predicate: Callable[[], bool], timeout_s: float, period_s: float = 0.05) -> bool:

@@ -14,14 +14,12 @@ roll, thrust, contact probability vs truth, CRD residual, base velocity, MPC sol
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import os
 import signal
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +27,7 @@ import rerun as rr
 import rerun.urdf as rru
 
 from shared.config.robot import load_robot_params
-from shared.launcher import wait_for_tcp
+from shared.launcher import signal_group, wait_for_tcp, wait_until
 from shared.layout import JOINT_NAMES, LEGS, N_LEGS
 from shared.robot import RobotModel
 from shared.runtime import ServiceBase, ServiceContext, service_main
@@ -183,18 +181,14 @@ class RerunBridge(ServiceBase):
         left one per run, holding its ports).
         """
         group = self._viewer.pid  # start_new_session: the wrapper leads its own group
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(group, signal.SIGTERM)
-        deadline = time.monotonic() + grace_s
-        while time.monotonic() < deadline:
+        signal_group(group, signal.SIGTERM)
+
+        def gone() -> bool:
             self._viewer.poll()  # reap the wrapper, or it stays in the group as a zombie
-            try:
-                os.killpg(group, 0)
-            except ProcessLookupError:
-                return
-            time.sleep(0.05)
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(group, signal.SIGKILL)
+            return not signal_group(group, 0)
+
+        if not wait_until(gone, grace_s):
+            signal_group(group, signal.SIGKILL)
         self._viewer.wait(5.0)
 
 

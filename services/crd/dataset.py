@@ -150,9 +150,7 @@ def target_window_ticks(cfg: StackConfig) -> int:
     return max(round(dt_mpc / cfg.rates.control_dt_s), 1)
 
 
-def window_average(
-    s: Samples, window: int, span_ticks: npt.NDArray[np.int64] | None = None
-) -> Samples:
+def window_average(s: Samples, window: int, span: npt.NDArray[np.int64]) -> Samples:
     """Ground truth averaged over [t_k, t_k+W]; inputs stay at k.
 
     Row r covers ticks [tick_r, tick_r + span_r] (span 1 unless ticks were skipped, module
@@ -161,7 +159,6 @@ def window_average(
     those rows. With every span 1 that is rows k..k+W-1 with consecutive ticks.
     """
     n = len(s)
-    span = np.ones(n, dtype=np.int64) if span_ticks is None else span_ticks
     if (window == 1 and bool((span == 1).all())) or n == 0:
         return s
     end = s.tick + span

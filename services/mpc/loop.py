@@ -83,6 +83,8 @@ class MpcLoop:
         self.counts = {"solves": 0, "failures": 0, "fallbacks": 0, "repeats": 0, "resets": 0}
         self.last_residual_age = -1
         self.last_jacobian: FloatArray | None = None  # the J last used (smoothed), crd mode
+        axes = cfg.mpc.crd.jacobian_axes
+        self._dropped_jacobian_rows = np.array([a not in axes for a in _AXES])  # J rows to zero
         tau = cfg.mpc.crd.consistency_time_constant_s
         self.gate = None if tau is None else ConsistencyGate(tau, cfg.mpc.dt_s, self.every)
 
@@ -223,7 +225,7 @@ class MpcLoop:
         if not self.cfg.mpc.crd.linearize_thrust:
             return m, res
         jac = trust * np.asarray(crd.residual_thrust_jacobian, dtype=np.float64).reshape(3, N_PROPS)
-        jac[[a not in self.cfg.mpc.crd.jacobian_axes for a in _AXES]] = 0.0
+        jac[self._dropped_jacobian_rows] = 0.0
         tau = self.cfg.mpc.crd.jacobian_time_constant_s
         if tau is not None and self.last_jacobian is not None:
             a = math.exp(-self.cfg.mpc.dt_s / tau)

@@ -208,7 +208,7 @@ def test_skipped_ticks_are_intervals_up_to_max_tick_gap() -> None:
         want = (w[:, None] * per_pair.ang_acc_nominal[[row[r] for r in rows]]).sum(0) / w.sum()
         j = list(windowed.tick).index(k)
         np.testing.assert_allclose(windowed.ang_acc_nominal[j], want)
-    # G = 1 on a stream without gaps is unchanged: the same samples as before the option.
+    # Without gaps the gap option changes nothing: G = 3 gives the same samples as G = 1.
     full = build_samples(states, model, params, CFG, DT, window_ticks=5)
     same = build_samples(states, model, params, gap3, DT, window_ticks=5)
     np.testing.assert_array_equal(full.ang_acc_true, same.ang_acc_true)
