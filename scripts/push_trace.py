@@ -45,9 +45,8 @@ class Remembering:
 
 def line(chain: Chain, state: RobotState, crd: Remembering | None) -> str:
     """One trace line for ``state``."""
-    q = np.asarray(state.joint_pos_rad)
     assert chain.mpc is not None
-    m_roll = chain.mpc.thrust_models["nominal"].acc_per_thrust(q, state.foot_contact)[0]
+    m_roll = chain.mpc.acc_per_thrust(state, "nominal")[0]
     contacts = "".join("1" if c else "0" for c in state.foot_contact or ())
     text = (
         f"t {state.t_s:.2f} roll {math.degrees(state.base_rpy_rad[0]):6.1f} "

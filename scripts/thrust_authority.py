@@ -114,15 +114,13 @@ def main() -> None:
     chain = Chain(cfg, "crd")  # the CRD core runs for J either way; the MPC mode is the spec's
     mpc = chain.mpc
     assert mpc is not None and chain.crd is not None
-    support = mpc.thrust_models["nominal"]
     hz = cfg.rates.control_hz
     rows: dict[str, list[FloatArray]] = {k: [] for k in ("t", "true", "m", "j", "contact", "rpy")}
     state = chain.state
     while state.tick < round(args.t1 * hz):
         if state.tick >= round(args.t0 * hz) and state.tick % args.every == 0:
             pred = chain.crd.predict(state)
-            q = np.asarray(state.joint_pos_rad)
-            m = support.acc_per_thrust(q, state.foot_contact)
+            m = mpc.acc_per_thrust(state, "nominal")
             auth = probe(chain, state, args.delta, args.ticks)
             rows["t"].append(np.asarray(state.t_s))
             rows["true"].append(auth)

@@ -26,6 +26,9 @@ data:
   # The nominal the target is taken against (= mpc.crd.moment_reference): the nominal MPC's
   # support model, so the CRD MPC is the nominal MPC plus a learned correction (models/README.md)
   moment_reference: support
+  # ... standing on every foot (= mpc.model.contacts). ground_truth: on the sim's contacts,
+  # which the robot cannot measure (shipped models before session 10)
+  nominal_contacts: all_down
   fall_tilt_rad: 0.8         # drop the rest of an episode once |roll| or |pitch| exceeds this
   stride_ticks: 1            # every control tick is a sample
   target_window_ticks: null  # mean ω̇ over the MPC's step (mpc.dt_s = 5 ticks): what it uses

@@ -32,6 +32,12 @@ model:
   # sign. Measured (stand, 15 N push along +y for 0.5 s at 1 s, 3 s): no thrust falls at 1.82 s,
   # "com" falls sooner (1.47 s, firing the left props), "support" stays up (max roll 1.4 deg).
   moment_reference: support
+  # Which feet it stands on: all_down (every foot; Husky-beta has no contact sensor, and
+  # RobotState.foot_contact is the sim's ground truth, None on hardware) or ground_truth (the
+  # sim's contacts: a sensor the robot lacks; both MPCs read it until session 10). Held-out
+  # nominal omega-dot RMSE roll / pitch / yaw: all_down 16.45 / 10.93 / 5.14 rad/s^2, ground
+  # truth 16.44 / 10.94 / 5.22 (a trot's diagonal pair stands where all four feet do).
+  contacts: all_down
 solver:
   # Measured on the bench's closed loop (H=20, 6 blocks, a new Hessian every solve), each solve
   # timed as the min of 3 replays because other processes shared the 2 cores (R = 1e-3 then):

@@ -16,8 +16,10 @@ observable at t_k with what happens over [t_k, t_{k+1}]:
 * ω̇_nominal = I_k⁻¹ Σ r_i × f̄_i ê_i (``shared.thrust_model``) with f̄ = (f_k + f_k+1) / 2, the
   mean APPLIED thrust over the interval (the motor lag makes thrust continuous, so the
   trapezoid is exact up to O(Δt² / τ_motor)); torques and inertia about the CoM, or with
-  ``crd.data.moment_reference: support`` about the ground point under state(k)'s contact feet
-  (the nominal MPC's model, ``shared.thrust_model.support_pivot_m``);
+  ``crd.data.moment_reference: support`` about the ground point under the feet
+  ``crd.data.nominal_contacts`` names: all of them (the default, what the MPC knows on the
+  robot), or state(k)'s ground-truth contacts (the nominal MPC's model,
+  ``shared.thrust_model.support_pivot_m``);
 * target = ω̇_true - ω̇_nominal.
 
 Target window. The MPC holds ω̇_res constant over its prediction step Δt_mpc (= W control
@@ -235,7 +237,7 @@ def build_samples(
         m = ang_acc_per_thrust_about(
             kin,
             cfg.moment_reference,
-            contact=s0.foot_contact,
+            contact=s0.foot_contact if cfg.nominal_contacts == "ground_truth" else None,
             foot_radius_m=radius,
             mass_kg=model.total_mass_kg,
             drag_m=drag,

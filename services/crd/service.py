@@ -51,6 +51,14 @@ class CrdService(ServiceBase):
                 trained_ref,
                 cfg.mpc.crd.moment_reference,
             )
+        trained_contacts = data_cfg.get("nominal_contacts", "ground_truth")  # older: the sim's
+        if trained_contacts != cfg.mpc.model.contacts:
+            log.warning(
+                "checkpoint residual is relative to a nominal on %r contacts, the MPC uses %r "
+                "(mpc.model.contacts)",
+                trained_contacts,
+                cfg.mpc.model.contacts,
+            )
         self._every = cfg.rates.control_per_mpc
         self._pub = ctx.bus.publisher(CRD_PREDICTION)
         self._last: CrdPrediction | None = None

@@ -202,6 +202,13 @@ class MpcLoop:
             return None, age, f"crd features {crd.feature_z_max:.3g} sd outside the training data"
         return crd, age, ""
 
+    def acc_per_thrust(self, state: RobotState, used: ControllerMode) -> FloatArray:
+        """M of mode ``used`` at ``state``, standing on the feet ``mpc.model.contacts`` names
+        (all of them, unless the sim's ground truth is asked for)."""
+        q = np.asarray(state.joint_pos_rad, dtype=np.float64)
+        truth = self.cfg.mpc.model.contacts == "ground_truth"
+        return self.thrust_models[used].acc_per_thrust(q, state.foot_contact if truth else None)
+
     def _model_terms(
         self, state: RobotState, used: ControllerMode, crd: CrdPrediction | None
     ) -> tuple[FloatArray, FloatArray]:
@@ -210,8 +217,7 @@ class MpcLoop:
         With ``mpc.crd.linearize_thrust`` the learned ω̇_res(f) is replaced by its tangent at
         the applied thrust f_a: ω̇ ≈ M f + ω̇_res(f_a) + J (f - f_a) = (M + J) f + (ω̇_res - J f_a).
         """
-        q = np.asarray(state.joint_pos_rad, dtype=np.float64)
-        m = self.thrust_models[used].acc_per_thrust(q, state.foot_contact)
+        m = self.acc_per_thrust(state, used)
         if crd is None:
             return m, np.zeros(3)
         raw = np.asarray(crd.residual_ang_acc_rad_s2, dtype=np.float64)

@@ -12,7 +12,7 @@ from typing import Annotated, Literal
 
 import msgspec
 
-from shared.config.base import Config
+from shared.config.base import Config, ContactSource
 
 Positive = Annotated[float, msgspec.Meta(gt=0.0)]
 NonNegative = Annotated[float, msgspec.Meta(ge=0.0)]
@@ -70,6 +70,9 @@ class CrdDataConfig(Config, frozen=True, kw_only=True):
     # The nominal thrust model the target is taken against (must equal mpc.crd.moment_reference):
     # "com" the paper's free body, "support" pinned under the feet in contact (the nominal MPC's).
     moment_reference: Literal["com", "support"] = "support"
+    # The feet that nominal stands on (must equal mpc.model.contacts); checkpoints made before
+    # this field took the ground truth.
+    nominal_contacts: ContactSource = "all_down"
     fall_tilt_rad: Positive = 0.8  # samples after |roll| or |pitch| first exceed this are dropped
     stride_ticks: Annotated[int, msgspec.Meta(ge=1)] = 1  # keep every n-th control tick
     # Ground truth averaged over this many control ticks from t_k; null: the MPC's step mpc.dt_s

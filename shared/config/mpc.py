@@ -12,7 +12,7 @@ from typing import Annotated, Literal
 
 import msgspec
 
-from shared.config.base import Config
+from shared.config.base import Config, ContactSource
 
 NonNeg = Annotated[float, msgspec.Meta(ge=0.0)]
 Axis3 = tuple[NonNeg, NonNeg, NonNeg]
@@ -39,6 +39,11 @@ class MpcModelOptions(Config, frozen=True, kw_only=True):
     # under the feet in contact, where friction holds the thrust's lateral force; the CoM when
     # no foot touches). See configs/mpc/default.yaml for why it matters.
     moment_reference: Literal["com", "support"] = "support"
+    # The feet the support model stands on, for both modes (shared.config.base.ContactSource).
+    # Controllers read no ground-truth field: until session 10 both MPCs took M under the sim's
+    # true contacts, so the sim evaluated controllers that cannot run on the robot. The crd mode
+    # must match the checkpoint's crd.data.nominal_contacts (the CRD service warns).
+    contacts: ContactSource = "all_down"
     # Scale on the roll entries of M for props whose leg is out of contact. Measured in the sim
     # (scripts/thrust_authority.py): such a prop first rolls the body the other way (to ~30 ms),
     # and by ~100 ms as M says. 1: M as it is. The CRD's target is taken against M at 1.

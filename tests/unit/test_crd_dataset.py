@@ -16,6 +16,7 @@ from services.crd.dataset import (
     target_window_ticks,
 )
 from services.crd.episodes import Episode, load_episode, split_episodes
+from shared.config.base import ContactSource
 from shared.config.crd import CrdDataConfig
 from shared.mcap_io import McapFileWriter
 from shared.messages import RobotState
@@ -164,13 +165,17 @@ def test_window_targets_are_the_mean_over_the_mpc_step() -> None:
     assert target_window_ticks(stack()) == 5  # mpc.dt_s = 10 ms at 500 Hz
 
 
-def test_support_nominal_is_the_nominal_mpcs_model_at_the_input_contacts() -> None:
+@pytest.mark.parametrize("contacts", ["all_down", "ground_truth"])
+def test_support_nominal_is_the_nominal_mpcs_model_at_the_input_contacts(
+    contacts: ContactSource,
+) -> None:
     """With moment_reference support the target is taken against the MPC's support model,
-    pivot from state(k)'s contact feet (every foot down counts; none down: the CoM)."""
+    pivot under every foot (all_down) or state(k)'s ground-truth contact feet (none down: the
+    CoM)."""
     from services.mpc.controller import RobotThrustModel  # noqa: PLC0415 (test-only cross-check)
 
     states = _stream(7)
-    cfg = msgspec.structs.replace(CFG, moment_reference="support")
+    cfg = msgspec.structs.replace(CFG, moment_reference="support", nominal_contacts=contacts)
     s = _build(states, cfg)
     model, params = robot()
     mpc_model = RobotThrustModel(
@@ -179,7 +184,8 @@ def test_support_nominal_is_the_nominal_mpcs_model_at_the_input_contacts() -> No
     com = _build(states)
     differs = 0
     for i, k in enumerate(s.tick):
-        m = mpc_model.acc_per_thrust(np.asarray(states[k].joint_pos_rad), states[k].foot_contact)
+        feet = states[k].foot_contact if contacts == "ground_truth" else None
+        m = mpc_model.acc_per_thrust(np.asarray(states[k].joint_pos_rad), feet)
         mean_thrust = 0.5 * (np.asarray(states[k].thrust_n) + states[k + 1].thrust_n)
         np.testing.assert_allclose(s.ang_acc_nominal[i], m @ mean_thrust, rtol=1e-12, atol=1e-12)
         differs += not np.allclose(s.ang_acc_nominal[i], com.ang_acc_nominal[i])

@@ -30,7 +30,7 @@ def test_a_jacobian_that_cancels_the_props_roll_authority_changes_the_answer() -
     # model has no roll authority left and thrust can only cost: it must do much less.
     loop = build_loop(load_stack(["mpc.mode=crd"]))
     s = state(5)
-    m = loop.thrust_models["crd"].acc_per_thrust(np.asarray(s.joint_pos_rad), s.foot_contact)
+    m = loop.acc_per_thrust(s, "crd")
     jac = np.zeros((3, 4))
     jac[0] = -m[0]
     plain = thrust_for(jac, linearize=False)

@@ -58,11 +58,7 @@ def _crd_answer(floor: str, jac_roll: list[float]) -> tuple[float, ...]:
 def test_the_mpc_solves_with_the_floored_authority() -> None:
     """A J that erases every prop's roll moment, floored at 1, is the same as no J at all."""
     s = state(5)
-    m = (
-        build_loop(load_stack(["mpc.mode=crd"]))
-        .thrust_models["crd"]
-        .acc_per_thrust(np.asarray(s.joint_pos_rad), s.foot_contact)
-    )
+    m = build_loop(load_stack(["mpc.mode=crd"])).acc_per_thrust(s, "crd")
     erase = (-m[0]).tolist()
     restored = _crd_answer("1.0", erase)
     assert restored == pytest.approx(_crd_answer("null", [0.0] * 4), abs=1e-9)
