@@ -52,12 +52,14 @@ class CrdService(ServiceBase):
                 cfg.mpc.crd.moment_reference,
             )
         trained_contacts = data_cfg.get("nominal_contacts", "ground_truth")  # older: the sim's
-        if trained_contacts != cfg.mpc.model.contacts:
+        predicted = cfg.mpc.crd.contacts == "predicted"  # the head stands in for ground truth
+        mpc_contacts = "ground_truth" if predicted else cfg.mpc.model.contacts
+        if trained_contacts != mpc_contacts:
             log.warning(
-                "checkpoint residual is relative to a nominal on %r contacts, the MPC uses %r "
-                "(mpc.model.contacts)",
+                "checkpoint residual is relative to a nominal on %r contacts, the MPC's crd "
+                "mode stands on %r (mpc.model.contacts, mpc.crd.contacts)",
                 trained_contacts,
-                cfg.mpc.model.contacts,
+                mpc_contacts,
             )
         self._every = cfg.rates.control_per_mpc
         self._pub = ctx.bus.publisher(CRD_PREDICTION)

@@ -202,12 +202,19 @@ class MpcLoop:
             return None, age, f"crd features {crd.feature_z_max:.3g} sd outside the training data"
         return crd, age, ""
 
-    def acc_per_thrust(self, state: RobotState, used: ControllerMode) -> FloatArray:
+    def acc_per_thrust(
+        self, state: RobotState, used: ControllerMode, crd: CrdPrediction | None = None
+    ) -> FloatArray:
         """M of mode ``used`` at ``state``, standing on the feet ``mpc.model.contacts`` names
-        (all of them, unless the sim's ground truth is asked for)."""
+        (all of them, unless the sim's ground truth is asked for), or in crd mode with
+        ``mpc.crd.contacts: predicted`` on the feet ``crd`` predicts down."""
         q = np.asarray(state.joint_pos_rad, dtype=np.float64)
-        truth = self.cfg.mpc.model.contacts == "ground_truth"
-        return self.thrust_models[used].acc_per_thrust(q, state.foot_contact if truth else None)
+        feet: tuple[bool, ...] | None = None
+        if used == "crd" and crd is not None and self.cfg.mpc.crd.contacts == "predicted":
+            feet = tuple(p >= 0.5 for p in crd.contact_prob)
+        elif self.cfg.mpc.model.contacts == "ground_truth":
+            feet = state.foot_contact
+        return self.thrust_models[used].acc_per_thrust(q, feet)
 
     def _model_terms(
         self, state: RobotState, used: ControllerMode, crd: CrdPrediction | None
@@ -217,7 +224,7 @@ class MpcLoop:
         With ``mpc.crd.linearize_thrust`` the learned ω̇_res(f) is replaced by its tangent at
         the applied thrust f_a: ω̇ ≈ M f + ω̇_res(f_a) + J (f - f_a) = (M + J) f + (ω̇_res - J f_a).
         """
-        m = self.acc_per_thrust(state, used)
+        m = self.acc_per_thrust(state, used, crd)
         if crd is None:
             return m, np.zeros(3)
         raw = np.asarray(crd.residual_ang_acc_rad_s2, dtype=np.float64)

@@ -88,6 +88,11 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     # crd.data.moment_reference of the checkpoint (the shipped one: support), or the nominal
     # part is counted twice or not at all.
     moment_reference: Literal["com", "support"] = "support"
+    # The feet the crd mode's M stands on: "model" as mpc.model.contacts; "predicted" the
+    # network's own contact head (CrdPrediction.contact_prob >= 0.5), which the robot has. A
+    # residual trained on ground-truth contacts (crd.data.nominal_contacts: ground_truth) then
+    # corrects the M it was trained against, with the network's contacts in place of the sim's.
+    contacts: Literal["model", "predicted"] = "model"
     # Linearise the learned residual in thrust: ω̇ ≈ (M + J) f + (ω̇_res - J f_applied) with
     # J = CrdPrediction.residual_thrust_jacobian. False: ω̇_res is a disturbance independent of
     # the thrust (the paper's formulation; measured to fall, models/README.md "Limits").
