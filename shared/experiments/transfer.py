@@ -15,12 +15,14 @@ The learning never sees the stand-in's parameters: training and the offline eval
 the nominal robot model, as they would on the real robot.
 
 Outputs are reused when present (a rerun resumes): the collections always, the fine-tuned model
-and the offline results only for the same base model (their names carry its sha256 prefix), so
-a new shipped model is fine-tuned and evaluated afresh.
+and the offline results only for the same base model and fine-tuning overrides (their names
+carry the model's sha256 prefix and, with ``train_overrides``, a hash of those), so a new
+shipped model or a new fine-tuning recipe is fine-tuned and evaluated afresh.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import subprocess
 import sys
@@ -97,6 +99,13 @@ def _offline(steps: Steps, model: Path, data: Path, out: Path) -> dict[str, Any]
     return doc
 
 
+def _overrides_suffix(overrides: tuple[str, ...]) -> str:
+    """'' without fine-tuning overrides (the names of earlier runs), else '_' + 8 hex digits."""
+    if not overrides:
+        return ""
+    return "_" + hashlib.sha256("\n".join(overrides).encode()).hexdigest()[:8]
+
+
 def run_transfer(
     protocol: TransferProtocol, opts: RunOptions, work: Path, base_model: Path
 ) -> EvalResult:
@@ -106,7 +115,8 @@ def run_transfer(
     dom = domain_overrides(protocol.domain)
     train_dir, held_dir = work / "standin_train", work / "standin_heldout"
     tag = file_sha16(base_model)
-    nolabel_dir, tuned = work / "standin_train_nolabels", work / f"crd_standin_{tag}.npz"
+    tuned_tag = tag + _overrides_suffix(protocol.train_overrides)
+    nolabel_dir, tuned = work / "standin_train_nolabels", work / f"crd_standin_{tuned_tag}.npz"
     jobs = ["--jobs", str(opts.n_jobs)]
     for d, n, seed in (
         (train_dir, protocol.train_episodes, protocol.train_seed),
@@ -122,7 +132,7 @@ def run_transfer(
     train = ["train", "--data", str(nolabel_dir), "--out", str(tuned), "--init", str(base_model)]
     steps.cli([*train, "--freeze-contact", *_sets(protocol.train_overrides)], output=tuned)
     before = _offline(steps, base_model, held_dir, work / f"offline_before_{tag}")
-    after = _offline(steps, tuned, held_dir, work / f"offline_after_{tag}")
+    after = _offline(steps, tuned, held_dir, work / f"offline_after_{tuned_tag}")
     variants = [
         Variant("none", "none", dom),
         Variant("nominal", "nominal", dom),
