@@ -8,7 +8,9 @@ train_episodes: 24        # thrustwalk collect on the stand-in (split train/val/
 train_seed: 500
 heldout_episodes: 6       # a separate collection, never trained on
 heldout_seed: 600
-train_overrides: []       # extra --set for the fine-tuning, e.g. crd.train.max_epochs=30
+# the fine-tuning step: 3e-4 had the lowest validation loss of {1e-3, 3e-4, 1e-4} on the stand-in
+# training collection's val split (findings.md, session 11); the from-scratch 1e-3 was used before
+train_overrides: [crd.train.lr=0.0003]   # extra --set for the fine-tuning
 closed_loop:
   scenario: cat
   controllers: [none, nominal, crd]
