@@ -38,6 +38,7 @@ from shared.experiments.gaits import Variant, run_gait
 from shared.experiments.protocol import TransferProtocol, domain_overrides
 from shared.experiments.results import EvalResult, GaitMetrics, TransferMetrics
 from shared.experiments.strip import strip_directory
+from shared.provenance import cwd_relative
 
 AXES = ("roll", "pitch", "yaw")
 
@@ -136,8 +137,12 @@ def run_transfer(
     variants = [
         Variant("none", "none", dom),
         Variant("nominal", "nominal", dom),
-        Variant("crd_before", "crd", (*dom, f"crd.checkpoint={base_model.resolve()}")),
-        Variant("crd_after", "crd", (*dom, f"crd.checkpoint={tuned.resolve()}")),
+        # relative to the working directory where possible: the path enters config_hash, which
+        # must not depend on where the checkout lies
+        Variant(
+            "crd_before", "crd", (*dom, f"crd.checkpoint={cwd_relative(base_model.resolve())}")
+        ),
+        Variant("crd_after", "crd", (*dom, f"crd.checkpoint={cwd_relative(tuned.resolve())}")),
     ]
     title = "E5 transfer: hardware stand-in domain, CRD before/after frozen-contact fine-tuning"
     result, traces, falls = run_gait("transfer", title, protocol.closed_loop, variants, opts)
