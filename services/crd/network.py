@@ -141,6 +141,15 @@ class CrdNetwork(nn.Module):
         """Freeze the contact head (the paper's transfer learning); the trunk still trains."""
         self.contact_head.requires_grad_(False)
 
+    def freeze_trunk_layers(self, n_layers: int) -> None:
+        """Freeze the first ``n_layers`` hidden layers (fine-tuning on little data)."""
+        if n_layers > len(self.trunk):
+            raise ValueError(
+                f"{n_layers} trunk layers to freeze; the network has {len(self.trunk)}"
+            )
+        for layer in self.trunk[:n_layers]:
+            layer.requires_grad_(False)
+
 
 def network_arrays(net: CrdNetwork) -> dict[str, np.ndarray]:
     """The network's persistent tensors as float32 arrays, named as in a checkpoint."""

@@ -178,7 +178,8 @@ def train_network(
     """Train on ``train``, stop early on ``val``; return the result and the target scale used.
 
     With ``init`` the network starts from those weights and keeps their feature
-    normalisation; with ``freeze_contact`` the contact head is frozen and only L_GRF trains.
+    normalisation; with ``freeze_contact`` the contact head is frozen and only L_GRF trains;
+    ``cfg.frozen_trunk_layers`` keeps the first trunk layers of ``init`` as they are.
     """
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
@@ -203,6 +204,10 @@ def train_network(
         net.feat_std.copy_(torch.as_tensor(std))
     if freeze_contact:
         net.freeze_contact_head()
+    if cfg.frozen_trunk_layers:
+        if init is None:
+            raise ValueError("crd.train.frozen_trunk_layers fine-tunes a trained model: --init")
+        net.freeze_trunk_layers(cfg.frozen_trunk_layers)
     scale_np = target_scale(train.target, cfg.target_scale)
     scale = torch.as_tensor(scale_np, dtype=torch.float32)
     tr, va = to_tensors(train), to_tensors(val)

@@ -61,6 +61,10 @@ class CrdTrainConfig(Config, frozen=True, kw_only=True):
     # share of ω̇_res must not move with its thrust; 0 = off (on: one more forward pass)
     swing_jacobian_weight: NonNegative = 1.0
     swing_jacobian_delta_n: Positive = 4.0  # δ, the thrust step it is measured over [N]
+    # Fine-tuning (train --init) only: the first n trunk layers keep their weights. 0 = the
+    # paper's transfer (only the contact head is frozen); all of them = only the force head
+    # learns, and the shared embedding, so the contact head's output, stays as trained
+    frozen_trunk_layers: Annotated[int, msgspec.Meta(ge=0)] = 0
 
 
 class CrdDataConfig(Config, frozen=True, kw_only=True):

@@ -49,6 +49,39 @@ def test_frozen_contact_head_does_not_change_but_the_trunk_does() -> None:
     assert all(not p.requires_grad for p in tuned.net.contact_head.parameters())
 
 
+def test_frozen_trunk_layers_keep_their_weights_and_the_rest_learns() -> None:
+    pre, _ = train_network(
+        synthetic_samples(600, 0),
+        synthetic_samples(200, 1),
+        cfg=QUICK,
+        net_cfg=NET,
+        force_scale_n=16.0,
+    )
+    before = _params(pre.net, "")
+    tuned, _ = train_network(
+        synthetic_samples(600, 2, labels=False),
+        synthetic_samples(200, 3, labels=False),
+        cfg=msgspec.structs.replace(QUICK, max_epochs=3, frozen_trunk_layers=1),
+        net_cfg=NET,
+        force_scale_n=16.0,
+        init=pre.net,
+        freeze_contact=True,
+    )
+    assert tuned.best_epoch > 0, "fine-tuning never improved on validation: nothing to compare"
+    after = _params(tuned.net, "")
+    frozen = [k for k in after if k.startswith("trunk.0.")]
+    assert frozen and all(torch.equal(after[k], before[k]) for k in frozen)
+    assert any(not torch.equal(after[k], before[k]) for k in after if k.startswith("trunk.1."))
+    assert any(not torch.equal(after[k], before[k]) for k in after if k.startswith("force_head"))
+
+
+def test_frozen_trunk_layers_need_a_trained_model() -> None:
+    data = synthetic_samples(100, 0)
+    cfg = msgspec.structs.replace(QUICK, frozen_trunk_layers=1)
+    with pytest.raises(ValueError, match="--init"):
+        train_network(data, data, cfg=cfg, net_cfg=NET, force_scale_n=16.0)
+
+
 def test_unlabelled_data_needs_freeze_contact() -> None:
     data = synthetic_samples(100, 0, labels=False)
     with pytest.raises(ValueError, match="--freeze-contact"):
