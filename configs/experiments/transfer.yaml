@@ -8,9 +8,10 @@ train_episodes: 24        # thrustwalk collect on the stand-in (split train/val/
 train_seed: 500
 heldout_episodes: 6       # a separate collection, never trained on
 heldout_seed: 600
-# the fine-tuning step: 3e-4 had the lowest validation loss of {1e-3, 3e-4, 1e-4} on the stand-in
-# training collection's val split (findings.md, session 11); the from-scratch 1e-3 was used before
-train_overrides: [crd.train.lr=0.0003]   # extra --set for the fine-tuning
+# the fine-tuning: the first 3 of the 4 trunk layers frozen, the default step 1e-3, had the lowest
+# validation loss on the stand-in training collection's val split of {0, 3, 4} frozen layers x
+# {1e-3, 3e-4, 1e-4} (findings.md, session 11); before: nothing frozen but the contact head
+train_overrides: [crd.train.frozen_trunk_layers=3]   # extra --set for the fine-tuning
 closed_loop:
   scenario: cat
   controllers: [none, nominal, crd]
