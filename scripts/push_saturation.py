@@ -4,8 +4,7 @@ Reruns sweep trials in process (``shared.experiments.inproc.Chain``, the sweep's
 through the push window and prints, per force and controller over the given directions and
 seeds: the share of control ticks in the window with some prop at ≥ 95 % of f_max, the share
 with both props of the side that holds the push up (the two with the largest thrust) at that
-limit, and the mean summed thrust [N]. When both MPCs spend most of a push at the limit, a
-better model of the dynamics has little left to choose, whatever the force.
+limit, and the mean summed thrust [N]: how much of the push leaves the MPC anything to choose.
 
     .venv/bin/python scripts/push_saturation.py 20,30,40 +y,-y 0,1,2,3,4
 """
@@ -28,11 +27,15 @@ CONTROLLERS: tuple[Controller, ...] = ("nominal", "crd")
 
 
 def window_thrusts(
-    force_n: float, direction: Direction, seed: int, controller: Controller
+    protocol: PushProtocol,
+    period_s: float,
+    *,
+    force_n: float,
+    direction: Direction,
+    seed: int,
+    controller: Controller,
 ) -> tuple[np.ndarray, float]:
     """Applied thrust per prop [N], one row per control tick inside the push window; f_max [N]."""
-    protocol = load_protocol(PushProtocol, "push")
-    period_s = gait_period_s(protocol.scenario, (), CONFIGS_DIR)
     case = trial(
         protocol,
         controller=controller,
@@ -56,10 +59,18 @@ def window_thrusts(
 
 def main(forces: list[float], directions: list[Direction], seeds: list[int]) -> None:
     """Print the saturation table."""
+    protocol = load_protocol(PushProtocol, "push")
+    period_s = gait_period_s(protocol.scenario, (), CONFIGS_DIR)
     print(f"{'force':>6} {'controller':>10} {'any prop':>9} {'two props':>9} {'sum [N]':>8}")
     for force_n in forces:
         for controller in CONTROLLERS:
-            runs = [window_thrusts(force_n, d, s, controller) for d in directions for s in seeds]
+            runs = [
+                window_thrusts(
+                    protocol, period_s, force_n=force_n, direction=d, seed=s, controller=controller
+                )
+                for d in directions
+                for s in seeds
+            ]
             thrusts = np.concatenate([rows for rows, _ in runs])
             limit_n = LIMIT_FRACTION * runs[0][1]
             top_two = np.sort(thrusts, axis=1)[:, -2:]

@@ -11,7 +11,14 @@ import torch
 from services.crd.dataset import Samples
 from services.crd.layout import sharing_layout
 from services.crd.network import CrdNetwork
-from services.crd.train import _ema_update, _evaluate, target_scale, to_tensors, train_network
+from services.crd.train import (
+    TrainResult,
+    _ema_update,
+    _evaluate,
+    target_scale,
+    to_tensors,
+    train_network,
+)
 from shared.config.crd import CrdNetConfig, CrdTrainConfig
 from shared.features import FEATURE_SLOTS
 from tests.unit.crd_helpers import synthetic_samples
@@ -24,7 +31,8 @@ def _params(net: CrdNetwork, prefix: str) -> dict[str, torch.Tensor]:
     return {k: v.detach().clone() for k, v in net.named_parameters() if k.startswith(prefix)}
 
 
-def test_frozen_contact_head_does_not_change_but_the_trunk_does() -> None:
+def _pretrained() -> CrdNetwork:
+    """A network trained on labelled synthetic data: what fine-tuning starts from."""
     pre, _ = train_network(
         synthetic_samples(600, 0),
         synthetic_samples(200, 1),
@@ -32,17 +40,28 @@ def test_frozen_contact_head_does_not_change_but_the_trunk_does() -> None:
         net_cfg=NET,
         force_scale_n=16.0,
     )
-    head0, trunk0 = _params(pre.net, "contact_head"), _params(pre.net, "trunk")
-    unlabelled = synthetic_samples(600, 2, labels=False), synthetic_samples(200, 3, labels=False)
+    return pre.net
+
+
+def _fine_tuned(init: CrdNetwork, frozen_trunk_layers: int = 0) -> TrainResult:
+    """``init`` fine-tuned on unlabelled data with the contact head frozen."""
     tuned, _ = train_network(
-        *unlabelled,
-        cfg=msgspec.structs.replace(QUICK, max_epochs=3),
+        synthetic_samples(600, 2, labels=False),
+        synthetic_samples(200, 3, labels=False),
+        cfg=msgspec.structs.replace(QUICK, max_epochs=3, frozen_trunk_layers=frozen_trunk_layers),
         net_cfg=NET,
         force_scale_n=16.0,
-        init=pre.net,
+        init=init,
         freeze_contact=True,
     )
     assert tuned.best_epoch > 0, "fine-tuning never improved on validation: nothing to compare"
+    return tuned
+
+
+def test_frozen_contact_head_does_not_change_but_the_trunk_does() -> None:
+    pre = _pretrained()
+    head0, trunk0 = _params(pre, "contact_head"), _params(pre, "trunk")
+    tuned = _fine_tuned(pre)
     for k, v in _params(tuned.net, "contact_head").items():
         assert torch.equal(v, head0[k]), k
     assert any(not torch.equal(v, trunk0[k]) for k, v in _params(tuned.net, "trunk").items())
@@ -50,25 +69,9 @@ def test_frozen_contact_head_does_not_change_but_the_trunk_does() -> None:
 
 
 def test_frozen_trunk_layers_keep_their_weights_and_the_rest_learns() -> None:
-    pre, _ = train_network(
-        synthetic_samples(600, 0),
-        synthetic_samples(200, 1),
-        cfg=QUICK,
-        net_cfg=NET,
-        force_scale_n=16.0,
-    )
-    before = _params(pre.net, "")
-    tuned, _ = train_network(
-        synthetic_samples(600, 2, labels=False),
-        synthetic_samples(200, 3, labels=False),
-        cfg=msgspec.structs.replace(QUICK, max_epochs=3, frozen_trunk_layers=1),
-        net_cfg=NET,
-        force_scale_n=16.0,
-        init=pre.net,
-        freeze_contact=True,
-    )
-    assert tuned.best_epoch > 0, "fine-tuning never improved on validation: nothing to compare"
-    after = _params(tuned.net, "")
+    pre = _pretrained()
+    before = _params(pre, "")
+    after = _params(_fine_tuned(pre, frozen_trunk_layers=1).net, "")
     frozen = [k for k in after if k.startswith("trunk.0.")]
     assert frozen and all(torch.equal(after[k], before[k]) for k in frozen)
     assert any(not torch.equal(after[k], before[k]) for k in after if k.startswith("trunk.1."))
