@@ -7,8 +7,10 @@ fall), and prints per line: time, roll [deg], body x rate [rad/s], applied thrus
 and, for CRD, the feature z-score, the learned J's roll row and the residual [rad/s²].
 
     .venv/bin/python scripts/push_trace.py 40 -y:0
+    .venv/bin/python scripts/push_trace.py 40 -y:0 crd.checkpoint=/tmp/other.npz
 
-Arguments: the force [N] and one DIRECTION:SEED (the sweep's onset for that seed).
+Arguments: the force [N], one DIRECTION:SEED (the sweep's onset for that seed), then any
+KEY=VALUE stack overrides (as ``--set``), for both controllers.
 """
 
 from __future__ import annotations
@@ -62,9 +64,9 @@ def line(chain: Chain, state: RobotState, crd: Remembering | None) -> str:
     return text
 
 
-def trace(trial: PushTrial) -> None:
-    """Print the trace of one trial."""
-    chain = Chain(trial.spec("push").load(), trial.controller)
+def trace(trial: PushTrial, extra: tuple[str, ...]) -> None:
+    """Print the trace of one trial, with ``extra`` stack overrides."""
+    chain = Chain(trial.spec("push", extra).load(), trial.controller)
     crd = Remembering(chain.crd) if chain.crd is not None else None
     if crd is not None:
         chain.crd = crd
@@ -80,7 +82,7 @@ def trace(trial: PushTrial) -> None:
     chain.close()
 
 
-def main(force_n: float, case: str) -> None:
+def main(force_n: float, case: str, extra: tuple[str, ...]) -> None:
     """Trace the nominal, then the CRD MPC on one DIRECTION:SEED trial."""
     protocol = load_protocol(PushProtocol, "push")
     direction, seed_text = case.split(":")
@@ -94,9 +96,10 @@ def main(force_n: float, case: str) -> None:
                 direction=cast(Direction, direction),
                 seed=int(seed_text),
                 gait_period_s=period_s,
-            )
+            ),
+            extra,
         )
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]), sys.argv[2])
+    main(float(sys.argv[1]), sys.argv[2], tuple(sys.argv[3:]))
