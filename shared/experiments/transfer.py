@@ -107,6 +107,14 @@ def _overrides_suffix(overrides: tuple[str, ...]) -> str:
     return "_" + hashlib.sha256("\n".join(overrides).encode()).hexdigest()[:8]
 
 
+def _checkpoint_override(path: Path) -> str:
+    """``crd.checkpoint=`` naming ``path`` relative to the working directory where possible.
+
+    The path enters config_hash, which must not depend on where the checkout lies.
+    """
+    return f"crd.checkpoint={cwd_relative(path.resolve())}"
+
+
 def run_transfer(
     protocol: TransferProtocol, opts: RunOptions, work: Path, base_model: Path
 ) -> EvalResult:
@@ -137,12 +145,8 @@ def run_transfer(
     variants = [
         Variant("none", "none", dom),
         Variant("nominal", "nominal", dom),
-        # relative to the working directory where possible: the path enters config_hash, which
-        # must not depend on where the checkout lies
-        Variant(
-            "crd_before", "crd", (*dom, f"crd.checkpoint={cwd_relative(base_model.resolve())}")
-        ),
-        Variant("crd_after", "crd", (*dom, f"crd.checkpoint={cwd_relative(tuned.resolve())}")),
+        Variant("crd_before", "crd", (*dom, _checkpoint_override(base_model))),
+        Variant("crd_after", "crd", (*dom, _checkpoint_override(tuned))),
     ]
     title = "E5 transfer: hardware stand-in domain, CRD before/after frozen-contact fine-tuning"
     result, traces, falls = run_gait("transfer", title, protocol.closed_loop, variants, opts)
