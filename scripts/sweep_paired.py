@@ -35,7 +35,7 @@ def outcomes(path: Path, controller: str) -> dict[Trial, bool]:
     return {(e["force_n"], e["direction"], e["seed"]): bool(e["recovered"]) for e in episodes}
 
 
-def _file_controller(spec: str) -> tuple[Path, str]:
+def file_controller(spec: str) -> tuple[Path, str]:
     path, sep, name = spec.rpartition(":")
     if not sep:
         raise SystemExit(f"{spec}: give FILE:CONTROLLER")
@@ -46,7 +46,7 @@ def main(argv: list[str]) -> int:
     if len(argv) == 3:
         (a_path, a_name), (b_path, b_name) = (Path(argv[0]), argv[1]), (Path(argv[0]), argv[2])
     elif len(argv) == 2:
-        (a_path, a_name), (b_path, b_name) = map(_file_controller, argv)
+        (a_path, a_name), (b_path, b_name) = map(file_controller, argv)
     else:
         print(__doc__, file=sys.stderr)
         return 2
