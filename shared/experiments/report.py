@@ -7,6 +7,7 @@ hand-written ``OUT/findings.md`` (the investigation of the numbers) is included 
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shlex
 from pathlib import Path
@@ -25,6 +26,16 @@ SECTIONS = {
     "trot": "E4 normal-width trot",
     "transfer": "E5 transfer to a hardware stand-in",
 }
+
+
+def written_json(name: str, out: Path) -> Path:
+    """The eval document one eval of the suite writes into OUT."""
+    return out / ("e1_offline.json" if name == "offline" else f"{name}.json")
+
+
+def file_sha256(path: Path) -> str | None:
+    """Hex SHA-256 of a file's bytes, or None when it does not exist."""
+    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
 
 
 def load_results(out: Path) -> dict[str, EvalResult]:
@@ -75,14 +86,27 @@ def _eval_section(r: EvalResult) -> list[str]:
     return lines
 
 
-def _commands(out: Path) -> list[str]:
+def commands_table(out: Path) -> list[str]:
+    """The table of ``eval all``'s runs; a run whose document was replaced since is marked."""
     path = out / "suite.json"
     if not path.is_file():
         return []
     runs = json.loads(path.read_text())["runs"]
     lines = ["| command | exit code | wall time [s] |", "|---|---|---|"]
+    replaced = False
     for run in runs:
-        lines.append(f"| `{run['command']}` | {run['exit_code']} | {run['wall_s']:.0f} |")
+        recorded = run.get("json_sha256")
+        current = file_sha256(written_json(run["eval"], out))
+        stale = recorded is not None and recorded != current
+        replaced |= stale
+        mark = " (document since replaced*)" if stale else ""
+        lines.append(f"| `{run['command']}` | {run['exit_code']} | {run['wall_s']:.0f}{mark} |")
+    if replaced:
+        lines += [
+            "",
+            "\\* A later, separate run rewrote that eval's JSON; its section below gives the "
+            "wall time and command of the run whose numbers are shown.",
+        ]
     return lines
 
 
@@ -103,7 +127,7 @@ def write_report(out: Path) -> Path:
         "(shared/experiments/criteria.py says why).",
         "",
     ]
-    commands = _commands(out)
+    commands = commands_table(out)
     if commands:
         lines += ["## Commands", "", *commands, ""]
     findings = out / "findings.md"

@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from shared.experiments.report import write_report
+from shared.experiments.report import file_sha256, write_report, written_json
 
 #: The evals in DESIGN.md's order (E1, E2, sweep, E3, E4, E5).
 SUITE = ("offline", "push", "sweep", "cat", "trot", "transfer")
@@ -58,6 +58,8 @@ def run_suite(
             "command": command,
             "exit_code": proc.returncode,
             "wall_s": round(wall, 1),
+            # Lets the report tell when a later, separate run replaced this run's document.
+            "json_sha256": file_sha256(written_json(name, out)),
         }
         ordered = [runs[n] for n in SUITE if n in runs]
         log_path.write_text(json.dumps({"runs": ordered}, indent=1) + "\n")
