@@ -9,6 +9,9 @@ and for the benchmark's accuracy check. Same conventions as ``services.mpc.model
     A_c = [[0, T₀], [0, 0]],  B_c = [[0], [M]]   (ρ_k: the residual's profile, 1 when held)
     X = A_qp x₀ + B_qp F̄ + C_free,   F̄ = Λ U + λ f₀   (thrust lag; Λ = I, λ = 0 without it)
     U = E V                              (move blocking; E = I without it)
+
+With a lateral velocity weight the state is x = (θ, ω, v_y) ∈ R⁷: v_y has no drift, B_c's last
+row is L, the residual does not act on it, and Q̄ weights it with Q_v.
 """
 
 from __future__ import annotations
@@ -22,16 +25,21 @@ from services.mpc.model import CondensedModel, PredictionInputs
 from shared.layout import N_PROPS
 
 FloatArray = npt.NDArray[np.float64]
-NX = 6
 
 
-def discrete_matrices(x: PredictionInputs, dt_s: float) -> tuple[FloatArray, FloatArray]:
-    """(A_d, B_d) = (I + A_c Δt, B_c Δt) for inputs ``x``."""
-    a_c = np.zeros((NX, NX))
-    a_c[:3, 3:] = x.euler_rate
-    b_c = np.zeros((NX, N_PROPS))
-    b_c[3:] = x.acc_per_thrust
-    return np.eye(NX) + a_c * dt_s, b_c * dt_s
+def discrete_matrices(
+    x: PredictionInputs, dt_s: float, *, lateral: bool = False
+) -> tuple[FloatArray, FloatArray]:
+    """(A_d, B_d) = (I + A_c Δt, B_c Δt) for inputs ``x``; 7 states with ``lateral``."""
+    nx = 7 if lateral else 6
+    a_c = np.zeros((nx, nx))
+    a_c[:3, 3:6] = x.euler_rate
+    b_c = np.zeros((nx, N_PROPS))
+    b_c[3:6] = x.acc_per_thrust
+    if lateral:
+        assert x.lateral_acc_per_thrust is not None
+        b_c[6] = x.lateral_acc_per_thrust
+    return np.eye(nx) + a_c * dt_s, b_c * dt_s
 
 
 @dataclass(frozen=True)
@@ -40,38 +48,40 @@ class DenseQp:
 
     p: FloatArray  # (4 n_b, 4 n_b)
     q: FloatArray  # (4 n_b,)
-    x_free: FloatArray  # (6H,) stacked x_1..x_H for V = 0
-    b_u: FloatArray  # (6H, 4 n_b): X = x_free + b_u V
+    x_free: FloatArray  # (n_x H,) stacked x_1..x_H for V = 0 (n_x = 6, or 7 with v_y)
+    b_u: FloatArray  # (n_x H, 4 n_b): X = x_free + b_u V
 
 
 def condense(model: CondensedModel, x: PredictionInputs) -> DenseQp:
     """Build the condensed problem of ``model`` for ``x`` with explicit A_qp, B_qp, Q̄, R̄."""
     h, dt, m = model.steps, model.dt_s, N_PROPS
-    a_d, b_d = discrete_matrices(x, dt)
-    c = np.concatenate([np.zeros(3), dt * x.residual_rad_s2])
-    a_qp = np.zeros((NX * h, NX))
-    b_qp = np.zeros((NX * h, m * h))
-    c_free = np.zeros(NX * h)  # the residual's part of X: Σ_j A^{k-j} ρ_j c
+    a_d, b_d = discrete_matrices(x, dt, lateral=model.lateral)
+    nx = a_d.shape[0]
+    extra = np.zeros(nx - 6)  # v_y: no residual, reference 0
+    c = np.concatenate([np.zeros(3), dt * x.residual_rad_s2, extra])
+    a_qp = np.zeros((nx * h, nx))
+    b_qp = np.zeros((nx * h, m * h))
+    c_free = np.zeros(nx * h)  # the residual's part of X: Σ_j A^{k-j} ρ_j c
     rho = model.residual_profile
-    a_pow = np.eye(NX)
-    powers = [np.eye(NX)]
+    a_pow = np.eye(nx)
+    powers = [np.eye(nx)]
     for k in range(h):
         a_pow = a_d @ a_pow
         powers.append(a_pow)
-        a_qp[NX * k : NX * (k + 1)] = a_pow
+        a_qp[nx * k : nx * (k + 1)] = a_pow
     for k in range(h):  # row block k is x_{k+1}
         for j in range(k + 1):
-            b_qp[NX * k : NX * (k + 1), m * j : m * (j + 1)] = powers[k - j] @ b_d
-            c_free[NX * k : NX * (k + 1)] += powers[k - j] @ (rho[j] * c)
+            b_qp[nx * k : nx * (k + 1), m * j : m * (j + 1)] = powers[k - j] @ b_d
+            c_free[nx * k : nx * (k + 1)] += powers[k - j] @ (rho[j] * c)
     lam = np.kron(model.lam, np.eye(m))
     lam0 = np.kron(model.lam0[:, None], np.eye(m))
     expand = np.kron(model.expand, np.eye(m))  # U = E V (move blocking)
-    x0 = np.concatenate([x.theta0_rad, x.omega0_rad_s])
+    x0 = np.concatenate([x.theta0_rad, x.omega0_rad_s, extra + x.lateral_vel0_m_s])
     x_free = a_qp @ x0 + b_qp @ (lam0 @ x.thrust0_n) + c_free
     b_u = b_qp @ lam
-    x_ref = np.tile(np.concatenate([x.theta_ref_rad, np.zeros(3)]), h)
-    q_step = np.zeros((NX, NX))
-    q_step[:3, :3], q_step[3:, 3:] = model.q_theta, model.q_omega
+    x_ref = np.tile(np.concatenate([x.theta_ref_rad, np.zeros(3), extra]), h)
+    q_step = np.zeros((nx, nx))
+    q_step[:3, :3], q_step[3:, 3:] = model.q_theta, model.q_omega  # q_omega has Q_v last
     q_bar = np.kron(np.diag(model.step_weight), q_step)
     r_bar = model.r * np.eye(m * h)
     diff = np.kron(np.eye(h) - np.eye(h, k=-1), np.eye(m))

@@ -77,6 +77,11 @@ class RobotThrustModel:
             m[0, ~np.asarray(contact, dtype=bool)] *= self.swing_roll_scale  # prop i on leg i
         return m
 
+    def lateral_acc_per_thrust(self, q12: FloatArray) -> FloatArray:
+        """(4,) L [m/s² per N]: the base's body-y acceleration per newton of each thrust, as a
+        free body (ê_{i,y} / m; the MPC's lateral velocity state, ``weights.lateral_velocity``)."""
+        return np.asarray(self.robot.kinematics(q12).prop_axes[:, 1] / self.mass_kg)
+
 
 @dataclass(frozen=True, slots=True)
 class MpcOutput:
@@ -117,7 +122,7 @@ class ThrustMpc:
             residual_time_constant_s=cfg.crd.residual_time_constant_s,
         )
         self._terms = self.model.terms(
-            np.array(initial_acc_per_thrust, dtype=np.float64), np.eye(3)
+            np.array(initial_acc_per_thrust, dtype=np.float64), np.eye(3), np.zeros(N_PROPS)
         )
         self._rp = (0.0, 0.0)  # roll, pitch at which T₀ was last adopted
         self.backend = make_backend(
@@ -136,19 +141,21 @@ class ThrustMpc:
         self.last_inputs = None
         self.backend.reset_warm_start()
 
-    def _refresh(self, m: FloatArray, rpy: FloatArray) -> bool:
-        """Adopt (M, T₀(rpy)) and queue a new P if they moved beyond the tolerance."""
+    def _refresh(self, m: FloatArray, rpy: FloatArray, lateral: FloatArray | None) -> bool:
+        """Adopt (M, T₀(rpy), L) and queue a new P if they moved beyond the tolerance."""
         tol = self.cfg.solver.hessian_refresh_rel
         roll, pitch = float(rpy[0]), float(rpy[1])
         euler = self.cfg.model.euler_rate_map
         d_angle = max(abs(roll - self._rp[0]), abs(pitch - self._rp[1])) if euler else 0.0
         d_m = float(np.abs(m - self._terms.m).max())
+        if lateral is not None and self.model.lateral:
+            d_m = max(d_m, float(np.abs(lateral - self._terms.m_omega[3]).max()))
         if d_m == 0.0 and d_angle == 0.0:
             return False
         if tol > 0.0 and d_m <= tol * float(np.abs(m).max()) and d_angle <= tol:
             return False
         t = euler_rate_matrix(rpy) if euler else np.eye(3)
-        self._terms = self.model.terms(m.copy(), t)
+        self._terms = self.model.terms(m.copy(), t, None if lateral is None else lateral.copy())
         self._rp = (roll, pitch)
         self.backend.set_hessian(self._terms.w_theta, self._terms.w_omega)
         return True
@@ -160,14 +167,27 @@ class ThrustMpc:
         thrust_applied_n: FloatArray,
         acc_per_thrust: FloatArray,
         residual_rad_s2: FloatArray,
+        *,
+        lateral_acc_per_thrust: FloatArray | None = None,
+        lateral_vel_m_s: float = 0.0,
     ) -> MpcOutput:
-        """One MPC step; never raises on bad numbers (returns zero thrust, ``ok=False``)."""
+        """One MPC step; never raises on bad numbers (returns zero thrust, ``ok=False``).
+
+        ``lateral_acc_per_thrust`` L (4,) [m/s² per N] and ``lateral_vel_m_s`` (the base's
+        body-y velocity) are read only with a lateral velocity weight, which requires L.
+        """
         t0 = time.perf_counter()
         rpy = np.asarray(rpy_rad, dtype=np.float64)
         m = np.asarray(acc_per_thrust, dtype=np.float64)
-        if not math.isfinite(float(m.sum()) + float(rpy.sum())):  # never let NaN reach P
+        lat = None if lateral_acc_per_thrust is None else np.asarray(lateral_acc_per_thrust, float)
+        checked = float(m.sum()) + float(rpy.sum())
+        if self.model.lateral:
+            if lat is None:
+                raise ValueError("mpc.weights.lateral_velocity > 0 needs lateral_acc_per_thrust")
+            checked += float(lat.sum()) + lateral_vel_m_s
+        if not math.isfinite(checked):  # never let NaN reach P
             return self._failed("nan_input", 0, 0.0, t0)
-        rebuilt = self._refresh(m, rpy)
+        rebuilt = self._refresh(m, rpy, lat)
         k = self._terms
         x = PredictionInputs(
             acc_per_thrust=k.m,
@@ -178,6 +198,8 @@ class ThrustMpc:
             residual_rad_s2=np.asarray(residual_rad_s2, dtype=np.float64),
             thrust_prev_n=self.last_command,
             theta_ref_rad=np.array([0.0, 0.0, rpy[2]]),
+            lateral_acc_per_thrust=lat,
+            lateral_vel0_m_s=float(lateral_vel_m_s),
         )
         with np.errstate(invalid="ignore", over="ignore"):  # NaN is handled just below
             q = self.model.gradient(x, k)

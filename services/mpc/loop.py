@@ -38,6 +38,7 @@ from services.mpc.consistency import ConsistencyGate
 from services.mpc.controller import MpcOutput, RobotThrustModel, ThrustMpc
 from services.mpc.excitation import ThrustExcitation
 from shared.config.stack import StackConfig
+from shared.features import quat_to_matrix
 from shared.layout import N_PROPS
 from shared.messages import ControllerMode, CrdPrediction, MpcDiagnostics, RobotState, ThrustCommand
 
@@ -216,6 +217,15 @@ class MpcLoop:
             feet = state.foot_contact
         return self.thrust_models[used].acc_per_thrust(q, feet)
 
+    def _lateral(self, state: RobotState, used: ControllerMode) -> tuple[FloatArray | None, float]:
+        """(L, body-y base velocity [m/s]) for the lateral velocity state; (None, 0) when off."""
+        if self.cfg.mpc.weights.lateral_velocity <= 0.0:
+            return None, 0.0
+        q = np.asarray(state.joint_pos_rad, dtype=np.float64)
+        rot = quat_to_matrix(state.base_quat_xyzw)
+        v_body = rot.T @ np.asarray(state.base_lin_vel_m_s, dtype=np.float64)
+        return self.thrust_models[used].lateral_acc_per_thrust(q), float(v_body[1])
+
     def _model_terms(
         self, state: RobotState, used: ControllerMode, crd: CrdPrediction | None
     ) -> tuple[FloatArray, FloatArray]:
@@ -266,12 +276,15 @@ class MpcLoop:
                 self.counts["fallbacks"] += 1
             used: ControllerMode = "crd" if pred is not None else "nominal"
             m, affine = self._model_terms(state, used, pred)
+            lateral, v_y = self._lateral(state, used)
             out = self.mpc.solve(
                 np.asarray(state.base_rpy_rad, dtype=np.float64),
                 np.asarray(state.base_ang_vel_rad_s, dtype=np.float64),
                 np.asarray(state.thrust_n, dtype=np.float64),
                 m,
                 affine,
+                lateral_acc_per_thrust=lateral,
+                lateral_vel_m_s=v_y,
             )
             if out.ok and self.excitation.enabled:
                 excited = self.excitation.apply(state.tick, out.thrust_n)

@@ -31,6 +31,12 @@ and I_H, DᵀD become EᵀE, (DE)ᵀ(DE): the structure is the same with n_b ≤
 problem the textbook way (A_qp, B_qp) and the tests check both agree. The cost is
 J(V) = ½ vec(V)ᵀ P vec(V) + qᵀ vec(V) + const, vec row-major (index 4b + i). The thrust
 penalty may be taken about a bias, ½‖u_k - f_b‖²_R (``weights.thrust_bias_n``).
+
+Lateral velocity (``weights.lateral_velocity`` Q_v > 0): the base's body-y velocity v joins ω,
+v_{k+1} = v_k + Δt L f̄_k with L = ê_{i,y} / m (a free body: the props push sideways), costed
+½ Q_v v_k² (reference 0). It has ω's structure exactly, so it rides in the ω channel: M_ω =
+[M; L] (4×4), Qω = diag(Qω, Q_v), ω₀ → (ω₀, v₀), a → (a, 0); Θ uses M alone. With Q_v = 0 none
+of this is built and the problem is the angular one.
 """
 
 from __future__ import annotations
@@ -79,6 +85,9 @@ class PredictionInputs:
         residual_rad_s2: (3,) ω̇_res held over the horizon (zeros: nominal).
         thrust_prev_n: (4,) the last command, for the thrust-rate term.
         theta_ref_rad: (3,) reference attitude (roll 0, pitch 0, yaw held).
+        lateral_acc_per_thrust: (4,) L [m/s² per N], body-y acceleration per newton of each
+            thrust; read only when the model has a lateral velocity weight.
+        lateral_vel0_m_s: the base's body-y velocity now [m/s]; same condition.
     """
 
     acc_per_thrust: FloatArray
@@ -89,11 +98,16 @@ class PredictionInputs:
     residual_rad_s2: FloatArray
     thrust_prev_n: FloatArray
     theta_ref_rad: FloatArray
+    lateral_acc_per_thrust: FloatArray | None = None
+    lateral_vel0_m_s: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
 class KinematicTerms:
-    """Products of M (3×4) and T₀ (3×3) the QP needs: T₀M, QθT₀M, QωM and the Hessian blocks."""
+    """Products of M (3×4) and T₀ (3×3) the QP needs: T₀M, QθT₀M, QωM and the Hessian blocks.
+
+    ``m_omega`` is the ω channel's input matrix: M, or [M; L] with the lateral velocity.
+    """
 
     m: FloatArray
     t: FloatArray
@@ -101,7 +115,8 @@ class KinematicTerms:
     q_tm: FloatArray
     q_m: FloatArray
     w_theta: FloatArray  # (T₀M)ᵀQθ(T₀M)
-    w_omega: FloatArray  # MᵀQωM
+    w_omega: FloatArray  # M_ωᵀQωM_ω
+    m_omega: FloatArray
 
 
 class CondensedModel:
@@ -133,7 +148,9 @@ class CondensedModel:
         self.expand = np.repeat(np.eye(len(blocks)), blocks, axis=0)
         self.bias_n = float(weights.thrust_bias_n)
         self.q_theta = np.diag(np.asarray(weights.angle, dtype=np.float64))
-        self.q_omega = np.diag(np.asarray(weights.rate, dtype=np.float64))
+        self.lateral = weights.lateral_velocity > 0.0
+        rates = (*weights.rate, weights.lateral_velocity) if self.lateral else weights.rate
+        self.q_omega = np.diag(np.asarray(rates, dtype=np.float64))
         self.r, self.s = float(weights.thrust), float(weights.thrust_rate)
         k = np.arange(1, h + 1)[:, None]  # state index k = 1..H (rows)
         j = np.arange(h)[None, :]  # input index j = 0..H-1 (columns)
@@ -191,14 +208,38 @@ class CondensedModel:
         self._const_x = const.ravel()[gidx] * (rows % m == cols % m)
         self._const_dense = np.kron(const, np.eye(m))
 
-    def terms(self, acc_per_thrust: FloatArray, euler_rate: FloatArray) -> KinematicTerms:
-        """Everything that depends on (M, T₀) only: recomputed when the kinematics change."""
+    def terms(
+        self,
+        acc_per_thrust: FloatArray,
+        euler_rate: FloatArray,
+        lateral_acc_per_thrust: FloatArray | None = None,
+    ) -> KinematicTerms:
+        """Everything that depends on (M, T₀, L) only: recomputed when the kinematics change.
+
+        ``lateral_acc_per_thrust`` L is required when the model has a lateral velocity weight.
+        """
         m, t = acc_per_thrust, euler_rate
+        m_omega = m
+        if self.lateral:
+            if lateral_acc_per_thrust is None:
+                raise ValueError("a lateral velocity weight needs lateral_acc_per_thrust")
+            m_omega = np.vstack([m, np.reshape(lateral_acc_per_thrust, (1, N_PROPS))])
         tm = t @ m
-        q_tm, q_m = self.q_theta @ tm, self.q_omega @ m
+        q_tm, q_m = self.q_theta @ tm, self.q_omega @ m_omega
         return KinematicTerms(
-            m=m, t=t, tm=tm, q_tm=q_tm, q_m=q_m, w_theta=tm.T @ q_tm, w_omega=m.T @ q_m
+            m=m,
+            t=t,
+            tm=tm,
+            q_tm=q_tm,
+            q_m=q_m,
+            w_theta=tm.T @ q_tm,
+            w_omega=m_omega.T @ q_m,
+            m_omega=m_omega,
         )
+
+    def input_terms(self, x: PredictionInputs) -> KinematicTerms:
+        """:meth:`terms` of the matrices in ``x``."""
+        return self.terms(x.acc_per_thrust, x.euler_rate, x.lateral_acc_per_thrust)
 
     def blocks(
         self, acc_per_thrust: FloatArray, euler_rate: FloatArray
@@ -225,13 +266,17 @@ class CondensedModel:
 
     # ---------------------------------------------------------------- gradient, prediction
 
-    @staticmethod
-    def _z(k: KinematicTerms, x: PredictionInputs) -> tuple[FloatArray, FloatArray]:
-        """Z_θ (4×3, first row θ₀ - θ_ref) and Z_ω (3×3): the stacked initial terms."""
-        z_omega = np.array([x.omega0_rad_s, k.m @ x.thrust0_n, x.residual_rad_s2])
+    def _z(self, k: KinematicTerms, x: PredictionInputs) -> tuple[FloatArray, FloatArray]:
+        """Z_θ (4×3, first row θ₀ - θ_ref) and Z_ω (3×3, or 3×4 with the lateral velocity):
+        the stacked initial terms."""
+        omega0, residual = x.omega0_rad_s, x.residual_rad_s2
+        if self.lateral:
+            omega0 = np.append(omega0, x.lateral_vel0_m_s)
+            residual = np.append(residual, 0.0)
+        z_omega = np.array([omega0, k.m_omega @ x.thrust0_n, residual])
         z_theta = np.empty((4, 3))
         z_theta[0] = x.theta0_rad - x.theta_ref_rad
-        z_theta[1:] = z_omega @ k.t.T
+        z_theta[1:] = z_omega[:, :3] @ k.t.T
         return z_theta, z_omega
 
     def gradient(self, x: PredictionInputs, k: KinematicTerms | None = None) -> FloatArray:
@@ -239,7 +284,7 @@ class CondensedModel:
 
         ``k`` must be ``terms(x.acc_per_thrust, x.euler_rate)`` if given (computed otherwise).
         """
-        k = k if k is not None else self.terms(x.acc_per_thrust, x.euler_rate)
+        k = k if k is not None else self.input_terms(x)
         z_theta, z_omega = self._z(k, x)
         q: FloatArray = (
             self._a_theta @ (z_theta @ k.q_tm) + self._a_omega @ (z_omega @ k.q_m) + self._q_bias
@@ -248,13 +293,15 @@ class CondensedModel:
         return q.ravel()
 
     def free_response(self, x: PredictionInputs) -> tuple[FloatArray, FloatArray]:
-        """(Θ_free, Ω_free), each H×3: the prediction for V = 0 (rows k = 1..H)."""
-        z_theta, z_omega = self._z(self.terms(x.acc_per_thrust, x.euler_rate), x)
+        """(Θ_free, Ω_free): H×3 and H×3 (H×4 with the lateral velocity as the last column),
+        the prediction for V = 0 (rows k = 1..H)."""
+        z_theta, z_omega = self._z(self.input_terms(x), x)
         return self.c_theta @ z_theta + x.theta_ref_rad, self.c_omega @ z_omega
 
     def predict(self, x: PredictionInputs, v: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """(Θ, Ω), each H×3, for the decision variable ``v`` (n,) or (n_blocks, 4)."""
+        """(Θ, Ω) as :meth:`free_response`, for the decision variable ``v`` (n,) or
+        (n_blocks, 4)."""
         vm = np.reshape(v, (self.n_blocks, N_PROPS))
         theta, omega = self.free_response(x)
-        tm = x.euler_rate @ x.acc_per_thrust
-        return theta + self.k_theta @ vm @ tm.T, omega + self.k_omega @ vm @ x.acc_per_thrust.T
+        k = self.input_terms(x)
+        return theta + self.k_theta @ vm @ k.tm.T, omega + self.k_omega @ vm @ k.m_omega.T

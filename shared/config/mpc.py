@@ -27,6 +27,10 @@ class MpcWeights(Config, frozen=True, kw_only=True):
     thrust_rate: NonNeg = 1e-3  # S on successive commands (f_{-1} = last command) [1/N²]
     thrust_bias_n: NonNeg = 0.0  # R penalises ‖f - bias‖ (idle thrust keeping rotors spinning)
     terminal_scale: NonNeg = 1.0  # multiplies Qθ, Qω at the last step k = H
+    # Q_v on the base's BODY-y velocity [1/(m/s)²], predicted as a free body, v̇_y = Σ ê_i,y f_i / m
+    # (the props push sideways: one side at f_max is ~0.9 g). 0 = off, the paper's angular-only
+    # MPC; the whole problem is then exactly the one without this state.
+    lateral_velocity: NonNeg = 0.0
 
 
 class MpcModelOptions(Config, frozen=True, kw_only=True):

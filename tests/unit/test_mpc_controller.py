@@ -216,3 +216,36 @@ def test_swing_roll_scale_touches_only_the_swinging_legs_props_roll_entries() ->
     np.testing.assert_array_equal(m[1:], plain[1:])
     all_down = RobotThrustModel(model, th, True, "support", radius).acc_per_thrust(stand)
     np.testing.assert_array_equal(scaled.acc_per_thrust(stand), all_down)  # None: all down
+
+
+def test_lateral_velocity_weight_fires_the_props_that_brake_the_drift() -> None:
+    """Level and still but drifting left (+y): the angular MPC does nothing, and with a
+    lateral velocity weight it pushes right (Σ L_i f_i < 0), i.e. with the right props."""
+    model, th, stand, _ = setup()
+    lateral = RobotThrustModel(model, th, rotor_drag=True).lateral_acc_per_thrust(stand)
+    assert np.all(lateral[LEFT] > 0.0) and np.all(lateral[RIGHT] < 0.0)  # props push outward
+    base = load_stack().mpc
+    thrusts = {}
+    for q_v in (0.0, 200.0):
+        cfg = msgspec.structs.replace(
+            base, weights=msgspec.structs.replace(base.weights, lateral_velocity=q_v)
+        )
+        mpc = make_mpc(cfg)
+        out = mpc.solve(
+            np.zeros(3), np.zeros(3), np.zeros(4), free_body_m(), np.zeros(3),
+            lateral_acc_per_thrust=lateral, lateral_vel_m_s=0.5,
+        )  # fmt: skip
+        assert out.ok
+        thrusts[q_v] = out.thrust_n
+    np.testing.assert_allclose(thrusts[0.0], 0.0, atol=1e-6)
+    assert float(thrusts[200.0] @ lateral) < -0.1
+    assert thrusts[200.0][RIGHT].sum() > thrusts[200.0][LEFT].sum()
+
+
+def test_lateral_velocity_weight_without_its_row_is_a_wiring_error() -> None:
+    base = load_stack().mpc
+    cfg = msgspec.structs.replace(
+        base, weights=msgspec.structs.replace(base.weights, lateral_velocity=1.0)
+    )
+    with pytest.raises(ValueError, match="lateral_acc_per_thrust"):
+        make_mpc(cfg).solve(np.zeros(3), np.zeros(3), np.zeros(4), free_body_m(), np.zeros(3))

@@ -95,21 +95,40 @@ def test_euler_rate_map_is_identity_when_level() -> None:
     np.testing.assert_allclose(euler_rate_matrix(np.array([0.0, 0.0, 1.2])), np.eye(3))
 
 
+def with_lateral(x: PredictionInputs, rng: np.random.Generator) -> PredictionInputs:
+    """``x`` with a lateral input row L and a body-y velocity."""
+    return replace(
+        x, lateral_acc_per_thrust=rng.normal(size=4) * 0.15, lateral_vel0_m_s=rng.normal()
+    )
+
+
 @pytest.mark.parametrize(
-    ("lag", "blocks"), [(None, None), (0.05, None), (0.05, (1, 2, 4)), (None, (3, 1, 3))]
+    ("lag", "blocks", "lateral"),
+    [
+        (None, None, 0.0),
+        (0.05, None, 0.0),
+        (0.05, (1, 2, 4), 0.0),
+        (None, (3, 1, 3), 0.0),
+        (None, None, 40.0),
+        (0.05, (1, 2, 4), 40.0),
+    ],
 )
 def test_structured_problem_equals_textbook_condensing(
-    lag: float | None, blocks: tuple[int, ...] | None
+    lag: float | None, blocks: tuple[int, ...] | None, lateral: float
 ) -> None:
-    """P, q, OSQP's upper-triangular Px and the prediction all match A_qp/B_qp condensing."""
+    """P, q, OSQP's upper-triangular Px and the prediction all match A_qp/B_qp condensing,
+    with and without the lateral velocity state."""
     rng = np.random.default_rng(3)
     w = MpcWeights(angle=(900.0, 30.0, 5.0), rate=(11.0, 0.7, 0.3), thrust=2e-3,
-                   thrust_rate=5e-3, thrust_bias_n=1.5, terminal_scale=4.0)  # fmt: skip
+                   thrust_rate=5e-3, thrust_bias_n=1.5, terminal_scale=4.0,
+                   lateral_velocity=lateral)  # fmt: skip
     model = CondensedModel(7, 0.01, w, lag, blocks)
+    nx = 7 if lateral else 6
     for _ in range(3):
         x = random_inputs(rng)
+        x = with_lateral(x, rng) if lateral else x
         ref = condense(model, x)
-        terms = model.terms(x.acc_per_thrust, x.euler_rate)
+        terms = model.input_terms(x)
         p = model.hessian_dense(terms.w_theta, terms.w_omega)
         np.testing.assert_allclose(p, ref.p, rtol=1e-12, atol=1e-14 * np.abs(ref.p).max())
         q = model.gradient(x)
@@ -121,9 +140,34 @@ def test_structured_problem_equals_textbook_condensing(
         np.testing.assert_allclose(upper.toarray(), np.triu(ref.p), atol=1e-14)
         v = rng.uniform(0.0, 10.0, model.n_vars)
         theta, omega = model.predict(x, v)
-        states = (ref.x_free + ref.b_u @ v).reshape(-1, 6)
+        states = (ref.x_free + ref.b_u @ v).reshape(-1, nx)
         np.testing.assert_allclose(theta, states[:, :3], atol=1e-12)
         np.testing.assert_allclose(omega, states[:, 3:], atol=1e-12)
+
+
+def test_lateral_velocity_follows_the_free_body_recursion() -> None:
+    """v_{k+1} = v_k + Δt L f_k (no lag, no blocking); the angular prediction is unchanged."""
+    rng = np.random.default_rng(11)
+    dt, h = 0.01, 6
+    model = CondensedModel(h, dt, MpcWeights(lateral_velocity=30.0))
+    angular = CondensedModel(h, dt, MpcWeights())
+    x = with_lateral(random_inputs(rng), rng)
+    v = rng.uniform(0.0, 10.0, model.n_vars)
+    theta, omega = model.predict(x, v)
+    assert omega.shape == (h, 4)
+    assert x.lateral_acc_per_thrust is not None
+    lateral = x.lateral_vel0_m_s + dt * np.cumsum(v.reshape(h, 4) @ x.lateral_acc_per_thrust)
+    np.testing.assert_allclose(omega[:, 3], lateral, atol=1e-12)
+    theta_a, omega_a = angular.predict(x, v)
+    np.testing.assert_allclose(theta, theta_a, atol=1e-12)
+    np.testing.assert_allclose(omega[:, :3], omega_a, atol=1e-12)
+
+
+def test_lateral_weight_needs_its_input_row() -> None:
+    model = CondensedModel(3, 0.01, MpcWeights(lateral_velocity=1.0))
+    x = random_inputs(np.random.default_rng(0))
+    with pytest.raises(ValueError, match="lateral_acc_per_thrust"):
+        model.gradient(x)
 
 
 def test_discretisation_is_euler_forward() -> None:
