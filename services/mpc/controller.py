@@ -27,7 +27,7 @@ from services.mpc.solver import make_backend
 from shared.config.mpc import MpcConfig
 from shared.config.robot import ThrusterParams
 from shared.layout import N_PROPS
-from shared.robot import RobotModel
+from shared.robot import Kinematics, RobotModel
 from shared.thrust_model import ang_acc_per_thrust_about, drag_coefficients_m
 
 FloatArray = npt.NDArray[np.float64]
@@ -59,6 +59,14 @@ class RobotThrustModel:
         self.support = moment_reference == "support"
         self.foot_radius_m = foot_radius_m
         self.mass_kg = robot.total_mass_kg
+        self._last: tuple[bytes, Kinematics] | None = None  # one tick's FK, for M and L
+
+    def _kinematics(self, q12: FloatArray) -> Kinematics:
+        """FK of ``q12``, computed once per joint vector (M and L of one tick share it)."""
+        key = np.asarray(q12, dtype=np.float64).tobytes()
+        if self._last is None or self._last[0] != key:
+            self._last = (key, self.robot.kinematics(q12))
+        return self._last[1]
 
     def acc_per_thrust(
         self, q12: FloatArray, contact: tuple[bool, ...] | None = None
@@ -66,7 +74,7 @@ class RobotThrustModel:
         """M for joint angles ``q12`` (layout order) [rad]; ``contact`` per leg (None: all down)."""
         reference = "support" if self.support else "com"
         m = ang_acc_per_thrust_about(
-            self.robot.kinematics(q12),
+            self._kinematics(q12),
             reference,
             contact=contact,
             foot_radius_m=self.foot_radius_m,
@@ -80,7 +88,7 @@ class RobotThrustModel:
     def lateral_acc_per_thrust(self, q12: FloatArray) -> FloatArray:
         """(4,) L [m/s² per N]: the base's body-y acceleration per newton of each thrust, as a
         free body (ê_{i,y} / m; the MPC's lateral velocity state, ``weights.lateral_velocity``)."""
-        return np.asarray(self.robot.kinematics(q12).prop_axes[:, 1] / self.mass_kg)
+        return np.asarray(self._kinematics(q12).prop_axes[:, 1] / self.mass_kg)
 
 
 @dataclass(frozen=True, slots=True)
