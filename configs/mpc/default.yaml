@@ -21,6 +21,14 @@ weights:                   # J = 1/2 sum(|th-th_ref|^2_Qth + |w|^2_Qw) + 1/2 sum
   thrust_rate: 0.001           # S [1/N^2]; S = 1e-2 (with R 1e-2) measured the same roll RMSE
   thrust_bias_n: 0.0
   terminal_scale: 1.0
+  # Q_v on the body-y base velocity [1/(m/s)^2], a free body v_y' = sum e_iy f_i / m: the props
+  # push sideways (one side at f_max is 0.9 g on 6.7 kg), and an MPC blind to it drove +x pushes
+  # sideways into falls. Chosen on a screening set (onset 2.03 s, 20/30 N, 40 trials; nominal
+  # 19 / 23 / 32 / 32 / 32 recovered at 0 / 100 / 1e3 / 3e3 / 1e4, CRD 21 / 31 at 0 / 1e3), then
+  # adopted by a rule fixed before the runs: validation push sets 1 + 2 (400 trials), nominal
+  # 149 -> 270, CRD 159 -> 258; the 20 s cat gait (seed 1) stands with both.
+  # docs/results/findings.md, session 13. 0 = the paper's angular-only MPC.
+  lateral_velocity: 1000.0
 model:
   rotor_drag: true         # include kappa_i f_i e_i (pitch torque) in M
   motor_lag: true          # thrust follows the command with the robot's time_constant_s

@@ -114,15 +114,27 @@ def closed_loop(mpc_cfg: MpcConfig, steps: int, reference: bool = True) -> LoopR
     plant = AttitudePlant(m0, th.c_f_n_s2_per_rad2, th.time_constant_s)
     dt = mpc_cfg.dt_s
     run = LoopRun(f_max_n=mpc.f_max_n)
+    v_y = 0.0  # body-y velocity [m/s]: the free-body drift of the thrust the loop applies
     for k in range(steps):
         t = k * dt
-        m = thrust_model.acc_per_thrust(_gait_joints(q_stand, t))
+        q = _gait_joints(q_stand, t)
+        m = thrust_model.acc_per_thrust(q)
+        lateral = thrust_model.lateral_acc_per_thrust(q)
         plant.m = m
         dist = np.array(
             [-10.0 + 12.0 * math.sin(2 * math.pi * 1.3 * t), 3.0 * math.sin(5 * t), 2.0]
         )
-        out = mpc.solve(plant.theta, plant.omega, plant.thrust_n, m, 0.8 * dist)
+        out = mpc.solve(
+            plant.theta,
+            plant.omega,
+            plant.thrust_n,
+            m,
+            0.8 * dist,
+            lateral_acc_per_thrust=lateral,
+            lateral_vel_m_s=v_y,
+        )
         plant.step(out.thrust_n, dt, dist)
+        v_y += dt * float(lateral @ plant.thrust_n)
         if not out.ok:
             run.failures += 1
         if k < WARMUP:

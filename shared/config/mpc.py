@@ -30,7 +30,7 @@ class MpcWeights(Config, frozen=True, kw_only=True):
     # Q_v on the base's BODY-y velocity [1/(m/s)²], predicted as a free body, v̇_y = Σ ê_i,y f_i / m
     # (the props push sideways: one side at f_max is ~0.9 g). 0 = off, the paper's angular-only
     # MPC; the whole problem is then exactly the one without this state.
-    lateral_velocity: NonNeg = 0.0
+    lateral_velocity: NonNeg = 1000.0
 
 
 class MpcModelOptions(Config, frozen=True, kw_only=True):

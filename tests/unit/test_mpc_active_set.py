@@ -203,7 +203,7 @@ def test_non_finite_or_indefinite_inputs_fail_without_raising() -> None:
 
 
 def mpc_backend(max_iter: int = 200) -> tuple[ActiveSetBackend, CondensedModel]:
-    model = CondensedModel(20, 0.01, MpcWeights(), 0.03, (1, 1, 2, 4, 6, 6))
+    model = CondensedModel(20, 0.01, MpcWeights(lateral_velocity=0.0), 0.03, (1, 1, 2, 4, 6, 6))
     m = np.random.default_rng(17).normal(size=(3, 4)) * 5.0
     backend = make_backend(
         model, 29.4, MpcSolverConfig(backend="active_set", max_iter=max_iter),

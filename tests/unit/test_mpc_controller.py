@@ -48,9 +48,20 @@ def free_body_m() -> FloatArray:
     return RobotThrustModel(model, th, rotor_drag=True).acc_per_thrust(stand)
 
 
-def make_mpc(cfg: MpcConfig | None = None, m: FloatArray | None = None) -> ThrustMpc:
+def angular(cfg: MpcConfig) -> MpcConfig:
+    """``cfg`` without the lateral velocity state: these tests drive an attitude-only plant."""
+    return msgspec.structs.replace(
+        cfg, weights=msgspec.structs.replace(cfg.weights, lateral_velocity=0.0)
+    )
+
+
+def make_mpc(
+    cfg: MpcConfig | None = None, m: FloatArray | None = None, *, lateral: bool = False
+) -> ThrustMpc:
+    """ThrustMpc of ``cfg`` (default: the stack's), angular only unless ``lateral``."""
     _, th, _, _ = setup()
-    cfg = cfg or load_stack().mpc
+    cfg = load_stack().mpc if cfg is None else cfg
+    cfg = cfg if lateral else angular(cfg)
     m = free_body_m() if m is None else m
     return ThrustMpc(cfg, th.f_max_n, th.c_f_n_s2_per_rad2, th.time_constant_s, m)
 
@@ -69,7 +80,7 @@ def roll_after_residual(
     model, _, stand, _ = setup()
     inertia = model.kinematics(stand).inertia_kg_m2
     residual = np.linalg.solve(inertia, np.array([torque_nm, 0.0, 0.0]))
-    cfg = load_stack().mpc
+    cfg = angular(load_stack().mpc)
     if held:
         crd = msgspec.structs.replace(cfg.crd, residual_time_constant_s=None)
         cfg = msgspec.structs.replace(cfg, crd=crd)
@@ -113,7 +124,7 @@ def test_sign_with_the_shipped_residual_decay() -> None:
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_inactive_bounds_give_the_closed_form_solution(backend: Backend) -> None:
     """With every thrust strictly inside (0, f_max) the QP solution is -P⁻¹q."""
-    base = load_stack().mpc
+    base = angular(load_stack().mpc)
     cfg = MpcConfig(
         horizon_steps=base.horizon_steps, input_blocks=base.input_blocks,
         weights=MpcWeights(angle=(2000.0, 20.0, 0.0), rate=(20.0, 0.2, 0.2), thrust=1e-2,
@@ -194,7 +205,7 @@ def test_solver_failure_gives_zero_thrust() -> None:
 
 
 def test_hessian_refresh_tolerance_skips_small_changes() -> None:
-    base = load_stack().mpc
+    base = angular(load_stack().mpc)
     cfg = MpcConfig(input_blocks=base.input_blocks,
                     solver=MpcSolverConfig(hessian_refresh_rel=0.05))  # fmt: skip
     mpc = make_mpc(cfg)
@@ -224,13 +235,13 @@ def test_lateral_velocity_weight_fires_the_props_that_brake_the_drift() -> None:
     model, th, stand, _ = setup()
     lateral = RobotThrustModel(model, th, rotor_drag=True).lateral_acc_per_thrust(stand)
     assert np.all(lateral[LEFT] > 0.0) and np.all(lateral[RIGHT] < 0.0)  # props push outward
-    base = load_stack().mpc
+    base = angular(load_stack().mpc)
     thrusts = {}
     for q_v in (0.0, 200.0):
         cfg = msgspec.structs.replace(
             base, weights=msgspec.structs.replace(base.weights, lateral_velocity=q_v)
         )
-        mpc = make_mpc(cfg)
+        mpc = make_mpc(cfg, lateral=True)
         out = mpc.solve(
             np.zeros(3), np.zeros(3), np.zeros(4), free_body_m(), np.zeros(3),
             lateral_acc_per_thrust=lateral, lateral_vel_m_s=0.5,
@@ -243,9 +254,11 @@ def test_lateral_velocity_weight_fires_the_props_that_brake_the_drift() -> None:
 
 
 def test_lateral_velocity_weight_without_its_row_is_a_wiring_error() -> None:
-    base = load_stack().mpc
+    base = angular(load_stack().mpc)
     cfg = msgspec.structs.replace(
         base, weights=msgspec.structs.replace(base.weights, lateral_velocity=1.0)
     )
     with pytest.raises(ValueError, match="lateral_acc_per_thrust"):
-        make_mpc(cfg).solve(np.zeros(3), np.zeros(3), np.zeros(4), free_body_m(), np.zeros(3))
+        make_mpc(cfg, lateral=True).solve(
+            np.zeros(3), np.zeros(3), np.zeros(4), free_body_m(), np.zeros(3)
+        )

@@ -149,8 +149,24 @@ def test_solver_failure_publishes_zero_thrust_and_a_diagnostic() -> None:
 
 
 def test_support_model_fires_the_right_props_for_a_left_roll_on_the_ground() -> None:
-    """The default nominal model (pinned at the feet in contact): roll < 0 -> FR, RR."""
-    loop = build_loop(cfg_for("nominal"))
-    thrust, _ = one(loop.on_state(state(0), 0.0))
-    f = np.asarray(thrust.thrust_n)
-    assert f[[1, 3]].min() > 1.0 and f[[0, 2]].max() < 1e-3
+    """The default nominal model (pinned at the feet in contact): roll < 0 -> the right props.
+
+    Without the lateral velocity state both right props fire and the left ones not at all;
+    with it (the default) the MPC still rolls the body back, with less net sideways thrust.
+    """
+    sideways = {}
+    for q_v in (0.0, None):
+        extra = [] if q_v is None else [f"mpc.weights.lateral_velocity={q_v}"]
+        loop = build_loop(load_stack(["mpc.mode=nominal", "lockstep.enabled=true", *extra]))
+        s = state(0)
+        thrust, _ = one(loop.on_state(s, 0.0))
+        f = np.asarray(thrust.thrust_n)
+        assert float(loop.acc_per_thrust(s, "nominal")[0] @ f) > 1.0  # rolls it back
+        assert f[[1, 3]].sum() > 3.0 * f[[0, 2]].sum()
+        lateral = loop.thrust_models["nominal"].lateral_acc_per_thrust(
+            np.asarray(s.joint_pos_rad, dtype=np.float64)
+        )
+        sideways[q_v] = abs(float(lateral @ f))
+        if q_v == 0.0:
+            assert f[[1, 3]].min() > 1.0 and f[[0, 2]].max() < 1e-3
+    assert sideways[None] < 0.8 * sideways[0.0]

@@ -150,7 +150,7 @@ def test_lateral_velocity_follows_the_free_body_recursion() -> None:
     rng = np.random.default_rng(11)
     dt, h = 0.01, 6
     model = CondensedModel(h, dt, MpcWeights(lateral_velocity=30.0))
-    angular = CondensedModel(h, dt, MpcWeights())
+    angular = CondensedModel(h, dt, MpcWeights(lateral_velocity=0.0))
     x = with_lateral(random_inputs(rng), rng)
     v = rng.uniform(0.0, 10.0, model.n_vars)
     theta, omega = model.predict(x, v)
@@ -177,7 +177,7 @@ def test_discretisation_is_euler_forward() -> None:
     np.testing.assert_allclose(a_d[:3, 3:], 0.01 * x.euler_rate)
     np.testing.assert_allclose(a_d[3:, 3:], np.eye(3))
     np.testing.assert_allclose(b_d[3:], 0.01 * x.acc_per_thrust)
-    model = CondensedModel(1, 0.01, MpcWeights())
+    model = CondensedModel(1, 0.01, MpcWeights(lateral_velocity=0.0))
     theta, omega = model.free_response(x)
     # without a motor lag f₀ does not act; with V = 0 only ω₀ and the residual move ω
     np.testing.assert_allclose(omega[0], x.omega0_rad_s + 0.01 * x.residual_rad_s2)
@@ -188,8 +188,8 @@ def test_decaying_residual_matches_the_step_recursion() -> None:
     """With a residual time constant, ω_{k+1} = ω_k + Δt(M f_k + ρ_k a), ρ_k = e^{-kΔt/τ}."""
     rng = np.random.default_rng(5)
     dt, h, tau = 0.01, 9, 0.03
-    model = CondensedModel(h, dt, MpcWeights(), residual_time_constant_s=tau)
-    held = CondensedModel(h, dt, MpcWeights())
+    model = CondensedModel(h, dt, MpcWeights(lateral_velocity=0.0), residual_time_constant_s=tau)
+    held = CondensedModel(h, dt, MpcWeights(lateral_velocity=0.0))
     x = random_inputs(rng)
     v = rng.uniform(0.0, 10.0, model.n_vars)
     theta, omega = model.predict(x, v)
