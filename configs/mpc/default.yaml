@@ -8,7 +8,8 @@ thrust_limit_n: null       # null: the robot's f_max_n (29.4 N)
 weights:                   # J = 1/2 sum(|th-th_ref|^2_Qth + |w|^2_Qw) + 1/2 sum(|f-f_b|^2_R + |df|^2_S)
   angle: [2000.0, 20.0, 0.0]   # roll, pitch, yaw [1/rad^2]; the props barely act on pitch
   rate: [20.0, 0.2, 0.2]       # body x, y, z [1/(rad/s)^2]
-  # R by measurement (thrustwalk run cat, 20 s; and cat 6 s with 15 N +y push at 2 s for 0.5 s):
+  # R by measurement, before the lateral velocity state below existed (thrustwalk run cat, 20 s;
+  # and cat 6 s with 15 N +y push at 2 s for 0.5 s):
   #   R      cat roll RMSE / max / mean thrust    push max roll / RMSE / mean thrust
   #   1e-3   0.48 / 3.40 deg / 13.2 N             2.85 / 0.79 deg / 16.1 N
   #   3e-3   0.29 / 1.44 deg /  7.1 N             3.52 / 0.88 deg / 11.0 N   <- chosen
