@@ -7,8 +7,10 @@ mpc and recorder as processes on a private router, each stack under its own robo
 ``DIR/episode_<i>.mcap`` with a ``DIR/episode_<i>.json`` sidecar (plan, overrides, metrics,
 ``shared.provenance.code_version``); ``DIR/manifest.json`` records the command. Up to J
 episodes run at once, each in its own worker process. Episodes whose sidecar already matches
-the plan are skipped (resume); the same seed gives the same plans, and the lockstep stack the
-same states.
+the plan and the stack's resolved config (``stack_hash``, shared.experiments.results.config_hash)
+are skipped (resume); the same seed gives the same plans, and the lockstep stack the same
+states. An episode recorded under another config (other MPC weights, say) runs again: a
+directory is never a mix of two controllers' data.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from services.crd.collect_plan import plan_episode
 from shared.cli.common import add_config_args, load_from_args
 from shared.config import ConfigError
 from shared.episode import EpisodeError, EpisodeSpec, run_episode
+from shared.experiments.results import config_hash
 from shared.mcap_io import is_complete
 from shared.provenance import code_version
 from shared.worker_pool import spawn_pool
@@ -74,18 +77,24 @@ def run_one(plan: dict[str, Any], out_dir: str, settings: dict[str, Any]) -> dic
         "overrides": overrides,
         "excitation": settings["excitation"],
         "code_version": settings["code_version"],
+        "stack_hash": settings["stack_hash"],
         "metrics": result.metrics,
     }
 
 
-def _done(out: Path, plan: dict[str, Any]) -> bool:
+def episode_done(out: Path, plan: dict[str, Any], stack_hash: str) -> bool:
+    """Whether ``out`` holds a finished recording of ``plan`` made under ``stack_hash``.
+
+    Sidecars from before the hash was recorded count as not done: what they ran is unknown.
+    """
     sidecar = out / f"{plan['name']}.json"
     if not sidecar.is_file() or not is_complete(out / f"{plan['name']}.mcap"):
         return False
     try:
-        return bool(json.loads(sidecar.read_text()).get("plan") == plan)
+        doc = json.loads(sidecar.read_text())
     except json.JSONDecodeError:
         return False
+    return bool(doc.get("plan") == plan and doc.get("stack_hash") == stack_hash)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -106,11 +115,12 @@ def run(args: argparse.Namespace) -> int:
             "`git worktree` snapshot)",
             file=sys.stderr,
         )
+    stack_hash = config_hash(cfg)
     plans = [plan_episode(col, args.seed, i) for i in range(args.first, args.first + args.episodes)]
     jobs: list[tuple[dict[str, Any], dict[str, Any]]] = []
     for p in plans:
         doc = json.loads(json.dumps(p.to_json()))  # tuples -> lists, as read back
-        if args.force or not _done(out, doc):
+        if args.force or not episode_done(out, doc, stack_hash):
             settings = {
                 "plan_overrides": p.overrides(),
                 "extra": [*col.extra_overrides, *args.overrides],
@@ -119,6 +129,7 @@ def run(args: argparse.Namespace) -> int:
                 "excitation": col.excitation_std_n > 0,
                 "retries": max(args.retries, 0),
                 "code_version": code,
+                "stack_hash": stack_hash,
             }
             jobs.append((doc, settings))
     manifest = {
@@ -127,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
         "episodes": args.episodes,
         "first": args.first,
         "code_version": code,
+        "stack_hash": stack_hash,
         "collect_config": msgspec.to_builtins(col),
     }
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
