@@ -206,7 +206,8 @@ class ThrustMpc:
             residual_rad_s2=np.asarray(residual_rad_s2, dtype=np.float64),
             thrust_prev_n=self.last_command,
             theta_ref_rad=np.array([0.0, 0.0, rpy[2]]),
-            lateral_acc_per_thrust=lat,
+            # the L the Hessian was built with, as acc_per_thrust is the adopted M
+            lateral_acc_per_thrust=k.m_omega[3] if self.model.lateral else None,
             lateral_vel0_m_s=float(lateral_vel_m_s),
         )
         with np.errstate(invalid="ignore", over="ignore"):  # NaN is handled just below

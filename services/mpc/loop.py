@@ -219,7 +219,7 @@ class MpcLoop:
 
     def _lateral(self, state: RobotState, used: ControllerMode) -> tuple[FloatArray | None, float]:
         """(L, body-y base velocity [m/s]) for the lateral velocity state; (None, 0) when off."""
-        if self.cfg.mpc.weights.lateral_velocity <= 0.0:
+        if not self.mpc.model.lateral:
             return None, 0.0
         q = np.asarray(state.joint_pos_rad, dtype=np.float64)
         rot = quat_to_matrix(state.base_quat_xyzw)
