@@ -19,7 +19,7 @@ train:
   split_seed: 0
   target_scale: per_axis # L_GRF divisor: per_axis (axes weigh the same), common (the paper's plain norm)
   threads: 1             # torch threads; 2 is ~9x slower than 1 when the cores are shared
-  swing_jacobian_weight: 1.0  # β of L_swing: a leg in the air must not answer its own thrust (loss.py; models/README.md)
+  swing_jacobian_weight: 10.0 # β of L_swing: a leg in the air must not answer its own thrust (loss.py; models/README.md)
   swing_jacobian_delta_n: 4.0 # the thrust step L_swing measures over [N]
 data:
   nominal_rotor_drag: true   # same nominal model as the MPC (mpc.model.rotor_drag)

@@ -82,13 +82,14 @@ crd:
   # it the residual acts as a thrust-independent disturbance and the loop falls (models/README.md)
   linearize_thrust: true
   # The residual's thrust-independent part decays over the horizon with this time constant:
-  # the training target's own memory (scripts/residual_memory.py data/crd/train_x2, the shipped
-  # model's training split: roll lag-1 autocorrelation 0.18, negative from lag 2; exponential
-  # fit 0.0051 s). It was 0.013 s until session 8: the fit on an older data set against the
-  # free-body target (the same script on train_x2 with crd.data.moment_reference=com gives
-  # 0.0128 s), kept when the target moved to the support model. Adopted by a rule fixed before
-  # the runs: validation push sets 1 + 2, 181 against 180 (docs/results/findings.md). null holds it.
-  residual_time_constant_s: 0.0051
+  # the training target's own memory (scripts/residual_memory.py data/crd/train_l, the shipped
+  # model's training split: roll lag-1 autocorrelation 0.14, negative from lag 2; exponential
+  # fit 0.0046 s; refitted with the model in session 14, it was 0.0051 s on the previous model's
+  # train_x2). Until session 8 it was 0.013 s, the fit against the free-body target (the same
+  # script with crd.data.moment_reference=com gave 0.0128 s on train_x2). Adopted by a rule fixed
+  # before the runs: validation push sets 1 + 2, 181 against 180 (docs/results/findings.md).
+  # null holds it.
+  residual_time_constant_s: 0.0046
   # Low-pass on J across solves: the per-solve network derivative is noisy (10-90 % of the
   # learned roll authority crosses zero). CHOSEN ON AN EVAL SCENARIO: of {null, 0.05, 0.2} on
   # E4 trot seed 0 (roll RMSE 1.42 / 0.46 / 0.48 deg); cat, E2 and the sweep were not looked
@@ -96,17 +97,18 @@ crd:
   # rate weight, on the same run ({1e-3, 1e-2, 1e-1}: 0.63 / 0.65 / 0.75 deg): default kept.
   jacobian_time_constant_s: 0.05
   # Trust region on CrdPrediction.feature_z_max (the input's largest z-score against the
-  # model's training split): residual and J whole up to 7.45, faded linearly to none at 14.9.
+  # model's training split): residual and J whole up to 7.58, faded linearly to none at 15.17.
   # FROM THE TRAINING DATA of the shipped model (scripts/feature_range.py models/crd_default.npz
-  # data/crd/train_x2: per-sample max z p50 2.1, p99 7.45, p99.9 19.8; the largest z come from
-  # tau_hip_sagittal, roll, pitch): whole trust to p99, none at twice that. A new model needs
-  # its own numbers. Chosen among {off, p99, p99.9} by a rule fixed before the runs (best
-  # validation success, ties: off) on a validation push set the sweep does not contain
-  # (17.5/22.5/27.5/32.5 N x 4 directions x 5 onsets shifted by 0.05 s): off 0.5625, p99 0.575,
-  # p99.9 0.5375 (nominal 0.55), one trial of 80 apart, i.e. within noise. Kept for the reason
+  # data/crd/train_l: per-sample max z p50 2.13, p99 7.58, p99.9 19.9; the largest z come from
+  # tau_hip_sagittal, wy, thrust): whole trust to p99, none at twice that. A new model needs
+  # its own numbers. The rule p99 was chosen among {off, p99, p99.9} (for an earlier model, by
+  # a rule fixed before the runs: best validation success, ties: off) on a validation push set
+  # the sweep does not contain (17.5/22.5/27.5/32.5 N x 4 directions x 5 onsets shifted by
+  # 0.05 s): off 0.5625, p99 0.575, p99.9 0.5375 (nominal 0.55), one trial of 80 apart, i.e.
+  # within noise. Kept for the reason
   # it exists: a failing 30 N -y sweep case answered z 11-16 with a 106-177 rad/s^2 roll
   # residual (training RMS ~15) and overshot into a fall.
-  trust_z: [7.45, 14.9]
+  trust_z: [7.58, 15.17]
   # Each prop keeps at least this fraction of its nominal roll entry (same sign) in M + J. It
   # removes the 30 N -y failure, where J erased a swinging leg's prop's roll moment, but it was
   # not adopted. Rule fixed before the runs: summed success on two validation push sets

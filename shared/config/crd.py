@@ -59,7 +59,7 @@ class CrdTrainConfig(Config, frozen=True, kw_only=True):
     ema_decay: Annotated[float, msgspec.Meta(gt=0.0, lt=1.0)] | None = None
     # β of L_swing (services/crd/loss.py): a leg out of contact has no ground reaction, so its
     # share of ω̇_res must not move with its thrust; 0 = off (on: one more forward pass)
-    swing_jacobian_weight: NonNegative = 1.0
+    swing_jacobian_weight: NonNegative = 10.0
     swing_jacobian_delta_n: Positive = 4.0  # δ, the thrust step it is measured over [N]
     # Fine-tuning (train --init) only: the first n trunk layers keep their weights. 0 = the
     # paper's transfer (only the contact head is frozen); all of them = only the force head

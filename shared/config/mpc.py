@@ -104,7 +104,7 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     # The residual's part not explained by thrust (ω̇_res - J f_applied) enters prediction step j
     # as exp(-j dt / tau) times itself; null holds it over the horizon (the paper). The network
     # is trained on the mean over ONE step (10 ms) and touchdown transients last a few steps.
-    residual_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.0051
+    residual_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.0046
     # The rows (axes) of J the MPC uses; the others are zero, so on those axes the residual is a
     # disturbance independent of the thrust (scripts/thrust_authority.py measures each prop's
     # true authority in the sim, to compare M and M + J per axis).
