@@ -156,8 +156,9 @@ class ThrustMpc:
         euler = self.cfg.model.euler_rate_map
         d_angle = max(abs(roll - self._rp[0]), abs(pitch - self._rp[1])) if euler else 0.0
         d_m = float(np.abs(m - self._terms.m).max())
-        if lateral is not None and self.model.lateral:
-            d_m = max(d_m, float(np.abs(lateral - self._terms.m_omega[3]).max()))
+        adopted = self._terms.lateral  # None unless the model has the lateral velocity
+        if lateral is not None and adopted is not None:
+            d_m = max(d_m, float(np.abs(lateral - adopted).max()))
         if d_m == 0.0 and d_angle == 0.0:
             return False
         if tol > 0.0 and d_m <= tol * float(np.abs(m).max()) and d_angle <= tol:
@@ -207,7 +208,7 @@ class ThrustMpc:
             thrust_prev_n=self.last_command,
             theta_ref_rad=np.array([0.0, 0.0, rpy[2]]),
             # the L the Hessian was built with, as acc_per_thrust is the adopted M
-            lateral_acc_per_thrust=k.m_omega[3] if self.model.lateral else None,
+            lateral_acc_per_thrust=k.lateral,
             lateral_vel0_m_s=float(lateral_vel_m_s),
         )
         with np.errstate(invalid="ignore", over="ignore"):  # NaN is handled just below

@@ -118,6 +118,11 @@ class KinematicTerms:
     w_omega: FloatArray  # M_ωᵀQωM_ω
     m_omega: FloatArray
 
+    @property
+    def lateral(self) -> FloatArray | None:
+        """L (4,), the last row of [M; L], or None without the lateral velocity."""
+        return self.m_omega[3] if self.m_omega.shape[0] > 3 else None
+
 
 class CondensedModel:
     """Constant horizon matrices, and P, q and predictions for given inputs (no allocation games)."""
