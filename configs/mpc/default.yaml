@@ -101,13 +101,12 @@ crd:
   # FROM THE TRAINING DATA of the shipped model (scripts/feature_range.py models/crd_default.npz
   # data/crd/train_l: per-sample max z p50 2.13, p99 7.58, p99.9 19.9; the largest z come from
   # tau_hip_sagittal, wy, thrust): whole trust to p99, none at twice that. A new model needs
-  # its own numbers. The rule p99 was chosen among {off, p99, p99.9} (for an earlier model, by
-  # a rule fixed before the runs: best validation success, ties: off) on a validation push set
-  # the sweep does not contain (17.5/22.5/27.5/32.5 N x 4 directions x 5 onsets shifted by
-  # 0.05 s): off 0.5625, p99 0.575, p99.9 0.5375 (nominal 0.55), one trial of 80 apart, i.e.
-  # within noise. Kept for the reason
-  # it exists: a failing 30 N -y sweep case answered z 11-16 with a 106-177 rad/s^2 roll
-  # residual (training RMS ~15) and overshot into a fall.
+  # its own numbers. p99 was chosen among {off, p99, p99.9} for an earlier model, by a rule fixed
+  # before the runs (best validation success, ties: off), on a validation push set the sweep
+  # does not contain (17.5/22.5/27.5/32.5 N x 4 directions x 5 onsets shifted by 0.05 s): off
+  # 0.5625, p99 0.575, p99.9 0.5375 (nominal 0.55), one trial of 80 apart, i.e. within noise.
+  # Kept for the reason it exists: a failing 30 N -y sweep case answered z 11-16 with a
+  # 106-177 rad/s^2 roll residual (training RMS ~15) and overshot into a fall.
   trust_z: [7.58, 15.17]
   # Each prop keeps at least this fraction of its nominal roll entry (same sign) in M + J. It
   # removes the 30 N -y failure, where J erased a swinging leg's prop's roll moment, but it was
