@@ -3,7 +3,8 @@
 The checkpoint's metadata records everything needed to reproduce and audit the model: the
 config (net, train, data), the feature layout version, the data directory and hash, every
 episode's content hash per split role, the normalisation, the result of early stopping, the
-held-out test metrics, and the command line.
+held-out test metrics, the command line, and the MPC's two model-specific numbers measured on
+the training split (``meta["mpc"]``, services/crd/calibrate.py).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import msgspec
 import numpy as np
 import torch
 
+from services.crd.calibrate import calibrate_split
 from services.crd.checkpoint import (
     Checkpoint,
     load_checkpoint,
@@ -136,5 +138,7 @@ def fit(
     meta["model_id"] = f"crd-{dhash[:8]}-s{crd.train.seed}-{weights_digest(arrays)[:6]}"
     ckpt = Checkpoint(arrays, meta)
     meta["test_metrics"] = evaluate(CrdInference(ckpt), test_s, cfg.rates.control_per_mpc)
+    inference = CrdInference(ckpt, dtype=np.float64)
+    meta["mpc"] = calibrate_split(inference, episodes, set(split.train), cfg).to_meta()
     save_checkpoint(out, ckpt)
     return FitResult(out, meta)

@@ -127,7 +127,7 @@ class ThrustMpc:
             cfg.weights,
             lag,
             cfg.input_blocks,
-            residual_time_constant_s=cfg.crd.residual_time_constant_s,
+            residual_time_constant_s=cfg.crd.residual_tau_s,
         )
         self._terms = self.model.terms(
             np.array(initial_acc_per_thrust, dtype=np.float64), np.eye(3), np.zeros(N_PROPS)

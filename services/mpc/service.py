@@ -13,8 +13,10 @@ import time
 from pathlib import Path
 from typing import Literal
 
+import msgspec
 import numpy as np
 
+from services.crd.checkpoint import CheckpointError, load_checkpoint, resolve_checkpoint_path
 from services.mpc.controller import RobotThrustModel, ThrustMpc
 from services.mpc.loop import MpcLoop, Reply
 from shared.config.robot import load_robot_params
@@ -34,8 +36,44 @@ from shared.topics import (
 _EXPIRE_POLL_S = 0.02
 
 
+def resolve_from_checkpoint(cfg: StackConfig) -> StackConfig:
+    """``cfg`` with every ``mpc.crd`` setting that says ``checkpoint`` replaced by the value
+    ``thrustwalk train`` stored in ``crd.checkpoint`` (``meta["mpc"]``, services/crd/calibrate.py).
+
+    The trust region and the residual's memory belong to the model that runs: taken from the
+    checkpoint they cannot go stale when ``crd.checkpoint`` points at another model. Raises
+    :class:`CheckpointError` when the checkpoint is missing or was made without them.
+    """
+    crd = cfg.mpc.crd
+    if not crd.from_checkpoint:
+        return cfg
+    path = resolve_checkpoint_path(cfg.crd.checkpoint, Path(cfg.configs_dir))
+    stored = load_checkpoint(path).meta.get("mpc")
+    if not isinstance(stored, dict):
+        raise CheckpointError(
+            f"{path} has no MPC calibration (made before it was stored): add it with "
+            f"`scripts/calibrate_checkpoint.py {path} DATA_DIR`, or give mpc.crd.trust_z and "
+            "mpc.crd.residual_time_constant_s as numbers"
+        )
+    fields = msgspec.to_builtins(crd)
+    for name in ("trust_z", "residual_time_constant_s"):
+        if fields[name] == "checkpoint":
+            if name not in stored:
+                raise CheckpointError(f"{path}: its MPC calibration has no {name}")
+            fields[name] = stored[name]
+    try:
+        resolved = msgspec.convert(fields, type(crd))
+    except msgspec.ValidationError as err:
+        raise CheckpointError(f"{path}: bad MPC calibration in its metadata ({err})") from err
+    return msgspec.structs.replace(cfg, mpc=msgspec.structs.replace(cfg.mpc, crd=resolved))
+
+
 def build_loop(cfg: StackConfig) -> MpcLoop:
-    """The pure core for ``cfg``: robot model, thrust models, MPC set up at the stand pose."""
+    """The pure core for ``cfg``: robot model, thrust models, MPC set up at the stand pose.
+
+    ``mpc.crd`` settings that name the checkpoint are resolved first (:func:`resolve_from_checkpoint`).
+    """
+    cfg = resolve_from_checkpoint(cfg)
     params = load_robot_params(cfg.path(cfg.robot_model))
     robot = RobotModel.load(params.urdf_path(Path(cfg.configs_dir)))
     th = params.thruster

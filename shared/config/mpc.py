@@ -15,6 +15,9 @@ import msgspec
 from shared.config.base import Config, ContactSource
 
 NonNeg = Annotated[float, msgspec.Meta(ge=0.0)]
+#: A model-specific MPC setting taken from the CRD checkpoint's ``meta["mpc"]``.
+FromCheckpoint = Literal["checkpoint"]
+FROM_CHECKPOINT: FromCheckpoint = "checkpoint"
 Axis3 = tuple[NonNeg, NonNeg, NonNeg]
 
 
@@ -104,7 +107,11 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     # The residual's part not explained by thrust (ω̇_res - J f_applied) enters prediction step j
     # as exp(-j dt / tau) times itself; null holds it over the horizon (the paper). The network
     # is trained on the mean over ONE step (10 ms) and touchdown transients last a few steps.
-    residual_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.0046
+    # "checkpoint": the value ``thrustwalk train`` measured on the model's training split and
+    # stored in the checkpoint (services/crd/calibrate.py); resolved when the mpc service starts.
+    residual_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | FromCheckpoint | None = (
+        0.0046
+    )
     # The rows (axes) of J the MPC uses; the others are zero, so on those axes the residual is a
     # disturbance independent of the thrust (scripts/thrust_authority.py measures each prop's
     # true authority in the sim, to compare M and M + J per axis).
@@ -113,8 +120,9 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     jacobian_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.05
     # Trust region (z_full, z_zero) on CrdPrediction.feature_z_max: the residual and J are used
     # whole up to z_full, scaled down linearly to nothing at z_zero (then the nominal model is
-    # used). A network answers outside its training data at its own risk. null: always trusted.
-    trust_z: tuple[float, float] | None = None
+    # used). A network answers outside its training data at its own risk. null: always trusted;
+    # "checkpoint": the model's own (p99, 2 p99), as residual_time_constant_s.
+    trust_z: tuple[float, float] | FromCheckpoint | None = None
     # Floor on the learned roll authority: each prop keeps at least this fraction of its
     # nominal roll entry, same sign, in M + J (roll row). The network's derivative is not
     # trained and can cancel a prop's roll moment that the contacts cannot cancel (a swinging
@@ -129,13 +137,31 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     def __post_init__(self) -> None:
         if len(set(self.jacobian_axes)) != len(self.jacobian_axes):
             raise ValueError(f"mpc.crd.jacobian_axes repeats an axis: {self.jacobian_axes}")
-        if self.trust_z is not None and not 0.0 < self.trust_z[0] < self.trust_z[1]:
-            raise ValueError(f"mpc.crd.trust_z must be 0 < z_full < z_zero, got {self.trust_z}")
+        z = self.trust_z
+        if isinstance(z, tuple) and not 0.0 < z[0] < z[1]:
+            raise ValueError(f"mpc.crd.trust_z must be 0 < z_full < z_zero, got {z}")
+
+    @property
+    def from_checkpoint(self) -> bool:
+        """Whether a setting still names the checkpoint (:func:`resolve_from_checkpoint`)."""
+        return FROM_CHECKPOINT in (self.trust_z, self.residual_time_constant_s)
+
+    @property
+    def residual_tau_s(self) -> float | None:
+        """``residual_time_constant_s`` once resolved (None: the residual is held)."""
+        tau = self.residual_time_constant_s
+        if isinstance(tau, str):
+            raise RuntimeError(
+                "mpc.crd.residual_time_constant_s: checkpoint was not resolved (build_loop does)"
+            )
+        return tau
 
     def trust(self, feature_z: float) -> float:
         """The weight in [0, 1] the residual gets at ``feature_z`` (1 without a trust region)."""
         if self.trust_z is None:
             return 1.0
+        if isinstance(self.trust_z, str):
+            raise RuntimeError("mpc.crd.trust_z: checkpoint was not resolved (build_loop does)")
         full, zero = self.trust_z
         return min(1.0, max(0.0, (zero - feature_z) / (zero - full)))
 

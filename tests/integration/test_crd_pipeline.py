@@ -8,7 +8,9 @@ from pathlib import Path
 import pytest
 
 from services.crd.checkpoint import load_checkpoint
+from services.mpc.service import resolve_from_checkpoint
 from shared.cli.main import main
+from shared.config import load_stack
 from shared.provenance import code_version
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
@@ -29,6 +31,14 @@ def test_collect_train_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     ckpt = load_checkpoint(model_path)
     roles = ckpt.meta["data"]["split"]
     assert [len(roles[r]) for r in ("train", "val", "test")] == [1, 1, 1]
+    # the MPC's calibration, measured on the training split, and the MPC that reads it
+    full, zero = ckpt.meta["mpc"]["trust_z"]
+    tau_s = ckpt.meta["mpc"]["residual_time_constant_s"]
+    assert 0.0 < full < zero == pytest.approx(2.0 * full) and 0.002 <= tau_s <= 1.0
+    from_ckpt = ["mpc.crd.trust_z=checkpoint", "mpc.crd.residual_time_constant_s=checkpoint"]
+    cfg = load_stack([f"crd.checkpoint={model_path}", *from_ckpt])
+    crd = resolve_from_checkpoint(cfg).mpc.crd
+    assert crd.trust_z == (full, zero) and crd.residual_tau_s == tau_s
     capsys.readouterr()
     out = tmp_path / "eval"
     evaluate = ["eval", "offline", "--model", str(model_path), "--data", str(data)]

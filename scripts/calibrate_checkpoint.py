@@ -1,0 +1,53 @@
+"""Store the MPC calibration in a checkpoint made before ``thrustwalk train`` stored it.
+
+Measures the trust region and the residual's memory on the checkpoint's own TRAINING split
+(the episode names its metadata records, read from ``data_dir``; services/crd/calibrate.py)
+and writes them to its ``meta["mpc"]``, weights unchanged. Then ``mpc.crd.trust_z: checkpoint``
+and ``mpc.crd.residual_time_constant_s: checkpoint`` work with it.
+
+    .venv/bin/python scripts/calibrate_checkpoint.py models/crd_default.npz data/crd/train_l
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from services.crd.calibrate import calibrate_split
+from services.crd.checkpoint import load_checkpoint, save_checkpoint
+from services.crd.core import load_robot
+from services.crd.dataset import target_window_ticks
+from services.crd.episodes import load_episodes
+from services.crd.infer import CrdInference
+from shared.config import load_stack
+
+
+def main(checkpoint: Path, data_dir: Path) -> None:
+    """Measure, store and print the checkpoint's MPC calibration."""
+    ckpt = load_checkpoint(checkpoint)
+    train = {e["name"] for e in ckpt.meta["data"]["split"]["train"]}
+    cfg = load_stack()
+    model, params = load_robot(cfg)
+    eps = load_episodes(
+        data_dir,
+        model,
+        params,
+        cfg.crd.data,
+        cfg.rates.control_dt_s,
+        window_ticks=target_window_ticks(cfg),
+    )
+    found = {e.name for e in eps} & train
+    if found != train:
+        raise SystemExit(f"{data_dir} holds {len(found)} of the {len(train)} training episodes")
+    inference = CrdInference(ckpt, dtype=np.float64)
+    ckpt.meta["mpc"] = calibrate_split(inference, eps, train, cfg).to_meta()
+    save_checkpoint(checkpoint, ckpt)
+    shown = {k: ckpt.meta["mpc"][k] for k in ("trust_z", "residual_time_constant_s")}
+    print(f"{checkpoint} ({ckpt.model_id}): {json.dumps(shown)}")
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]), Path(sys.argv[2]))
