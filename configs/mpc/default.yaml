@@ -101,7 +101,9 @@ crd:
   # FROM THE TRAINING DATA of the shipped model (scripts/feature_range.py models/crd_default.npz
   # data/crd/train_l: per-sample max z p50 2.13, p99 7.58, p99.9 19.9; the largest z come from
   # tau_hip_sagittal, wy, thrust): whole trust to p99, none at twice that. A new model needs
-  # its own numbers. p99 was chosen among {off, p99, p99.9} for an earlier model, by a rule fixed
+  # its own numbers: `thrustwalk train` stores them in the checkpoint (meta["mpc"],
+  # services/crd/calibrate.py) and `checkpoint` here (and for residual_time_constant_s) takes
+  # them from crd.checkpoint when the mpc starts. p99 was chosen among {off, p99, p99.9} for an earlier model, by a rule fixed
   # before the runs (best validation success, ties: off), on a validation push set the sweep
   # does not contain (17.5/22.5/27.5/32.5 N x 4 directions x 5 onsets shifted by 0.05 s): off
   # 0.5625, p99 0.575, p99.9 0.5375 (nominal 0.55), one trial of 80 apart, i.e. within noise.
