@@ -89,7 +89,7 @@ crd:
   # script with crd.data.moment_reference=com gave 0.0128 s on train_x2). Adopted by a rule fixed
   # before the runs: validation push sets 1 + 2, 181 against 180 (docs/results/findings.md).
   # null holds it.
-  residual_time_constant_s: 0.0046
+  residual_time_constant_s: checkpoint
   # Low-pass on J across solves: the per-solve network derivative is noisy (10-90 % of the
   # learned roll authority crosses zero). CHOSEN ON AN EVAL SCENARIO: of {null, 0.05, 0.2} on
   # E4 trot seed 0 (roll RMSE 1.42 / 0.46 / 0.48 deg); cat, E2 and the sweep were not looked
@@ -109,7 +109,7 @@ crd:
   # 0.5625, p99 0.575, p99.9 0.5375 (nominal 0.55), one trial of 80 apart, i.e. within noise.
   # Kept for the reason it exists: a failing 30 N -y sweep case answered z 11-16 with a
   # 106-177 rad/s^2 roll residual (training RMS ~15) and overshot into a fall.
-  trust_z: [7.58, 15.17]
+  trust_z: checkpoint
   # Each prop keeps at least this fraction of its nominal roll entry (same sign) in M + J. It
   # removes the 30 N -y failure, where J erased a swinging leg's prop's roll moment, but it was
   # not adopted. Rule fixed before the runs: summed success on two validation push sets

@@ -40,6 +40,7 @@ import scipy.sparse as sp
 from services.mpc.condense import DenseQp, condense
 from services.mpc.controller import RobotThrustModel, ThrustMpc
 from services.mpc.plant import AttitudePlant
+from services.mpc.service import resolve_from_checkpoint
 from shared.config import load_stack
 from shared.config.mpc import MpcConfig, MpcSolverConfig
 from shared.config.robot import load_robot_params
@@ -197,7 +198,7 @@ def _summary(checked: LoopRun, timed: list[LoopRun]) -> dict[str, Any]:
 def bench_mpc(args: argparse.Namespace) -> dict[str, Any]:
     """``mpc_solve_us`` (and step, iterations, error) for H=10 and H=20, configured settings,
     plus H=20 without move blocking (80 variables) for comparison."""
-    base = load_stack().mpc
+    base = resolve_from_checkpoint(load_stack()).mpc  # the settings the service runs with
     out: dict[str, Any] = {}
     steps = max(200, min(int(args.n), 3000))
     cases: list[tuple[str, int, tuple[int, ...] | None]] = [

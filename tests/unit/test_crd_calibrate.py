@@ -97,9 +97,11 @@ def test_the_mpc_takes_trust_region_and_memory_from_the_checkpoint(tmp_path: Pat
     assert resolved.trust(4.5) == 0.5 and not resolved.from_checkpoint
     assert build_loop(cfg).cfg.mpc.crd == resolved
     # only the settings that name the checkpoint are taken from it
-    one = load_stack([f"crd.checkpoint={path}", "mpc.crd.trust_z=checkpoint"])
-    assert resolve_from_checkpoint(one).mpc.crd.residual_tau_s == one.mpc.crd.residual_tau_s
-    explicit = load_stack([f"crd.checkpoint={tmp_path / 'absent.npz'}"])
+    tau = "mpc.crd.residual_time_constant_s=0.011"
+    one = load_stack([f"crd.checkpoint={path}", "mpc.crd.trust_z=checkpoint", tau])
+    assert resolve_from_checkpoint(one).mpc.crd.residual_tau_s == 0.011
+    absent = f"crd.checkpoint={tmp_path / 'absent.npz'}"
+    explicit = load_stack([absent, "mpc.crd.trust_z=[1.0, 2.0]", tau])
     assert resolve_from_checkpoint(explicit) is explicit  # numbers: the file is not read
 
 

@@ -16,6 +16,7 @@ import pytest
 
 from services.mpc.active_set import BoxQpSolver, pdas
 from services.mpc.model import CondensedModel
+from services.mpc.service import resolve_from_checkpoint
 from services.mpc.solver import ActiveSetBackend, make_backend
 from shared.benchmarks.mpc import measure
 from shared.config import load_stack
@@ -232,7 +233,7 @@ def test_backend_solves_the_condensed_problem_exactly_as_p_changes() -> None:
 
 
 def test_mpc_closed_loop_with_the_active_set_backend_is_exact() -> None:
-    cfg = load_stack().mpc
+    cfg = resolve_from_checkpoint(load_stack()).mpc
     solver = msgspec.structs.replace(cfg.solver, backend="active_set")
     res = measure(msgspec.structs.replace(cfg, horizon_steps=20, solver=solver), 80, repeats=1)
     assert res["failures"] == 0

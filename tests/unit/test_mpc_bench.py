@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import msgspec
 
+from services.mpc.service import resolve_from_checkpoint
 from shared.benchmarks.mpc import measure
 from shared.config import load_stack
 
 
 def test_bench_loop_is_exact_and_exercises_the_bounds() -> None:
-    cfg = load_stack().mpc
+    cfg = resolve_from_checkpoint(load_stack()).mpc
     res = measure(msgspec.structs.replace(cfg, horizon_steps=20), steps=80, repeats=2)
     assert res["failures"] == 0
     assert res["bound_active_fraction"] > 0.5

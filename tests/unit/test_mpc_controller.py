@@ -18,6 +18,7 @@ import pytest
 from services.mpc.condense import condense, unconstrained_solution
 from services.mpc.controller import RobotThrustModel, ThrustMpc
 from services.mpc.plant import AttitudePlant
+from services.mpc.service import resolve_from_checkpoint
 from shared.config import load_stack
 from shared.config.mpc import MpcConfig, MpcCrdConfig, MpcSolverConfig, MpcWeights
 from shared.config.robot import ThrusterParams, load_robot_params
@@ -48,6 +49,11 @@ def free_body_m() -> FloatArray:
     return RobotThrustModel(model, th, rotor_drag=True).acc_per_thrust(stand)
 
 
+def stack_mpc() -> MpcConfig:
+    """The stack's MPC settings, with those that name the checkpoint resolved (as the service)."""
+    return resolve_from_checkpoint(load_stack()).mpc
+
+
 def angular(cfg: MpcConfig) -> MpcConfig:
     """``cfg`` without the lateral velocity state: these tests drive an attitude-only plant."""
     return msgspec.structs.replace(
@@ -60,7 +66,7 @@ def make_mpc(
 ) -> ThrustMpc:
     """ThrustMpc of ``cfg`` (default: the stack's), angular only unless ``lateral``."""
     _, th, _, _ = setup()
-    cfg = load_stack().mpc if cfg is None else cfg
+    cfg = stack_mpc() if cfg is None else cfg
     cfg = cfg if lateral else angular(cfg)
     m = free_body_m() if m is None else m
     return ThrustMpc(cfg, th.f_max_n, th.c_f_n_s2_per_rad2, th.time_constant_s, m)
@@ -80,7 +86,7 @@ def roll_after_residual(
     model, _, stand, _ = setup()
     inertia = model.kinematics(stand).inertia_kg_m2
     residual = np.linalg.solve(inertia, np.array([torque_nm, 0.0, 0.0]))
-    cfg = angular(load_stack().mpc)
+    cfg = angular(stack_mpc())
     if held:
         crd = msgspec.structs.replace(cfg.crd, residual_time_constant_s=None)
         cfg = msgspec.structs.replace(cfg, crd=crd)
@@ -124,7 +130,7 @@ def test_sign_with_the_shipped_residual_decay() -> None:
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_inactive_bounds_give_the_closed_form_solution(backend: Backend) -> None:
     """With every thrust strictly inside (0, f_max) the QP solution is -P⁻¹q."""
-    base = angular(load_stack().mpc)
+    base = angular(stack_mpc())
     cfg = MpcConfig(
         horizon_steps=base.horizon_steps, input_blocks=base.input_blocks,
         weights=MpcWeights(angle=(2000.0, 20.0, 0.0), rate=(20.0, 0.2, 0.2), thrust=1e-2,
@@ -205,7 +211,7 @@ def test_solver_failure_gives_zero_thrust() -> None:
 
 
 def test_hessian_refresh_tolerance_skips_small_changes() -> None:
-    base = angular(load_stack().mpc)
+    base = angular(stack_mpc())
     cfg = MpcConfig(input_blocks=base.input_blocks,
                     solver=MpcSolverConfig(hessian_refresh_rel=0.05))  # fmt: skip
     mpc = make_mpc(cfg)
@@ -235,7 +241,7 @@ def test_lateral_velocity_weight_fires_the_props_that_brake_the_drift() -> None:
     model, th, stand, _ = setup()
     lateral = RobotThrustModel(model, th, rotor_drag=True).lateral_acc_per_thrust(stand)
     assert np.all(lateral[LEFT] > 0.0) and np.all(lateral[RIGHT] < 0.0)  # props push outward
-    base = angular(load_stack().mpc)
+    base = angular(stack_mpc())
     thrusts = {}
     for q_v in (0.0, 200.0):
         cfg = msgspec.structs.replace(
@@ -254,7 +260,7 @@ def test_lateral_velocity_weight_fires_the_props_that_brake_the_drift() -> None:
 
 
 def test_lateral_velocity_weight_without_its_row_is_a_wiring_error() -> None:
-    base = angular(load_stack().mpc)
+    base = angular(stack_mpc())
     cfg = msgspec.structs.replace(
         base, weights=msgspec.structs.replace(base.weights, lateral_velocity=1.0)
     )
