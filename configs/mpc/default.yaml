@@ -82,13 +82,14 @@ crd:
   # it the residual acts as a thrust-independent disturbance and the loop falls (models/README.md)
   linearize_thrust: true
   # The residual's thrust-independent part decays over the horizon with this time constant:
-  # the training target's own memory (scripts/residual_memory.py data/crd/train_l, the shipped
-  # model's training split: roll lag-1 autocorrelation 0.14, negative from lag 2; exponential
-  # fit 0.0046 s; refitted with the model in session 14, it was 0.0051 s on the previous model's
-  # train_x2). Until session 8 it was 0.013 s, the fit against the free-body target (the same
+  # the training target's own memory, which `thrustwalk train` measures on the model's training
+  # split and stores in the checkpoint (services/crd/calibrate.py; `checkpoint` reads it). The
+  # shipped model: roll lag-1 autocorrelation 0.14, negative from lag 2, exponential fit
+  # 0.00464 s (scripts/residual_memory.py data/crd/train_l prints the same; train_x2 gave
+  # 0.0051 s). Until session 8 it was 0.013 s, the fit against the free-body target (the same
   # script with crd.data.moment_reference=com gave 0.0128 s on train_x2). Adopted by a rule fixed
   # before the runs: validation push sets 1 + 2, 181 against 180 (docs/results/findings.md).
-  # null holds it.
+  # null holds it; a number overrides the checkpoint's.
   residual_time_constant_s: checkpoint
   # Low-pass on J across solves: the per-solve network derivative is noisy (10-90 % of the
   # learned roll authority crosses zero). CHOSEN ON AN EVAL SCENARIO: of {null, 0.05, 0.2} on
@@ -97,14 +98,14 @@ crd:
   # rate weight, on the same run ({1e-3, 1e-2, 1e-1}: 0.63 / 0.65 / 0.75 deg): default kept.
   jacobian_time_constant_s: 0.05
   # Trust region on CrdPrediction.feature_z_max (the input's largest z-score against the
-  # model's training split): residual and J whole up to 7.58, faded linearly to none at 15.17.
-  # FROM THE TRAINING DATA of the shipped model (scripts/feature_range.py models/crd_default.npz
-  # data/crd/train_l: per-sample max z p50 2.13, p99 7.58, p99.9 19.9; the largest z come from
-  # tau_hip_sagittal, wy, thrust): whole trust to p99, none at twice that. A new model needs
-  # its own numbers: `thrustwalk train` stores them in the checkpoint (meta["mpc"],
-  # services/crd/calibrate.py) and `checkpoint` here (and for residual_time_constant_s) takes
-  # them from crd.checkpoint when the mpc starts. p99 was chosen among {off, p99, p99.9} for an earlier model, by a rule fixed
-  # before the runs (best validation success, ties: off), on a validation push set the sweep
+  # model's training split): residual and J whole up to the split's p99, faded linearly to none
+  # at twice that. A model's own numbers: `thrustwalk train` stores them in the checkpoint
+  # (meta["mpc"], services/crd/calibrate.py) and `checkpoint` takes them from crd.checkpoint
+  # when the mpc starts. The shipped model: p50 2.13, p99 7.578, p99.9 19.5, so [7.578, 15.156]
+  # (scripts/feature_range.py models/crd_default.npz data/crd/train_l prints the same; the
+  # largest z come from tau_hip_sagittal, wy, thrust). p99 was chosen among {off, p99, p99.9}
+  # for an earlier model, by a rule fixed before the runs (best validation success, ties:
+  # off), on a validation push set the sweep
   # does not contain (17.5/22.5/27.5/32.5 N x 4 directions x 5 onsets shifted by 0.05 s): off
   # 0.5625, p99 0.575, p99.9 0.5375 (nominal 0.55), one trial of 80 apart, i.e. within noise.
   # Kept for the reason it exists: a failing 30 N -y sweep case answered z 11-16 with a
