@@ -46,7 +46,10 @@ def test_gait_crd_mpc_drive_the_emulated_robot_and_the_recording_trains(
     router_endpoint: str, tmp_path: Path
 ) -> None:
     checkpoint = tmp_path / "init.npz"
-    save_checkpoint(checkpoint, random_checkpoint(seed=2))
+    untrained = random_checkpoint(seed=2)
+    # what `thrustwalk train` stores and the mpc reads (mpc.crd.trust_z: checkpoint)
+    untrained.meta["mpc"] = {"trust_z": [7.5, 15.0], "residual_time_constant_s": 0.005}
+    save_checkpoint(checkpoint, untrained)
     record = tmp_path / "data" / "hw.mcap"
     record.parent.mkdir()
     sets = [
