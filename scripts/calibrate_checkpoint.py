@@ -10,17 +10,15 @@ and ``mpc.crd.residual_time_constant_s: checkpoint`` work with it.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from services.crd.calibrate import calibrate_split
+from services.crd.calibrate import calibrate_split, load_windowed_episodes
 from services.crd.checkpoint import load_checkpoint, save_checkpoint
-from services.crd.core import load_robot
-from services.crd.dataset import target_window_ticks
-from services.crd.episodes import load_episodes
 from services.crd.infer import CrdInference
 from shared.config import load_stack
 
@@ -30,20 +28,12 @@ def main(checkpoint: Path, data_dir: Path) -> None:
     ckpt = load_checkpoint(checkpoint)
     train = {e["name"] for e in ckpt.meta["data"]["split"]["train"]}
     cfg = load_stack()
-    model, params = load_robot(cfg)
-    eps = load_episodes(
-        data_dir,
-        model,
-        params,
-        cfg.crd.data,
-        cfg.rates.control_dt_s,
-        window_ticks=target_window_ticks(cfg),
-    )
+    eps = load_windowed_episodes(data_dir, cfg)
     found = {e.name for e in eps} & train
     if found != train:
         raise SystemExit(f"{data_dir} holds {len(found)} of the {len(train)} training episodes")
     inference = CrdInference(ckpt, dtype=np.float64)
-    ckpt.meta["mpc"] = calibrate_split(inference, eps, train, cfg).to_meta()
+    ckpt.meta["mpc"] = dataclasses.asdict(calibrate_split(inference, eps, train, cfg))
     save_checkpoint(checkpoint, ckpt)
     shown = {k: ckpt.meta["mpc"][k] for k in ("trust_z", "residual_time_constant_s")}
     print(f"{checkpoint} ({ckpt.model_id}): {json.dumps(shown)}")

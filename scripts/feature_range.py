@@ -17,11 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from services.crd.calibrate import Z_PERCENTILES, max_feature_z, trust_region
+from services.crd.calibrate import Z_PERCENTILES, load_windowed_episodes, trust_region
 from services.crd.checkpoint import load_checkpoint
-from services.crd.core import load_robot
-from services.crd.dataset import target_window_ticks
-from services.crd.episodes import load_episodes
 from services.crd.infer import CrdInference
 from shared.config import load_stack
 from shared.features import FEATURE_NAMES
@@ -32,16 +29,11 @@ def main(checkpoint: Path, data_dir: Path) -> None:
     ckpt = load_checkpoint(checkpoint)
     train = {e["name"] for e in ckpt.meta["data"]["split"]["train"]}
     inf = CrdInference(ckpt, dtype=np.float64)
-    cfg = load_stack()
-    model, params = load_robot(cfg)
-    window = target_window_ticks(cfg)  # the rows training uses (as calibrate_split)
-    eps = load_episodes(
-        data_dir, model, params, cfg.crd.data, cfg.rates.control_dt_s, window_ticks=window
-    )
+    eps = load_windowed_episodes(data_dir, load_stack())  # the rows calibrate_split reads
     used = [e for e in eps if e.name in train]
-    feats = np.concatenate([e.samples.features for e in used])
-    z = max_feature_z(inf, feats)
-    slot = np.abs(inf.feature_z_scores(feats)).max(axis=1).argmax(axis=1)
+    scores = np.abs(inf.feature_z_scores(np.concatenate([e.samples.features for e in used])))
+    z = scores.max(axis=(1, 2))  # = calibrate.max_feature_z: (N,), the largest over legs
+    slot = scores.max(axis=1).argmax(axis=1)
     print(
         f"{len(z)} samples from {len(used)} of the {len(train)} training episodes ({ckpt.model_id})"
     )

@@ -18,25 +18,24 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from services.crd.calibrate import fit_time_constant, residual_autocorrelation
-from services.crd.core import load_robot
+from services.crd.calibrate import (
+    fit_time_constant,
+    load_windowed_episodes,
+    residual_autocorrelation,
+)
 from services.crd.dataset import target_window_ticks
-from services.crd.episodes import load_episodes, split_episodes
+from services.crd.episodes import split_episodes
 from shared.config import load_stack
 
 
 def main(data_dir: Path, overrides: list[str]) -> None:
     """Print per-axis autocorrelations at MPC-step lags and the fitted τ for roll."""
     cfg = load_stack(overrides)
-    model, params = load_robot(cfg)
-    window = target_window_ticks(cfg)
-    eps = load_episodes(
-        data_dir, model, params, cfg.crd.data, cfg.rates.control_dt_s, window_ticks=window
-    )
+    eps = load_windowed_episodes(data_dir, cfg)
     split = split_episodes(eps, cfg.crd.train.split, cfg.crd.train.split_seed)
     train = [e for e in eps if e.name in set(split.train)]
     corr = residual_autocorrelation(
-        [e.samples.target for e in train], window, cfg.mpc.horizon_steps
+        [e.samples.target for e in train], target_window_ticks(cfg), cfg.mpc.horizon_steps
     )
     dt = cfg.mpc.dt_s
     print(f"{len(train)} training episodes; lag j (x {dt * 1e3:.0f} ms): corr roll pitch yaw")

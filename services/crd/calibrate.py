@@ -20,13 +20,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
+from services.crd.core import load_robot
 from services.crd.dataset import target_window_ticks
-from services.crd.episodes import Episode
+from services.crd.episodes import Episode, load_episodes
 from services.crd.infer import CrdInference
 from shared.config.stack import StackConfig
 
@@ -39,21 +40,23 @@ _TAUS_S = np.geomspace(0.002, 1.0, 400)
 
 @dataclass(frozen=True, slots=True)
 class MpcCalibration:
-    """What the MPC needs from a model, and the measurements behind it."""
+    """What the MPC needs from a model, and the measurements behind it; ``dataclasses.asdict``
+    of it is the checkpoint's ``meta["mpc"]``."""
 
     trust_z: tuple[float, float]
     residual_time_constant_s: float
     feature_z_percentiles: dict[str, float]
     residual_autocorrelation: list[list[float]]  # (H + 1, 3): lag j MPC steps, roll pitch yaw
 
-    def to_meta(self) -> dict[str, Any]:
-        """The checkpoint's ``meta["mpc"]`` document."""
-        return {
-            "trust_z": list(self.trust_z),
-            "residual_time_constant_s": self.residual_time_constant_s,
-            "feature_z_percentiles": self.feature_z_percentiles,
-            "residual_autocorrelation": self.residual_autocorrelation,
-        }
+
+def load_windowed_episodes(data_dir: Path, cfg: StackConfig) -> list[Episode]:
+    """Every episode of ``data_dir`` as training loads it: targets over the window of ``cfg``
+    (which drops each episode's last rows), so the calibration sees training's rows."""
+    model, params = load_robot(cfg)
+    window = target_window_ticks(cfg)
+    return load_episodes(
+        data_dir, model, params, cfg.crd.data, cfg.rates.control_dt_s, window_ticks=window
+    )
 
 
 def max_feature_z(inference: CrdInference, features: FloatArray) -> FloatArray:
@@ -97,39 +100,21 @@ def fit_time_constant(corr_roll: FloatArray, dt_s: float) -> float:
     return float(_TAUS_S[int(np.argmin(err))])
 
 
-def calibrate(
-    inference: CrdInference,
-    features: FloatArray,
-    targets: Sequence[FloatArray],
-    *,
-    step_ticks: int,
-    horizon_steps: int,
-    dt_s: float,
-) -> MpcCalibration:
-    """Both numbers from the training split: its (N, 4, F) features and per-episode targets."""
-    z = max_feature_z(inference, features)
-    corr = residual_autocorrelation(targets, step_ticks, horizon_steps)
-    return MpcCalibration(
-        trust_z=trust_region(z),
-        residual_time_constant_s=fit_time_constant(corr[:, 0], dt_s),
-        feature_z_percentiles={f"p{q:g}": float(np.percentile(z, q)) for q in Z_PERCENTILES},
-        residual_autocorrelation=corr.tolist(),
-    )
-
-
 def calibrate_split(
     inference: CrdInference, episodes: Sequence[Episode], train: set[str], cfg: StackConfig
 ) -> MpcCalibration:
-    """:func:`calibrate` on the episodes named in ``train``, loaded with the target window of
-    ``cfg`` (``load_episodes(..., window_ticks=target_window_ticks(cfg))``, as training does)."""
+    """Both numbers from the episodes named in ``train`` (loaded as
+    :func:`load_windowed_episodes` does): their (N, 4, F) features and per-episode targets."""
     used = [e for e in episodes if e.name in train]
     if not used:
         raise ValueError("none of the training split's episodes is in the data")
-    return calibrate(
-        inference,
-        np.concatenate([e.samples.features for e in used]),
-        [e.samples.target for e in used],
-        step_ticks=target_window_ticks(cfg),
-        horizon_steps=cfg.mpc.horizon_steps,
-        dt_s=cfg.mpc.dt_s,
+    z = max_feature_z(inference, np.concatenate([e.samples.features for e in used]))
+    corr = residual_autocorrelation(
+        [e.samples.target for e in used], target_window_ticks(cfg), cfg.mpc.horizon_steps
+    )
+    return MpcCalibration(
+        trust_z=trust_region(z),
+        residual_time_constant_s=fit_time_constant(corr[:, 0], cfg.mpc.dt_s),
+        feature_z_percentiles={f"p{q:g}": float(np.percentile(z, q)) for q in Z_PERCENTILES},
+        residual_autocorrelation=corr.tolist(),
     )

@@ -9,6 +9,7 @@ the training split (``meta["mpc"]``, services/crd/calibrate.py).
 
 from __future__ import annotations
 
+import dataclasses
 import platform
 import sys
 from collections.abc import Callable
@@ -139,6 +140,6 @@ def fit(
     ckpt = Checkpoint(arrays, meta)
     meta["test_metrics"] = evaluate(CrdInference(ckpt), test_s, cfg.rates.control_per_mpc)
     inference = CrdInference(ckpt, dtype=np.float64)
-    meta["mpc"] = calibrate_split(inference, episodes, set(split.train), cfg).to_meta()
+    meta["mpc"] = dataclasses.asdict(calibrate_split(inference, episodes, set(split.train), cfg))
     save_checkpoint(out, ckpt)
     return FitResult(out, meta)
