@@ -19,7 +19,7 @@ import numpy as np
 
 from services.crd.calibrate import calibrate_split, load_windowed_episodes
 from services.crd.checkpoint import load_checkpoint, save_checkpoint
-from services.crd.infer import CrdInference
+from services.crd.ensemble import open_inference
 from shared.config import load_stack
 
 
@@ -32,7 +32,7 @@ def main(checkpoint: Path, data_dir: Path) -> None:
     found = {e.name for e in eps} & train
     if found != train:
         raise SystemExit(f"{data_dir} holds {len(found)} of the {len(train)} training episodes")
-    inference = CrdInference(ckpt, dtype=np.float64)
+    inference = open_inference(ckpt, dtype=np.float64)
     ckpt.meta["mpc"] = dataclasses.asdict(calibrate_split(inference, eps, train, cfg))
     save_checkpoint(checkpoint, ckpt)
     shown = {k: ckpt.meta["mpc"][k] for k in ("trust_z", "residual_time_constant_s")}

@@ -19,7 +19,7 @@ import numpy as np
 
 from services.crd.calibrate import Z_PERCENTILES, load_windowed_episodes, trust_region
 from services.crd.checkpoint import load_checkpoint
-from services.crd.infer import CrdInference
+from services.crd.ensemble import open_inference
 from shared.config import load_stack
 from shared.features import FEATURE_NAMES
 
@@ -28,7 +28,7 @@ def main(checkpoint: Path, data_dir: Path) -> None:
     """Print the percentiles of the per-sample feature z over the training split."""
     ckpt = load_checkpoint(checkpoint)
     train = {e["name"] for e in ckpt.meta["data"]["split"]["train"]}
-    inf = CrdInference(ckpt, dtype=np.float64)
+    inf = open_inference(ckpt, dtype=np.float64)
     eps = load_windowed_episodes(data_dir, load_stack())  # the rows calibrate_split reads
     used = [e for e in eps if e.name in train]
     scores = np.abs(inf.feature_z_scores(np.concatenate([e.samples.features for e in used])))

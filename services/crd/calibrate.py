@@ -27,8 +27,8 @@ import numpy.typing as npt
 
 from services.crd.core import load_robot
 from services.crd.dataset import target_window_ticks
+from services.crd.ensemble import CrdModel
 from services.crd.episodes import Episode, load_episodes
-from services.crd.infer import CrdInference
 from shared.config.stack import StackConfig
 
 FloatArray = npt.NDArray[np.float64]
@@ -59,8 +59,8 @@ def load_windowed_episodes(data_dir: Path, cfg: StackConfig) -> list[Episode]:
     )
 
 
-def max_feature_z(inference: CrdInference, features: FloatArray) -> FloatArray:
-    """(N,) per sample of (N, 4, F) raw features: :meth:`CrdInference.feature_z` batched."""
+def max_feature_z(inference: CrdModel, features: FloatArray) -> FloatArray:
+    """(N,) per sample of (N, 4, F) raw features: :meth:`CrdInference.feature_z` batched (or an ensemble's)."""
     z = np.abs(inference.feature_z_scores(np.asarray(features, dtype=np.float64)))
     return np.asarray(z.max(axis=(1, 2)), dtype=np.float64)
 
@@ -101,7 +101,7 @@ def fit_time_constant(corr_roll: FloatArray, dt_s: float) -> float:
 
 
 def calibrate_split(
-    inference: CrdInference, episodes: Sequence[Episode], train: set[str], cfg: StackConfig
+    inference: CrdModel, episodes: Sequence[Episode], train: set[str], cfg: StackConfig
 ) -> MpcCalibration:
     """Both numbers from the episodes named in ``train`` (loaded as
     :func:`load_windowed_episodes` does): their (N, 4, F) features and per-episode targets."""

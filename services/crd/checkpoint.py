@@ -11,6 +11,11 @@ Arrays (S = subnets, see services/crd/layout.py): ``trunk.{k}.weight`` (S, in, o
 Metadata keys that loading checks: ``format``, ``format_version``, ``feature_layout_version``,
 ``net`` (``hidden``, ``sharing``). The rest (model_id, training config, data hash and split,
 target scale, metrics, commands) is the model's provenance.
+
+An ensemble (services/crd/ensemble.py) is one file too: its metadata has ``ensemble`` (the
+list of its members' metadata documents) instead of ``net``, and member k's arrays are stored
+under ``m{k}/`` + the names above. Loading returns it as a :class:`Checkpoint` with no arrays of
+its own and ``members`` set.
 """
 
 from __future__ import annotations
@@ -44,6 +49,7 @@ class Checkpoint:
 
     arrays: dict[str, npt.NDArray[np.float32]]
     meta: dict[str, Any] = field(default_factory=dict)
+    members: tuple[Checkpoint, ...] = ()  # an ensemble's networks (then ``arrays`` is empty)
 
     @property
     def model_id(self) -> str:
@@ -73,15 +79,43 @@ def weights_digest(arrays: dict[str, npt.NDArray[np.float32]]) -> str:
 
 def save_checkpoint(path: Path, ckpt: Checkpoint) -> None:
     """Write ``ckpt`` to ``path`` (compressed npz); creates the parent directory."""
-    meta = dict(ckpt.meta)
-    meta.setdefault("format", FORMAT)
-    meta.setdefault("format_version", FORMAT_VERSION)
-    meta.setdefault("feature_layout_version", FEATURE_LAYOUT_VERSION)
+    meta = _with_format(ckpt.meta)
+    arrays: dict[str, Any] = dict(ckpt.arrays)
+    if ckpt.members:
+        meta["ensemble"] = [_with_format(m.meta) for m in ckpt.members]
+        for k, member in enumerate(ckpt.members):
+            arrays.update({f"m{k}/{name}": a for name, a in member.arrays.items()})
     blob = np.frombuffer(json.dumps(meta, indent=1, sort_keys=True).encode(), dtype=np.uint8)
     path.parent.mkdir(parents=True, exist_ok=True)
-    arrays: dict[str, Any] = {META_KEY: blob, **ckpt.arrays}
+    arrays[META_KEY] = blob
     with path.open("wb") as f:
         np.savez_compressed(f, **arrays)
+
+
+def _with_format(meta: dict[str, Any]) -> dict[str, Any]:
+    out = dict(meta)
+    out.setdefault("format", FORMAT)
+    out.setdefault("format_version", FORMAT_VERSION)
+    out.setdefault("feature_layout_version", FEATURE_LAYOUT_VERSION)
+    return out
+
+
+def _split_members(
+    arrays: dict[str, npt.NDArray[np.float32]], meta: dict[str, Any], where: str
+) -> Checkpoint:
+    """An ensemble file's arrays and metadata as a Checkpoint with ``members``."""
+    metas = meta["ensemble"]
+    if not isinstance(metas, list) or not metas or not all(isinstance(m, dict) for m in metas):
+        raise CheckpointError(f"{where}: 'ensemble' must be a non-empty list of member metadata")
+    members = []
+    for k, member_meta in enumerate(metas):
+        prefix = f"m{k}/"
+        mine = {n[len(prefix) :]: a for n, a in arrays.items() if n.startswith(prefix)}
+        members.append(Checkpoint(mine, member_meta))
+    stray = [n for n in arrays if not n.startswith(tuple(f"m{k}/" for k in range(len(metas))))]
+    if stray:
+        raise CheckpointError(f"{where}: arrays {sorted(stray)} belong to no ensemble member")
+    return Checkpoint({}, {k: v for k, v in meta.items() if k != "ensemble"}, tuple(members))
 
 
 def load_checkpoint(path: Path) -> Checkpoint:
@@ -103,14 +137,30 @@ def load_checkpoint(path: Path) -> Checkpoint:
         meta = json.loads(data.pop(META_KEY).tobytes().decode())
     except (UnicodeDecodeError, json.JSONDecodeError) as err:
         raise CheckpointError(f"{path}: corrupt metadata ({err})") from err
-    ckpt = Checkpoint({k: v.astype(np.float32) for k, v in data.items()}, meta)
+    if not isinstance(meta, dict):
+        raise CheckpointError(f"{path}: metadata is not a JSON object")
+    arrays = {k: v.astype(np.float32) for k, v in data.items()}
+    ckpt = (
+        _split_members(arrays, meta, str(path)) if "ensemble" in meta else Checkpoint(arrays, meta)
+    )
     validate(ckpt, str(path))
     return ckpt
 
 
 def validate(ckpt: Checkpoint, where: str = "checkpoint") -> None:
-    """Check format, feature layout version and every array shape against the metadata."""
-    meta = ckpt.meta
+    """Check format, feature layout version and every array shape against the metadata (for
+    an ensemble: its own format, then each member's)."""
+    _check_format(ckpt.meta, where)
+    if not ckpt.members:
+        _validate_network(ckpt, where)
+        return
+    if ckpt.arrays:
+        raise CheckpointError(f"{where}: an ensemble has no arrays of its own")
+    for k, member in enumerate(ckpt.members):
+        validate(member, f"{where} member {k}")
+
+
+def _check_format(meta: dict[str, Any], where: str) -> None:
     if meta.get("format") != FORMAT or meta.get("format_version") != FORMAT_VERSION:
         raise CheckpointError(
             f"{where}: format {meta.get('format')!r} v{meta.get('format_version')}, "
@@ -122,6 +172,9 @@ def validate(ckpt: Checkpoint, where: str = "checkpoint") -> None:
             f"{where}: trained with feature layout v{version}, this code builds "
             f"v{FEATURE_LAYOUT_VERSION} (shared/features.py); retrain with `thrustwalk train`"
         )
+
+
+def _validate_network(ckpt: Checkpoint, where: str) -> None:
     try:
         s = sharing_layout(ckpt.sharing).n_subnets
         dims = (N_FEATURES, *ckpt.hidden)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from services.crd.infer import CrdInference
+from services.crd.ensemble import CrdModel
 from shared.config.robot import RobotParams, load_robot_params
 from shared.config.stack import StackConfig
 from shared.features import contact_lever_arms, leg_features
@@ -29,7 +29,7 @@ class CrdPredictor:
         self,
         model: RobotModel,
         params: RobotParams,
-        inference: CrdInference,
+        inference: CrdModel,
         jacobian: bool = True,
     ) -> None:
         """``jacobian``: also compute ∂ω̇_res/∂f (CrdPrediction.residual_thrust_jacobian)."""

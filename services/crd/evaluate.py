@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from services.crd.dataset import Samples
-from services.crd.infer import CrdInference
+from services.crd.ensemble import CrdModel
 from shared.features import FEATURE_SLOTS
 
 FloatArray = npt.NDArray[np.float64]
@@ -36,7 +36,7 @@ class Predictions:
     residual: FloatArray  # (N, 3)
 
 
-def predict_samples(inf: CrdInference, s: Samples, chunk: int = 4096) -> Predictions:
+def predict_samples(inf: CrdModel, s: Samples, chunk: int = 4096) -> Predictions:
     """Run the numpy network over every sample (in chunks)."""
     parts = [
         inf.residual_batch(
@@ -87,7 +87,7 @@ def metrics(s: Samples, pred: Predictions) -> dict[str, Any]:
     return out
 
 
-def _leg_shares(inf: CrdInference, features: FloatArray, s: Samples) -> FloatArray:
+def _leg_shares(inf: CrdModel, features: FloatArray, s: Samples) -> FloatArray:
     """(N, 4, 3) each leg's share of ω̇_res, I⁻¹ (d_i × C_i F_i), for ``features`` (N, 4, F)."""
     force, contact = inf.forward_batch(features)
     torque = np.cross(s.lever_m, force * contact[..., None])
@@ -95,7 +95,7 @@ def _leg_shares(inf: CrdInference, features: FloatArray, s: Samples) -> FloatArr
 
 
 def thrust_sensitivity(
-    inf: CrdInference, s: Samples, delta_n: float = 4.0, chunk: int = 4096
+    inf: CrdModel, s: Samples, delta_n: float = 4.0, chunk: int = 4096
 ) -> dict[str, list[float]] | None:
     """Per-axis RMS over (sample, leg) of Δ(leg share) / δ for the leg's thrust raised by δ
     [rad/s² per N], for legs labelled in and out of contact; None without labels."""
@@ -115,7 +115,7 @@ def thrust_sensitivity(
     }
 
 
-def evaluate(inf: CrdInference, s: Samples, mpc_every: int | None = None) -> dict[str, Any]:
+def evaluate(inf: CrdModel, s: Samples, mpc_every: int | None = None) -> dict[str, Any]:
     """:func:`metrics` on all samples, and on MPC ticks only (``tick % mpc_every == 0``)."""
     pred = predict_samples(inf, s)
     out = metrics(s, pred)

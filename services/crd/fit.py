@@ -9,7 +9,6 @@ the training split (``meta["mpc"]``, services/crd/calibrate.py).
 
 from __future__ import annotations
 
-import dataclasses
 import platform
 import sys
 from collections.abc import Callable
@@ -21,7 +20,7 @@ import msgspec
 import numpy as np
 import torch
 
-from services.crd.calibrate import calibrate_split
+from services.crd.bundle import finish_checkpoint
 from services.crd.checkpoint import (
     Checkpoint,
     load_checkpoint,
@@ -30,9 +29,8 @@ from services.crd.checkpoint import (
 )
 from services.crd.core import load_robot
 from services.crd.dataset import target_window_ticks
+from services.crd.ensemble import ensemble_checkpoint
 from services.crd.episodes import Episode, Split, data_hash, load_episodes, select, split_episodes
-from services.crd.evaluate import evaluate
-from services.crd.infer import CrdInference
 from services.crd.network import network_arrays, network_from_checkpoint
 from services.crd.train import train_network
 from shared.config.stack import StackConfig
@@ -70,28 +68,69 @@ def fit(
     on_episode: Callable[[str], None] | None = None,
     on_epoch: Callable[[dict[str, float]], None] | None = None,
 ) -> FitResult:
-    """Train on ``data_dir`` with ``cfg.crd`` and write the checkpoint to ``out``."""
+    """Train on ``data_dir`` with ``cfg.crd`` and write the checkpoint to ``out``.
+
+    An ensemble ``init`` (services/crd/ensemble.py) fine-tunes each member in turn, on the
+    same split, and writes the ensemble of the results.
+    """
     if freeze_contact and init is None:
         raise ValueError("--freeze-contact fine-tunes a trained model: give it with --init FILE")
     model, params = load_robot(cfg)
-    crd = cfg.crd
     dt = cfg.rates.control_dt_s
     window = target_window_ticks(cfg)
     episodes = load_episodes(
-        data_dir, model, params, crd.data, dt, window_ticks=window, progress=on_episode
+        data_dir, model, params, cfg.crd.data, dt, window_ticks=window, progress=on_episode
     )
-    split = split_episodes(episodes, crd.train.split, crd.train.split_seed)
-    train_s, val_s = select(episodes, split.train), select(episodes, split.val)
-    test_s = select(episodes, split.test)
+    split = split_episodes(episodes, cfg.crd.train.split, cfg.crd.train.split_seed)
     init_ckpt: Checkpoint | None = load_checkpoint(init) if init is not None else None
+    starts: tuple[Checkpoint | None, ...] = (None,)
+    if init_ckpt is not None:
+        starts = init_ckpt.members or (init_ckpt,)
+    trained = [
+        _fit_network(
+            cfg,
+            data_dir,
+            episodes,
+            split,
+            start,
+            init_path=init,
+            freeze_contact=freeze_contact,
+            force_scale_n=params.total_mass_kg * G / 4.0,
+            on_epoch=on_epoch,
+        )
+        for start in starts
+    ]
+    ckpt = trained[0]
+    if init_ckpt is not None and init_ckpt.members:
+        ckpt = ensemble_checkpoint(trained)
+        ckpt.meta["result"] = {"members": [m.meta["result"] for m in trained]}
+    finish_checkpoint(ckpt, episodes, split, cfg)
+    save_checkpoint(out, ckpt)
+    return FitResult(out, ckpt.meta)
+
+
+def _fit_network(
+    cfg: StackConfig,
+    data_dir: Path,
+    episodes: list[Episode],
+    split: Split,
+    init_ckpt: Checkpoint | None,
+    *,
+    init_path: Path | None,
+    freeze_contact: bool,
+    force_scale_n: float,
+    on_epoch: Callable[[dict[str, float]], None] | None,
+) -> Checkpoint:
+    """One network trained on ``split`` (from ``init_ckpt`` if given), with its provenance."""
+    crd = cfg.crd
+    train_s, val_s = select(episodes, split.train), select(episodes, split.val)
     init_net = network_from_checkpoint(init_ckpt) if init_ckpt is not None else None
-    force_scale = params.total_mass_kg * G / 4.0
     result, scale = train_network(
         train_s,
         val_s,
         cfg=crd.train,
         net_cfg=crd.net,
-        force_scale_n=force_scale,
+        force_scale_n=force_scale_n,
         init=init_net,
         freeze_contact=freeze_contact,
         on_epoch=on_epoch,
@@ -105,8 +144,8 @@ def fit(
         "force_scale_n": float(net.force_scale),
         "target_scale_rad_s2": [float(v) for v in scale],
         "nominal": {"rotor_drag": crd.data.nominal_rotor_drag},
-        "target_window_ticks": window,
-        "control_dt_s": dt,
+        "target_window_ticks": target_window_ticks(cfg),
+        "control_dt_s": cfg.rates.control_dt_s,
         "config": {
             "net": msgspec.to_builtins(crd.net),
             "train": msgspec.to_builtins(crd.train),
@@ -116,10 +155,16 @@ def fit(
             "dir": str(data_dir),
             "hash": dhash,
             "n_episodes": len(episodes),
-            "n_samples": {"train": len(train_s), "val": len(val_s), "test": len(test_s)},
+            "n_samples": {
+                "train": len(train_s),
+                "val": len(val_s),
+                "test": len(select(episodes, split.test)),
+            },
             "split": _split_meta(episodes, split),
         },
-        "init": None if init_ckpt is None else {"path": str(init), "model_id": init_ckpt.model_id},
+        "init": None
+        if init_ckpt is None
+        else {"path": str(init_path), "model_id": init_ckpt.model_id},
         "freeze_contact": freeze_contact,
         "result": {
             "best_epoch": result.best_epoch,
@@ -137,9 +182,4 @@ def fit(
     }
     arrays = network_arrays(net)
     meta["model_id"] = f"crd-{dhash[:8]}-s{crd.train.seed}-{weights_digest(arrays)[:6]}"
-    ckpt = Checkpoint(arrays, meta)
-    meta["test_metrics"] = evaluate(CrdInference(ckpt), test_s, cfg.rates.control_per_mpc)
-    inference = CrdInference(ckpt, dtype=np.float64)
-    meta["mpc"] = dataclasses.asdict(calibrate_split(inference, episodes, set(split.train), cfg))
-    save_checkpoint(out, ckpt)
-    return FitResult(out, meta)
+    return Checkpoint(arrays, meta)

@@ -22,9 +22,9 @@ import numpy as np
 from services.crd.checkpoint import CheckpointError, load_checkpoint, resolve_checkpoint_path
 from services.crd.core import load_robot
 from services.crd.dataset import Samples
+from services.crd.ensemble import CrdModel, open_inference
 from services.crd.episodes import Episode, discover, load_episodes
 from services.crd.evaluate import evaluate, predict_samples
-from services.crd.infer import CrdInference
 from services.crd.plot import plot_offline
 from shared.cli.common import load_from_args
 from shared.config import ConfigError
@@ -58,7 +58,7 @@ def held_out(episodes: list[Episode], meta: dict[str, Any]) -> list[Episode]:
 
 
 def _plot(
-    inf: CrdInference,
+    inf: CrdModel,
     ep: Episode,
     metrics: dict[str, Any],
     model_id: str,
@@ -102,7 +102,7 @@ def run_offline(args: argparse.Namespace, data: Path) -> int:
     if not held:
         print(f"eval offline: every episode of {data} was trained on", file=sys.stderr)
         return 1
-    inf = CrdInference(ckpt)
+    inf = open_inference(ckpt)
     out: dict[str, Any] = {
         "model_id": ckpt.model_id,
         "checkpoint": str(cwd_relative(Path(path))),

@@ -15,7 +15,7 @@ import numpy as np
 
 from services.crd.checkpoint import load_checkpoint, resolve_checkpoint_path
 from services.crd.core import CrdPredictor, load_robot
-from services.crd.infer import CrdInference
+from services.crd.ensemble import open_inference
 from shared.messages import CrdPrediction, RobotState
 from shared.runtime import ServiceBase, ServiceContext
 from shared.topics import CRD_PREDICTION, STATE
@@ -32,7 +32,7 @@ class CrdService(ServiceBase):
         path = resolve_checkpoint_path(cfg.crd.checkpoint, Path(cfg.configs_dir))
         ckpt = load_checkpoint(path)
         model, params = load_robot(cfg)
-        self._core = CrdPredictor(model, params, CrdInference(ckpt))
+        self._core = CrdPredictor(model, params, open_inference(ckpt))
         drag = ckpt.meta.get("nominal", {}).get("rotor_drag")
         mpc_drag = getattr(getattr(cfg.mpc, "model", None), "rotor_drag", None)
         if drag is not None and mpc_drag is not None and drag != mpc_drag:

@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "push": ("shared.cli.push", "push the robot (same as the dashboard's Push button)"),
     "collect": ("shared.cli.collect", "record randomized lockstep episodes for CRD training"),
     "train": ("shared.cli.train", "train the CRD network on recorded episodes"),
+    "ensemble": ("shared.cli.ensemble", "bundle trained CRD checkpoints into one ensemble"),
     "eval": ("shared.cli.eval", "evaluations (offline: E1 ω̇ RMSE nominal vs CRD)"),
     "arm": ("shared.cli.arm", "arm or disarm the thrusters (hardware plant)"),
     "calibrate": (

@@ -99,11 +99,11 @@ def _build_crd(cfg: StackConfig) -> Any:
 
     from services.crd.checkpoint import load_checkpoint, resolve_checkpoint_path  # noqa: PLC0415
     from services.crd.core import CrdPredictor, load_robot  # noqa: PLC0415
-    from services.crd.infer import CrdInference  # noqa: PLC0415
+    from services.crd.ensemble import open_inference  # noqa: PLC0415
 
     ckpt = load_checkpoint(resolve_checkpoint_path(cfg.crd.checkpoint, Path(cfg.configs_dir)))
     model, params = load_robot(cfg)
-    return CrdPredictor(model, params, CrdInference(ckpt))
+    return CrdPredictor(model, params, open_inference(ckpt))
 
 
 def run_to(

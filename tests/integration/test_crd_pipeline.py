@@ -47,3 +47,31 @@ def test_collect_train_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert result["excluded_trained_episodes"] == 2  # train and val episodes are not held out
     assert result["episodes"] == [roles["test"][0]["name"]]
     assert (out / "e1_offline.png").stat().st_size > 10_000
+
+    # an ensemble of the model with itself is measured exactly as the model was
+    ens_path = tmp_path / "ens.npz"
+    bundle = ["ensemble", str(model_path), str(model_path), "--data", str(data)]
+    assert main([*bundle, "--out", str(ens_path)]) == 0
+    ens = load_checkpoint(ens_path)
+    assert len(ens.members) == 2 and ens.meta["data"]["split"] == roles
+    assert ens.meta["mpc"]["trust_z"] == pytest.approx(ckpt.meta["mpc"]["trust_z"])
+    assert ens.meta["mpc"]["residual_time_constant_s"] == tau_s
+    for key in ("rmse_crd_rad_s2", "contact_accuracy"):
+        assert ens.meta["test_metrics"][key] == pytest.approx(ckpt.meta["test_metrics"][key])
+    crd = resolve_from_checkpoint(load_stack([f"crd.checkpoint={ens_path}", *from_ckpt])).mpc.crd
+    assert crd.trust_z == pytest.approx((full, zero))
+    # fine-tuning an ensemble fine-tunes each member and writes the ensemble of the results
+    tuned = tmp_path / "tuned.npz"
+    fine_tune = [*train[:3], "--out", str(tuned), "--init", str(ens_path)]
+    assert main([*fine_tune, "--set", "crd.train.max_epochs=1"]) == 0
+    after = load_checkpoint(tuned)
+    assert [m.meta["init"]["model_id"] for m in after.members] == [ckpt.model_id] * 2
+    assert after.model_id.startswith("ens2-") and "mpc" in after.meta
+    # data the members were not trained on is refused with the reason
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "episode_0000.mcap").write_bytes((data / "episode_0001.mcap").read_bytes())
+    (other / "episode_0000.json").write_bytes((data / "episode_0001.json").read_bytes())
+    capsys.readouterr()
+    assert main([*bundle[:3], "--data", str(other), "--out", str(tmp_path / "x.npz")]) == 1
+    assert "is not in the data (or differs)" in capsys.readouterr().err

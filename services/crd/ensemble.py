@@ -1,0 +1,158 @@
+"""An ensemble of CRD networks: the mean of its members' contact-weighted forces.
+
+Training seeds of one recipe, one data set and one split can disagree in the closed loop (the
+cat gait's roll on opposite sides of nominal's, findings.md, session 15): averaging the members
+reduces the part of a model's error that is the seed's. What is averaged is what the MPC reads,
+C_i F_i per leg: so the residual I⁻¹ Σ d_i × (C_i F_i) and its thrust Jacobian are exactly the
+members' means (both are linear in C_i F_i). The message's per-leg fields stay consistent with
+that: contact C_i is the members' mean, force F_i the mean of C_i F_i over that mean, so
+Σ C_i d_i × F_i still gives the residual. ``feature_z`` is the members' largest (each member
+normalises with its own training statistics).
+
+Members must come from one data set and one split (:func:`ensemble_checkpoint` checks): the
+held-out split then stays held out for the ensemble, and its MPC calibration is measured on the
+training split every member was trained on.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from services.crd.checkpoint import Checkpoint, CheckpointError
+from services.crd.infer import AnyFloat, CrdInference, FloatArray, LegPrediction
+
+_MIN_CONTACT = 1e-9  # below it a leg's mean force is reported as the members' plain mean
+
+
+class CrdEnsemble:
+    """The members' mean, with the interface of :class:`CrdInference`. Not thread-safe."""
+
+    def __init__(self, members: Sequence[CrdInference], model_id: str) -> None:
+        if not members:
+            raise ValueError("an ensemble needs at least one member")
+        self.members = tuple(members)
+        self.model_id = model_id
+        self._n = float(len(self.members))
+
+    def _mean_contact_force(
+        self, forces: Sequence[FloatArray], contacts: Sequence[FloatArray]
+    ) -> tuple[FloatArray, FloatArray]:
+        """Per leg: F = mean(C F) / mean(C) and mean(C), from the members' (…, 4, 3) and (…, 4)."""
+        c = np.mean(contacts, axis=0)
+        cf = np.mean([f * k[..., None] for f, k in zip(forces, contacts, strict=True)], axis=0)
+        plain = np.mean(forces, axis=0)
+        safe = np.maximum(c, _MIN_CONTACT)[..., None]
+        force = np.where(c[..., None] > _MIN_CONTACT, cf / safe, plain)
+        return np.asarray(force, dtype=np.float64), np.asarray(c, dtype=np.float64)
+
+    def predict(
+        self, features: AnyFloat, lever_m: AnyFloat, inertia_inv: AnyFloat
+    ) -> LegPrediction:
+        """The members' mean prediction (see the module docstring for what is averaged)."""
+        preds = [m.predict(features, lever_m, inertia_inv) for m in self.members]
+        forces = [np.asarray(p.force_body_n).reshape(-1, 3) for p in preds]
+        contacts = [np.asarray(p.contact_prob) for p in preds]
+        force, contact = self._mean_contact_force(forces, contacts)
+        residual = np.mean([p.residual_rad_s2 for p in preds], axis=0)
+        r = residual.tolist()
+        return LegPrediction(
+            tuple(force.ravel().tolist()), tuple(contact.tolist()), (r[0], r[1], r[2])
+        )
+
+    def thrust_jacobian(
+        self,
+        features: AnyFloat,
+        lever_m: AnyFloat,
+        inertia_inv: AnyFloat,
+        *,
+        forward_done: bool = False,
+    ) -> FloatArray:
+        """(3, 4) mean of the members' ∂ω̇_res/∂f_i (each keeps its own last forward pass)."""
+        jacs = [
+            m.thrust_jacobian(features, lever_m, inertia_inv, forward_done=forward_done)
+            for m in self.members
+        ]
+        return np.asarray(np.mean(jacs, axis=0), dtype=np.float64)
+
+    def feature_z_scores(self, features: AnyFloat) -> FloatArray:
+        """Per element, the member z-score of largest magnitude (same shape as one member's)."""
+        z = np.stack([m.feature_z_scores(features) for m in self.members])
+        pick = np.abs(z).argmax(axis=0)[None]
+        return np.asarray(np.take_along_axis(z, pick, axis=0)[0], dtype=np.float64)
+
+    def feature_z(self, features: AnyFloat) -> float:
+        """The largest |z-score| over the members: the trust region reads it."""
+        return max(m.feature_z(features) for m in self.members)
+
+    def forward_batch(self, features: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(N, 4, F) -> F (N, 4, 3) and C (N, 4), averaged as :meth:`predict` does."""
+        outs = [m.forward_batch(features) for m in self.members]
+        return self._mean_contact_force([f for f, _ in outs], [c for _, c in outs])
+
+    def residual_batch(
+        self, features: FloatArray, lever_m: FloatArray, inertia_inv: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Batched :meth:`predict`: F (N, 4, 3), C (N, 4), ω̇_res (N, 3)."""
+        force, contact = self.forward_batch(features)
+        torque = np.cross(lever_m, force * contact[..., None]).sum(axis=1)
+        return force, contact, np.einsum("nij,nj->ni", inertia_inv, torque)
+
+
+#: What the crd service, the offline evaluation and the calibration run: one network or several.
+CrdModel = CrdInference | CrdEnsemble
+
+
+def open_inference(ckpt: Checkpoint, dtype: npt.DTypeLike = np.float32) -> CrdModel:
+    """The numpy model of ``ckpt``: one network, or the ensemble of its members."""
+    if not ckpt.members:
+        return CrdInference(ckpt, dtype=dtype)
+    return CrdEnsemble([CrdInference(m, dtype=dtype) for m in ckpt.members], ckpt.model_id)
+
+
+def _same(members: Sequence[Checkpoint], *path: str) -> Any:
+    """The members' common ``meta[path[0]][path[1]]…``; CheckpointError when they differ."""
+    values = []
+    for m in members:
+        v: Any = m.meta
+        for key in path:
+            v = v.get(key) if isinstance(v, dict) else None
+        values.append(v)
+    if values[0] is None or any(v != values[0] for v in values[1:]):
+        raise CheckpointError(
+            f"ensemble members must share one data set, split and target definition (their "
+            f"{'.'.join(path)} differ or is missing): train every member on the same --data "
+            "with the same split seed and crd.data settings"
+        )
+    return values[0]
+
+
+def ensemble_checkpoint(members: Sequence[Checkpoint]) -> Checkpoint:
+    """One ensemble checkpoint of trained single-network ``members`` (same data and split).
+
+    Its metadata carries the members' shared ``data`` block (so tools that read the split keep
+    working), their shared target definition (``config.data``, ``nominal``,
+    ``target_window_ticks``: the crd service and ``eval offline`` read them) and a ``model_id`` from the member count, the data hash and the members' ids; the caller adds
+    ``test_metrics`` and the MPC calibration (``thrustwalk ensemble`` does).
+    """
+    if not members:
+        raise CheckpointError("an ensemble needs at least one member")
+    if any(m.members for m in members):
+        raise CheckpointError("an ensemble member must be a single network, not an ensemble")
+    data_hash = str(_same(members, "data", "hash"))
+    _same(members, "data", "split")
+    digest = hashlib.sha256("\n".join(m.model_id for m in members).encode()).hexdigest()
+    meta: dict[str, Any] = {
+        "model_id": f"ens{len(members)}-{data_hash[:8]}-{digest[:6]}",
+        "data": dict(members[0].meta["data"]),
+        "member_ids": [m.model_id for m in members],
+        # what the residual is relative to: the crd service and eval offline read these
+        "config": {"data": _same(members, "config", "data")},
+        "nominal": _same(members, "nominal"),
+        "target_window_ticks": _same(members, "target_window_ticks"),
+    }
+    return Checkpoint({}, meta, tuple(members))
