@@ -6,7 +6,8 @@
   features, lever arms, I⁻¹, the network, and building the CrdPrediction.
 
 The model is ``crd.checkpoint`` when it loads, else an untrained network of the configured
-architecture (same cost); ``crd_model`` says which.
+architecture (same cost); ``crd_model`` says which. For an ensemble checkpoint,
+``crd_member_infer_us`` is one member alone in the same run, the baseline of its ratio.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from services.crd.checkpoint import (
     resolve_checkpoint_path,
 )
 from services.crd.core import CrdPredictor, load_robot
+from services.crd.ensemble import open_inference
 from services.crd.infer import CrdInference
 from shared.benchmarks.sample import sample_state
 from shared.config import load_stack
@@ -53,7 +55,7 @@ def bench_crd(args: argparse.Namespace) -> dict[str, Any]:
     except CheckpointError:
         ckpt = random_checkpoint(cfg.crd.net.hidden, cfg.crd.net.sharing)
     model, params = load_robot(cfg)
-    inf = CrdInference(ckpt)
+    inf = open_inference(ckpt)
     predictor = CrdPredictor(model, params, inf)
     state = sample_state(5)
     kin = model.kinematics(np.asarray(state.joint_pos_rad))
@@ -61,10 +63,17 @@ def bench_crd(args: argparse.Namespace) -> dict[str, Any]:
     lever = contact_lever_arms(state, kin, params.contact.foot_radius_m)
     inertia_inv = np.linalg.inv(kin.inertia_kg_m2)
     n = max(int(args.n), 100)
-    return {
+    out: dict[str, Any] = {
         "crd_model": ckpt.model_id,
         "crd_infer_us": percentiles_us(
             _times(lambda: inf.predict(features, lever, inertia_inv), n)
         ),
         "crd_predict_us": percentiles_us(_times(lambda: predictor.predict(state), n)),
     }
+    if ckpt.members:
+        one = CrdInference(ckpt.members[0])
+        member = percentiles_us(_times(lambda: one.predict(features, lever, inertia_inv), n))
+        out["crd_ensemble_members"] = len(ckpt.members)
+        out["crd_member_infer_us"] = member
+        out["crd_ensemble_infer_ratio_p50"] = out["crd_infer_us"]["p50"] / member["p50"]
+    return out
