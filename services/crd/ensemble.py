@@ -24,9 +24,21 @@ import numpy as np
 import numpy.typing as npt
 
 from services.crd.checkpoint import Checkpoint, CheckpointError
-from services.crd.infer import AnyFloat, CrdInference, FloatArray, LegPrediction
+from services.crd.infer import AnyFloat, CrdInference, FloatArray, LegPrediction, residual_of
 
 _MIN_CONTACT = 1e-9  # below it a leg's mean force is reported as the members' plain mean
+
+
+def _mean_contact_force(
+    forces: Sequence[FloatArray], contacts: Sequence[FloatArray]
+) -> tuple[FloatArray, FloatArray]:
+    """Per leg: F = mean(C F) / mean(C) and mean(C), from the members' (…, 4, 3) and (…, 4)."""
+    c = np.mean(contacts, axis=0)
+    cf = np.mean([f * k[..., None] for f, k in zip(forces, contacts, strict=True)], axis=0)
+    plain = np.mean(forces, axis=0)
+    safe = np.maximum(c, _MIN_CONTACT)[..., None]
+    force = np.where(c[..., None] > _MIN_CONTACT, cf / safe, plain)
+    return np.asarray(force, dtype=np.float64), np.asarray(c, dtype=np.float64)
 
 
 class CrdEnsemble:
@@ -37,18 +49,6 @@ class CrdEnsemble:
             raise ValueError("an ensemble needs at least one member")
         self.members = tuple(members)
         self.model_id = model_id
-        self._n = float(len(self.members))
-
-    def _mean_contact_force(
-        self, forces: Sequence[FloatArray], contacts: Sequence[FloatArray]
-    ) -> tuple[FloatArray, FloatArray]:
-        """Per leg: F = mean(C F) / mean(C) and mean(C), from the members' (…, 4, 3) and (…, 4)."""
-        c = np.mean(contacts, axis=0)
-        cf = np.mean([f * k[..., None] for f, k in zip(forces, contacts, strict=True)], axis=0)
-        plain = np.mean(forces, axis=0)
-        safe = np.maximum(c, _MIN_CONTACT)[..., None]
-        force = np.where(c[..., None] > _MIN_CONTACT, cf / safe, plain)
-        return np.asarray(force, dtype=np.float64), np.asarray(c, dtype=np.float64)
 
     def predict(
         self, features: AnyFloat, lever_m: AnyFloat, inertia_inv: AnyFloat
@@ -57,7 +57,7 @@ class CrdEnsemble:
         preds = [m.predict(features, lever_m, inertia_inv) for m in self.members]
         forces = [np.asarray(p.force_body_n).reshape(-1, 3) for p in preds]
         contacts = [np.asarray(p.contact_prob) for p in preds]
-        force, contact = self._mean_contact_force(forces, contacts)
+        force, contact = _mean_contact_force(forces, contacts)
         residual = np.mean([p.residual_rad_s2 for p in preds], axis=0)
         r = residual.tolist()
         return LegPrediction(
@@ -92,15 +92,14 @@ class CrdEnsemble:
     def forward_batch(self, features: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(N, 4, F) -> F (N, 4, 3) and C (N, 4), averaged as :meth:`predict` does."""
         outs = [m.forward_batch(features) for m in self.members]
-        return self._mean_contact_force([f for f, _ in outs], [c for _, c in outs])
+        return _mean_contact_force([f for f, _ in outs], [c for _, c in outs])
 
     def residual_batch(
         self, features: FloatArray, lever_m: FloatArray, inertia_inv: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Batched :meth:`predict`: F (N, 4, 3), C (N, 4), ω̇_res (N, 3)."""
         force, contact = self.forward_batch(features)
-        torque = np.cross(lever_m, force * contact[..., None]).sum(axis=1)
-        return force, contact, np.einsum("nij,nj->ni", inertia_inv, torque)
+        return force, contact, residual_of(force, contact, lever_m, inertia_inv)
 
 
 #: What the crd service, the offline evaluation and the calibration run: one network or several.

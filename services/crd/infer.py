@@ -37,6 +37,14 @@ class LegPrediction:
     residual_rad_s2: tuple[float, float, float]  # I⁻¹ Σ C_i d_i × F_i
 
 
+def residual_of(
+    force: FloatArray, contact: FloatArray, lever_m: FloatArray, inertia_inv: FloatArray
+) -> FloatArray:
+    """(N, 3) ω̇_res = I⁻¹ Σ_i d_i × (C_i F_i), batched: the physics layer of every model."""
+    torque = np.cross(lever_m, force * contact[..., None]).sum(axis=1)
+    return np.asarray(np.einsum("nij,nj->ni", inertia_inv, torque), dtype=np.float64)
+
+
 _ZERO = np.float32(0.0)  # the ReLU's floor as an array scalar: no Python-float conversion per call
 
 
@@ -165,8 +173,7 @@ class CrdInference:
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Batched :meth:`predict`: F (N, 4, 3), C (N, 4), ω̇_res (N, 3)."""
         force, contact = self.forward_batch(features)
-        torque = np.cross(lever_m, force * contact[..., None]).sum(axis=1)
-        return force, contact, np.einsum("nij,nj->ni", inertia_inv, torque)
+        return force, contact, residual_of(force, contact, lever_m, inertia_inv)
 
     def thrust_jacobian(
         self,
