@@ -12,10 +12,12 @@ import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
+import msgspec
 import numpy as np
 
 from services.crd.calibrate import calibrate_split, load_windowed_episodes
 from services.crd.checkpoint import Checkpoint, CheckpointError, load_checkpoint
+from services.crd.dataset import target_window_ticks
 from services.crd.ensemble import ensemble_checkpoint, open_inference
 from services.crd.episodes import Episode, Split, select
 from services.crd.evaluate import evaluate
@@ -48,11 +50,30 @@ def recorded_split(ckpt: Checkpoint, episodes: Sequence[Episode], where: str) ->
     return Split(*(tuple(r["name"] for r in roles[role]) for role in ("train", "val", "test")))
 
 
+def _check_target(ens: Checkpoint, cfg: StackConfig) -> None:
+    """Refuse to measure ``ens`` against a target other than its members' (``crd.data`` and the
+    target window of ``cfg``): its test metrics and MPC calibration would be of another target."""
+    data_cfg = msgspec.to_builtins(cfg.crd.data)
+    if ens.meta["config"]["data"] != data_cfg:
+        differ = sorted(k for k in data_cfg if ens.meta["config"]["data"].get(k) != data_cfg[k])
+        raise CheckpointError(
+            f"the members were trained with other crd.data settings ({', '.join(differ)}): "
+            "give the same --set overrides as their training"
+        )
+    window = target_window_ticks(cfg)
+    if ens.meta["target_window_ticks"] != window:
+        raise CheckpointError(
+            f"the members' target window is {ens.meta['target_window_ticks']} ticks, this "
+            f"config's {window}: give the rates and mpc.dt_s they were trained with"
+        )
+
+
 def build_ensemble(members: Sequence[Path], data_dir: Path, cfg: StackConfig) -> Checkpoint:
     """The ensemble of the trained checkpoints ``members``, finished on their common split."""
     ckpts = [load_checkpoint(p) for p in members]
     ens = ensemble_checkpoint(ckpts)
     ens.meta["member_paths"] = [str(p) for p in members]
+    _check_target(ens, cfg)
     episodes = load_windowed_episodes(data_dir, cfg)
     split = recorded_split(ens, episodes, str(members[0]))
     finish_checkpoint(ens, episodes, split, cfg)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import msgspec
 import numpy as np
 import pytest
 
+from services.crd.bundle import build_ensemble
 from services.crd.checkpoint import (
     Checkpoint,
     CheckpointError,
@@ -17,8 +19,9 @@ from services.crd.checkpoint import (
 from services.crd.core import CrdPredictor
 from services.crd.ensemble import CrdEnsemble, ensemble_checkpoint, open_inference
 from services.crd.infer import CrdInference
+from shared.config import load_stack
 from shared.features import N_FEATURES
-from tests.unit.crd_helpers import random_state, robot
+from tests.unit.crd_helpers import random_state, robot, stack
 
 
 def _member(seed: int, data_hash: str = "ab" * 32) -> Checkpoint:
@@ -160,3 +163,19 @@ def test_members_of_different_data_or_nested_ensembles_are_refused() -> None:
         ensemble_checkpoint([ensemble_checkpoint([_member(3)])])
     with pytest.raises(CheckpointError, match="at least one member"):
         ensemble_checkpoint([])
+
+
+def test_an_ensemble_is_not_measured_against_another_target(tmp_path: Path) -> None:
+    """The members' crd.data and target window must be the config's (else its test metrics
+    and calibration would be of another target); refused before any data is read."""
+    paths = []
+    for seed in (3, 4):
+        member = _member(seed)
+        member.meta["config"]["data"] = msgspec.to_builtins(stack().crd.data)
+        paths.append(tmp_path / f"m{seed}.npz")
+        save_checkpoint(paths[-1], member)
+    other = load_stack(["crd.data.moment_reference=com"])
+    with pytest.raises(CheckpointError, match=r"other crd.data settings \(moment_reference\)"):
+        build_ensemble(paths, tmp_path / "no-data", other)
+    with pytest.raises(CheckpointError, match="target window is 5 ticks, this config's"):
+        build_ensemble(paths, tmp_path / "no-data", load_stack(["mpc.dt_s=0.02"]))
