@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import collections
 import os
+import random
 import signal
 import socket
 import subprocess
@@ -27,11 +28,42 @@ def module_for(name: str) -> str:
     return MODULES.get(name, f"services.{name}")
 
 
+#: Ports handed out by this process, so that two calls never return the same one.
+_ISSUED_PORTS: set[int] = set()
+
+
+def _ephemeral_low() -> int:
+    """The lowest port the kernel hands out for ``bind(port 0)`` (Linux; 32768 elsewhere)."""
+    try:
+        with open("/proc/sys/net/ipv4/ip_local_port_range", encoding="ascii") as f:
+            return int(f.read().split()[0])
+    except (OSError, ValueError, IndexError):
+        return 32768
+
+
 def free_port() -> int:
-    """An unused TCP port on 127.0.0.1 (for a private router per run or test)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+    """An unused TCP port on 127.0.0.1 that a later ``bind(port 0)`` cannot take.
+
+    The port is chosen below the kernel's ephemeral range: a port from ``bind(port 0)`` is free
+    only until the socket closes, and the Zenoh peers of the same run listen on ephemeral ports,
+    so one of them could take it before the process meant to bind it starts (seen in CI as the
+    rerun bridge's "address already in use").
+    """
+    high = _ephemeral_low()
+    low = max(1024, high - 12000)
+    rng = random.Random()
+    for _ in range(200):
+        port = rng.randrange(low, high)
+        if port in _ISSUED_PORTS:
+            continue
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+        _ISSUED_PORTS.add(port)
+        return port
+    raise RuntimeError(f"no free TCP port on 127.0.0.1 in [{low}, {high})")
 
 
 def wait_for_tcp(endpoint: str, timeout_s: float) -> None:
