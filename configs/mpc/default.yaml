@@ -122,6 +122,16 @@ crd:
   # one candidate (0.03 s), rule fixed before the runs (validation sets 1 + 2, this machine):
   # on 47 + 131 = 178 against off 48 + 132 = 180. docs/results/findings.md
   consistency_time_constant_s: null
+  # R of the crd mode [1/N^2]; null: weights.thrust. Both MPCs' R retuned by a rule fixed before
+  # the runs (docs/results/findings.md, session 17): the most validation pushes (sets 1 + 2, 400)
+  # among the R whose cat gait on robots 30-39 stands and is at most 5 % above that controller's
+  # at 3e-3. Measured, pushes / cat roll RMSE [deg] / cat mean thrust [N]:
+  #   R        nominal               crd
+  #   1.5e-3   263 / 0.274 / 4.41    291 / 0.226 / 6.56   (cat > 5 % worse: not eligible)
+  #   3e-3     270 / 0.212 / 2.24    289 / 0.208 / 4.08
+  #   6e-3     269 / 0.198 / 1.41    293 / 0.201 / 2.64
+  # so nominal keeps 3e-3 and crd takes 6e-3 (differences of 1-4 pushes in 400: noise-sized).
+  thrust_weight: 0.006
 excitation:                # random thrust on top of the command, for `thrustwalk collect` only
   std_n: 0.0               # off; collect sets crd.collect.excitation_std_n
   hold_s: 0.05

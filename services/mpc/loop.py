@@ -64,14 +64,16 @@ class MpcLoop:
         self,
         cfg: StackConfig,
         thrust_models: dict[ControllerMode, RobotThrustModel],
-        mpc: ThrustMpc,
+        mpcs: dict[ControllerMode, ThrustMpc],
     ) -> None:
-        """``mpc`` and the thrust model per mode used ("nominal", "crd") built for ``cfg``."""
+        """The thrust model and the MPC per mode used ("nominal", "crd") built for ``cfg`` (the
+        two modes' MPCs are one object unless their weights differ, ``MpcConfig.for_mode``)."""
         self.cfg = cfg
         self.every = cfg.rates.control_per_mpc
         self.lockstep = cfg.lockstep.enabled
         self.thrust_models = thrust_models
-        self.mpc = mpc
+        self.mpcs = mpcs
+        mpc = mpcs["nominal"]
         self.excitation = ThrustExcitation(cfg.mpc.excitation, cfg.rates.control_dt_s, mpc.f_max_n)
         self.mode: ControllerMode = cfg.mpc.mode
         self.estop = False
@@ -88,6 +90,15 @@ class MpcLoop:
         self._dropped_jacobian_rows = np.array([a not in axes for a in _AXES])  # J rows to zero
         tau = cfg.mpc.crd.consistency_time_constant_s
         self.gate = None if tau is None else ConsistencyGate(tau, cfg.mpc.dt_s, self.every)
+
+    @property
+    def mpc(self) -> ThrustMpc:
+        """The MPC of the current mode (nominal's in none: its state is reset on every switch)."""
+        return self.mpcs["crd" if self.mode == "crd" else "nominal"]
+
+    def _reset_mpcs(self) -> None:
+        for mpc in {id(m): m for m in self.mpcs.values()}.values():
+            mpc.reset()
 
     # ---------------------------------------------------------------- inputs
 
@@ -139,7 +150,7 @@ class MpcLoop:
         """Engage or release the e-stop; waiting states are answered with zero thrust."""
         self.estop = engaged
         if engaged:
-            self.mpc.reset()
+            self._reset_mpcs()
             return self._flush("")
         return []
 
@@ -176,7 +187,7 @@ class MpcLoop:
         self.last_jacobian = None
         if self.gate is not None:
             self.gate.reset()
-        self.mpc.reset()
+        self._reset_mpcs()
 
     def _residual(
         self, state: RobotState, crd: CrdPrediction | None, reason: str
@@ -267,7 +278,7 @@ class MpcLoop:
         if self._blocked(state) or self.mode == "none":
             status = "estop" if self._blocked(state) else "skipped"
             if self._blocked(state):
-                self.mpc.reset()
+                self._reset_mpcs()
             reply = self._reply(state, status=status, out=None, residual=None, age=-1, fallback="")
         else:
             pred, age, fallback = self._residual(state, crd, reason)

@@ -93,14 +93,18 @@ def build_loop(cfg: StackConfig) -> MpcLoop:
         "crd": thrust_model(cfg.mpc.crd.moment_reference),
     }
     stand = np.asarray(params.stand.joint_angles_rad, dtype=np.float64)
-    mpc = ThrustMpc(
-        cfg.mpc,
-        th.f_max_n,
-        th.c_f_n_s2_per_rad2,
-        th.time_constant_s,
-        models["nominal"].acc_per_thrust(stand),
-    )
-    return MpcLoop(cfg, models, mpc)
+    m_stand = models["nominal"].acc_per_thrust(stand)
+
+    def mpc(mode: ControllerMode) -> ThrustMpc:
+        return ThrustMpc(
+            cfg.mpc.for_mode(mode), th.f_max_n, th.c_f_n_s2_per_rad2, th.time_constant_s, m_stand
+        )
+
+    nominal = mpc("nominal")
+    # one MPC (and one warm start) for both unless the crd mode has weights of its own
+    crd = nominal if cfg.mpc.for_mode("crd") is cfg.mpc else mpc("crd")
+    mpcs: dict[ControllerMode, ThrustMpc] = {"nominal": nominal, "crd": crd}
+    return MpcLoop(cfg, models, mpcs)
 
 
 class MpcService(ServiceBase):

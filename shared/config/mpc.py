@@ -135,6 +135,9 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     # its recent one-step predictions of ω̇ are worse than the nominal model's, averaged with
     # this time constant. null: off.
     consistency_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = None
+    # R of the crd mode [1/N²] (its thrust weight, tuned for it as nominal's was for nominal);
+    # null: the same as weights.thrust.
+    thrust_weight: NonNeg | None = None
 
     def __post_init__(self) -> None:
         if len(set(self.jacobian_axes)) != len(self.jacobian_axes):
@@ -183,6 +186,16 @@ class MpcConfig(Config, frozen=True, kw_only=True):
     solver: MpcSolverConfig = MpcSolverConfig()
     crd: MpcCrdConfig = MpcCrdConfig()
     excitation: MpcExcitationConfig = MpcExcitationConfig()
+
+    def for_mode(self, mode: Literal["none", "nominal", "crd"]) -> MpcConfig:
+        """These settings as the MPC of ``mode`` solves with them: R is ``crd.thrust_weight``
+        in crd when that is set, ``weights.thrust`` otherwise."""
+        r = self.crd.thrust_weight
+        if mode != "crd" or r is None or r == self.weights.thrust:
+            return self
+        return msgspec.structs.replace(
+            self, weights=msgspec.structs.replace(self.weights, thrust=r)
+        )
 
     def __post_init__(self) -> None:
         if self.input_blocks is not None and (

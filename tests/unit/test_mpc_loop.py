@@ -130,6 +130,32 @@ def test_mode_switch_and_estop() -> None:
     assert max(thrust.thrust_n) > 0.0
 
 
+def crd_thrust(overrides: list[str]) -> tuple[float, ...]:
+    """The crd mode's first answer to a left-down roll with a zero residual (so: M alone)."""
+    loop = build_loop(load_stack(["mpc.mode=crd", "lockstep.enabled=true", *overrides]))
+    loop.on_state(state(0), 0.0)
+    thrust, diag = one(loop.on_crd(crd(0, residual=(0.0, 0.0, 0.0))))
+    assert diag.mode_used == "crd"
+    return thrust.thrust_n
+
+
+def test_crd_mode_solves_with_its_own_thrust_weight() -> None:
+    nominal, _ = one(build_loop(cfg_for("nominal")).on_state(state(0), 0.0))
+    assert max(nominal.thrust_n) > 1.0
+    # unset: the crd mode solves nominal's problem (with a zero residual, the same thrust)
+    assert np.allclose(crd_thrust(["mpc.crd.thrust_weight=null"]), nominal.thrust_n, atol=1e-6)
+    heavier = crd_thrust(["mpc.crd.thrust_weight=0.03"])  # 10x nominal's R
+    assert sum(heavier) < 0.8 * sum(nominal.thrust_n)
+    loop = build_loop(load_stack(["mpc.mode=crd", "mpc.crd.thrust_weight=0.03"]))
+    assert loop.mpcs["crd"].model.r == 0.03 and loop.mpcs["nominal"].model.r == 0.003
+    assert loop.mpc is loop.mpcs["crd"]
+    loop.on_mode("nominal")
+    assert loop.mpc is loop.mpcs["nominal"]
+    # no weights of its own: one MPC, one warm start
+    shared = build_loop(load_stack(["mpc.mode=crd", "mpc.crd.thrust_weight=null"]))
+    assert shared.mpcs["crd"] is shared.mpcs["nominal"]
+
+
 def test_plant_reset_restarts_ticks() -> None:
     loop = build_loop(cfg_for("nominal"))
     one(loop.on_state(state(50), 0.0))
