@@ -80,7 +80,10 @@ def test_the_mpc_fades_the_residual_out_beyond_the_trust_region() -> None:
     assert mode == "crd"
     outside, mode, reason = _answer(9.0)
     assert mode == "nominal" and "outside the training data" in reason
-    nominal = one(build_loop(load_stack(["mpc.mode=nominal"])).on_state(state(5), 0.0))[0]
+    # the nominal model's problem, with the crd mode's own weights
+    r = load_stack().mpc.for_mode("crd").weights.thrust
+    nominal_cfg = load_stack(["mpc.mode=nominal", f"mpc.weights.thrust={r}"])
+    nominal = one(build_loop(nominal_cfg).on_state(state(5), 0.0))[0]
     assert outside == nominal.thrust_n
     assert inside != nominal.thrust_n
     # halfway: between the whole residual's answer and the nominal one, on every prop
