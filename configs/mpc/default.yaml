@@ -18,6 +18,8 @@ weights:                   # J = 1/2 sum(|th-th_ref|^2_Qth + |w|^2_Qw) + 1/2 sum
   #   1e-1   0.27 / 1.76 deg /  0.9 N             -
   # (no thrust: the cat gait falls at 4.8 s.) Gentler thrust walks the unpushed gait better;
   # 3e-3 keeps most of that and most of the push response.
+  # Session 17 re-measured 1.5e-3 / 3e-3 / 6e-3 with the lateral state, for both MPCs alike:
+  # nominal keeps 3e-3; the crd mode has its own, crd.thrust_weight below.
   thrust: 0.003                # R [1/N^2]
   thrust_rate: 0.001           # S [1/N^2]; S = 1e-2 (with R 1e-2) measured the same roll RMSE
   thrust_bias_n: 0.0
