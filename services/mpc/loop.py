@@ -97,7 +97,7 @@ class MpcLoop:
         return self.mpcs["crd" if self.mode == "crd" else "nominal"]
 
     def _reset_mpcs(self) -> None:
-        for mpc in {id(m): m for m in self.mpcs.values()}.values():
+        for mpc in set(self.mpcs.values()):  # one object when both modes share it
             mpc.reset()
 
     # ---------------------------------------------------------------- inputs

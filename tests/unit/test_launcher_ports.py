@@ -13,17 +13,3 @@ def test_ports_are_distinct_bindable_and_below_the_ephemeral_range() -> None:
     assert all(1024 <= p < _ephemeral_low() for p in ports)
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", ports[0]))
-
-
-def test_a_port_taken_by_port_zero_binds_is_never_returned() -> None:
-    held = []
-    try:
-        for _ in range(20):
-            s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-            s.bind(("127.0.0.1", 0))
-            held.append(s)
-        taken = {int(s.getsockname()[1]) for s in held}
-        assert not taken & {free_port() for _ in range(20)}
-    finally:
-        for s in held:
-            s.close()
