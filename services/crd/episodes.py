@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -107,13 +108,30 @@ def load_episode(
     states, sha = load_states(path)
     samples = build_samples(states, model, params, cfg, control_dt_s, window_ticks=window_ticks)
     if use_cache:
-        cache.parent.mkdir(exist_ok=True)
         arrays = {f.name: getattr(samples, f.name) for f in fields(Samples)}
         present = {k: v for k, v in arrays.items() if v is not None}
-        for old in cache.parent.glob(f"{path.stem}.w{window_ticks}.*.npz"):
-            old.unlink()
-        np.savez(cache, __sha256__=np.asarray(sha), **present)
+        write_cache(cache, path.stem, window_ticks, sha, present)
     return Episode(path.stem, sha, meta, samples)
+
+
+def write_cache(
+    cache: Path, stem: str, window_ticks: int, sha: str, arrays: dict[str, Any]
+) -> None:
+    """Write ``cache`` whole or not at all, and drop the episode's stale caches.
+
+    Two trainings on one data directory (models/README.md runs two at a time) build the same
+    caches at the same time: a reader must never see a half-written file, and a writer must
+    not delete the current file another one has just finished. So the file is written under a
+    per-process name the stale-cache glob does not match and renamed into place (atomic).
+    """
+    cache.parent.mkdir(exist_ok=True)
+    for old in cache.parent.glob(f"{stem}.w{window_ticks}.*.npz"):
+        if old.name != cache.name:
+            old.unlink(missing_ok=True)
+    tmp = cache.with_name(f"{cache.name}.{os.getpid()}.tmp")
+    with tmp.open("wb") as fh:
+        np.savez(fh, __sha256__=np.asarray(sha), **arrays)
+    os.replace(tmp, cache)
 
 
 def load_episodes(

@@ -15,7 +15,7 @@ from services.crd.dataset import (
     load_states,
     target_window_ticks,
 )
-from services.crd.episodes import Episode, load_episode, split_episodes
+from services.crd.episodes import CACHE_DIR, Episode, load_episode, split_episodes, write_cache
 from shared.config.base import ContactSource
 from shared.config.crd import CrdDataConfig
 from shared.mcap_io import McapFileWriter
@@ -125,6 +125,23 @@ def test_recording_round_trip_hash_and_cache(tmp_path: Path) -> None:
     assert fresh.sha256 == cached.sha256 == sha_a
     np.testing.assert_array_equal(fresh.samples.features, cached.samples.features)
     np.testing.assert_array_equal(fresh.samples.target, _build(states).target)
+
+
+def test_cache_write_is_whole_and_spares_other_writers(tmp_path: Path) -> None:
+    """Two trainings build one directory's caches at once (models/README.md runs two)."""
+    cache_dir = tmp_path / CACHE_DIR
+    cache_dir.mkdir()
+    stale = cache_dir / "ep.w1.0000000000000000.npz"
+    stale.write_bytes(b"an older key")
+    in_flight = cache_dir / "ep.w1.abcdef0123456789.npz.99999.tmp"  # another writer's
+    in_flight.write_bytes(b"half")
+    current = cache_dir / "ep.w1.abcdef0123456789.npz"
+    for value in (1.0, 2.0):  # the second write is another process finishing the same key
+        write_cache(current, "ep", 1, "sha", {"x": np.array([value])})
+    with np.load(current) as z:
+        assert float(z["x"][0]) == 2.0 and str(z["__sha256__"]) == "sha"
+    assert not stale.exists() and in_flight.exists()
+    assert sorted(p.name for p in cache_dir.iterdir()) == sorted([current.name, in_flight.name])
 
 
 def _episodes(gaits: list[str]) -> list[Episode]:
