@@ -47,8 +47,9 @@ def trial_weights(
         seed=seed,
         gait_period_s=gait_period_s(protocol.scenario, (), CONFIGS_DIR),
     )
-    cfg = case.spec("push", extra).load()
-    chain = Chain(cfg, case.controller)
+    chain = Chain(case.spec("push", extra).load(), case.controller)
+    assert chain.mpc is not None
+    trust = chain.mpc.cfg.mpc.crd.trust  # the loop's config: its trust region is resolved
     crd = Remembering(chain.crd)
     chain.crd = crd
     during: list[float] = []
@@ -58,7 +59,7 @@ def trial_weights(
     while state.t_s < min(end_s + AFTER_S, case.episode_s):
         state = chain.step(state)
         if crd.last is not None and state.t_s >= case.onset_s:
-            weight = cfg.mpc.crd.trust(crd.last.feature_z_max)
+            weight = trust(crd.last.feature_z_max)
             (during if state.t_s < end_s else after).append(weight)
         if max(abs(state.base_rpy_rad[0]), abs(state.base_rpy_rad[1])) > FALL_TILT_RAD:
             break
