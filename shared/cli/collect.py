@@ -7,10 +7,12 @@ mpc and recorder as processes on a private router, each stack under its own robo
 ``DIR/episode_<i>.mcap`` with a ``DIR/episode_<i>.json`` sidecar (plan, overrides, metrics,
 ``shared.provenance.code_version``); ``DIR/manifest.json`` records the command. Up to J
 episodes run at once, each in its own worker process. Episodes whose sidecar already matches
-the plan and the stack's resolved config (``stack_hash``, shared.experiments.results.config_hash)
-are skipped (resume); the same seed gives the same plans, and the lockstep stack the same
-states. An episode recorded under another config (other MPC weights, say) runs again: a
-directory is never a mix of two controllers' data.
+the plan and the settings a collection can depend on (``collection_hash``: the resolved stack
+config without the CRD's own settings, :func:`collection_hash`) are skipped (resume); the same
+seed gives the same plans, and the lockstep stack the same states. An episode recorded under
+another config (other MPC weights, say) runs again: a directory is never a mix of two
+controllers' data. The sidecar also keeps the whole config's ``stack_hash`` (provenance);
+sidecars written before ``collection_hash`` existed are matched on it.
 """
 
 from __future__ import annotations
@@ -28,8 +30,9 @@ from tqdm import tqdm
 from services.crd.collect_plan import plan_episode
 from shared.cli.common import add_config_args, load_from_args
 from shared.config import ConfigError
+from shared.config.stack import StackConfig
 from shared.episode import EpisodeError, EpisodeSpec, run_episode
-from shared.experiments.results import config_hash
+from shared.experiments.results import builtins_hash, config_hash
 from shared.mcap_io import is_complete
 from shared.provenance import code_version
 from shared.worker_pool import spawn_pool
@@ -78,14 +81,34 @@ def run_one(plan: dict[str, Any], out_dir: str, settings: dict[str, Any]) -> dic
         "excitation": settings["excitation"],
         "code_version": settings["code_version"],
         "stack_hash": settings["stack_hash"],
+        "collection_hash": settings["collection_hash"],
         "metrics": result.metrics,
     }
 
 
-def episode_done(out: Path, plan: dict[str, Any], stack_hash: str) -> bool:
-    """Whether ``out`` holds a finished recording of ``plan`` made under ``stack_hash``.
+def collection_hash(cfg: StackConfig) -> str:
+    """Hash of the settings a collection run can depend on: the resolved stack config less the
+    CRD's own settings (all of ``crd`` but ``crd.collect``, and ``mpc.crd``).
 
-    Sidecars from before the hash was recorded count as not done: what they ran is unknown.
+    Why: collect runs the nominal MPC or none (``crd.collect.controller``), never the crd
+    service or the MPC's crd mode, so those settings cannot change what is recorded; hashing
+    them made a CRD-side change (the crd mode's R, say) re-run every collection that
+    ``eval transfer`` reuses, for identical data.
+    """
+    doc = msgspec.to_builtins(cfg)
+    doc["crd"] = {"collect": doc["crd"]["collect"]}
+    doc["mpc"].pop("crd")
+    return builtins_hash(doc)
+
+
+def episode_done(
+    out: Path, plan: dict[str, Any], collection: str, *, stack_hash: str | None = None
+) -> bool:
+    """Whether ``out`` holds a finished recording of ``plan`` made under ``collection``
+    (a :func:`collection_hash`); a sidecar from before that hash existed matches on the
+    whole config's ``stack_hash`` instead.
+
+    Sidecars with neither hash count as not done: what they ran is unknown.
     """
     sidecar = out / f"{plan['name']}.json"
     if not sidecar.is_file() or not is_complete(out / f"{plan['name']}.mcap"):
@@ -94,7 +117,11 @@ def episode_done(out: Path, plan: dict[str, Any], stack_hash: str) -> bool:
         doc = json.loads(sidecar.read_text())
     except json.JSONDecodeError:
         return False
-    return bool(doc.get("plan") == plan and doc.get("stack_hash") == stack_hash)
+    if doc.get("plan") != plan:
+        return False
+    if "collection_hash" in doc:
+        return bool(doc["collection_hash"] == collection)
+    return stack_hash is not None and doc.get("stack_hash") == stack_hash
 
 
 def run(args: argparse.Namespace) -> int:
@@ -115,12 +142,12 @@ def run(args: argparse.Namespace) -> int:
             "`git worktree` snapshot)",
             file=sys.stderr,
         )
-    stack_hash = config_hash(cfg)
+    stack_hash, collection = config_hash(cfg), collection_hash(cfg)
     plans = [plan_episode(col, args.seed, i) for i in range(args.first, args.first + args.episodes)]
     jobs: list[tuple[dict[str, Any], dict[str, Any]]] = []
     for p in plans:
         doc = json.loads(json.dumps(p.to_json()))  # tuples -> lists, as read back
-        if args.force or not episode_done(out, doc, stack_hash):
+        if args.force or not episode_done(out, doc, collection, stack_hash=stack_hash):
             settings = {
                 "plan_overrides": p.overrides(),
                 "extra": [*col.extra_overrides, *args.overrides],
@@ -130,6 +157,7 @@ def run(args: argparse.Namespace) -> int:
                 "retries": max(args.retries, 0),
                 "code_version": code,
                 "stack_hash": stack_hash,
+                "collection_hash": collection,
             }
             jobs.append((doc, settings))
     manifest = {
@@ -139,6 +167,7 @@ def run(args: argparse.Namespace) -> int:
         "first": args.first,
         "code_version": code,
         "stack_hash": stack_hash,
+        "collection_hash": collection,
         "collect_config": msgspec.to_builtins(col),
     }
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1))

@@ -124,9 +124,13 @@ class EvalResult(msgspec.Struct, kw_only=True):
 
 def config_hash(cfg: StackConfig) -> str:
     """Hash of one resolved config (see the module docstring); stable across checkouts."""
-    doc = msgspec.to_builtins(cfg)
-    doc.pop("configs_dir", None)
-    return hashlib.sha256(msgspec.json.encode(doc, order="sorted")).hexdigest()[:16]
+    return builtins_hash(msgspec.to_builtins(cfg))
+
+
+def builtins_hash(doc: dict[str, Any]) -> str:
+    """:func:`config_hash` of a config already turned into builtins (and perhaps pruned)."""
+    kept = {k: v for k, v in doc.items() if k != "configs_dir"}
+    return hashlib.sha256(msgspec.json.encode(kept, order="sorted")).hexdigest()[:16]
 
 
 def combine_hashes(hashes: Iterable[str]) -> str:
