@@ -35,17 +35,22 @@ AFTER_S = 0.5  # the stretch after the push window that is reported on its own
 
 
 def trial_weights(
-    force_n: float, direction: Direction, seed: int, extra: tuple[str, ...]
+    protocol: PushProtocol,
+    period_s: float,
+    *,
+    force_n: float,
+    direction: Direction,
+    seed: int,
+    extra: tuple[str, ...],
 ) -> tuple[list[float], list[float]]:
     """Trust weights of one CRD trial: (inside the push window, in the AFTER_S after it)."""
-    protocol = load_protocol(PushProtocol, "push")
     case = trial(
         protocol,
         controller="crd",
         force_n=force_n,
         direction=direction,
         seed=seed,
-        gait_period_s=gait_period_s(protocol.scenario, (), CONFIGS_DIR),
+        gait_period_s=period_s,
     )
     chain = Chain(case.spec("push", extra).load(), case.controller)
     assert chain.mpc is not None
@@ -79,6 +84,8 @@ def main(
     forces_n: list[float], directions: list[str], seeds: list[int], extra: tuple[str, ...]
 ) -> None:
     """Print the table, one row per force."""
+    protocol = load_protocol(PushProtocol, "push")
+    period_s = gait_period_s(protocol.scenario, (), CONFIGS_DIR)
     print(
         f"{'force':>6} | push window: mean    off  faded | next {AFTER_S:g} s: mean    off  faded"
     )
@@ -87,7 +94,14 @@ def main(
         after: list[float] = []
         for direction in directions:
             for seed in seeds:
-                d, a = trial_weights(force_n, cast(Direction, direction), seed, extra)
+                d, a = trial_weights(
+                    protocol,
+                    period_s,
+                    force_n=force_n,
+                    direction=cast(Direction, direction),
+                    seed=seed,
+                    extra=extra,
+                )
                 during += d
                 after += a
         print(f"{force_n:6g} |       {summary(during)} |      {summary(after)}", flush=True)
