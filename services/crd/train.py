@@ -95,7 +95,7 @@ def target_scale(target: FloatArray, mode: TargetScale = "per_axis") -> FloatArr
 
 @dataclass
 class TrainResult:
-    """The best network, where it was found, and the loss history."""
+    """The kept network, the epoch it is from (with its val loss), and the loss history."""
 
     net: CrdNetwork
     best_epoch: int
@@ -177,6 +177,8 @@ def train_network(
 ) -> tuple[TrainResult, FloatArray]:
     """Train on ``train``, stop early on ``val``; return the result and the target scale used.
 
+    With ``cfg.keep == "last"`` the whole schedule runs and the final weights are kept.
+
     With ``init`` the network starts from those weights and keeps their feature
     normalisation; with ``freeze_contact`` the contact head is frozen and only L_GRF trains;
     ``cfg.frozen_trunk_layers`` keeps the first trunk layers of ``init`` as they are.
@@ -246,7 +248,9 @@ def train_network(
         }
         row.update({f"val_{k}": x for k, x in v.items()})
         result.history.append(row)
-        if v["total"] < best:
+        if cfg.keep == "last":
+            result.net, result.best_epoch, result.best_val = judged, epoch, v["total"]
+        elif v["total"] < best:
             best, since_best = v["total"], 0
             result.net, result.best_epoch, result.best_val = copy.deepcopy(judged), epoch, best
         else:

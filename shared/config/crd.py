@@ -20,6 +20,7 @@ Fraction = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
 Range = tuple[float, float]
 Sharing = Literal["mirror", "separate", "shared"]
 TargetScale = Literal["per_axis", "common"]
+Keep = Literal["best_val", "last"]
 
 
 class CrdNetConfig(Config, frozen=True, kw_only=True):
@@ -46,6 +47,10 @@ class CrdTrainConfig(Config, frozen=True, kw_only=True):
     batch_size: Annotated[int, msgspec.Meta(ge=1)] = 512
     max_epochs: Annotated[int, msgspec.Meta(ge=1)] = 60
     patience: Annotated[int, msgspec.Meta(ge=1)] = 25  # epochs without val improvement
+    # Which weights are saved: "best_val" = the epoch with the lowest val loss (early stopping);
+    # "last" = the end of a fixed max_epochs schedule (val only reported), for data whose val
+    # loss is dominated by a few out-of-range episodes and turns upward long before the fit ends
+    keep: Keep = "best_val"
     grad_clip: Positive = 10.0
     split: tuple[Fraction, Fraction, Fraction] = (0.7, 0.15, 0.15)  # train/val/test episodes
     split_seed: Annotated[int, msgspec.Meta(ge=0)] = 0

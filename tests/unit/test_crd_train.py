@@ -150,6 +150,23 @@ def test_with_ema_the_kept_weights_are_the_average_not_the_last_step() -> None:
     assert avg.history[-1]["train_total"] == pytest.approx(raw.history[-1]["train_total"])
 
 
+def test_keep_last_saves_the_end_of_the_schedule_not_the_best_val_epoch() -> None:
+    data = synthetic_samples(600, 0), synthetic_samples(200, 1)
+    # a learning rate this high makes val worse at epoch 2, so patience 1 stops best_val there
+    cfg = msgspec.structs.replace(QUICK, patience=1, max_epochs=4, lr=0.1, ema_decay=0.99)
+    best, _ = train_network(*data, cfg=cfg, net_cfg=NET, force_scale_n=16.0)
+    assert best.stopped_early and best.best_epoch < 4, "the case does not tell the modes apart"
+    cfg = msgspec.structs.replace(cfg, keep="last")
+    last, scale = train_network(*data, cfg=cfg, net_cfg=NET, force_scale_n=16.0)
+    assert len(last.history) == 4 and not last.stopped_early
+    assert last.best_epoch == 4
+    assert last.best_val == last.history[-1]["val_total"]
+    # the kept weights are the ones that final val loss was measured on
+    va = to_tensors(data[1])
+    again = _evaluate(last.net, va, torch.as_tensor(scale, dtype=torch.float32), cfg, True)
+    assert again["total"] == pytest.approx(last.best_val, rel=1e-6)
+
+
 def test_common_target_scale_is_one_rms_over_the_axes() -> None:
     """``common`` weighs the axes as the paper's plain squared norm: one divisor for all three."""
     rng = np.random.default_rng(0)
