@@ -129,9 +129,13 @@ def write_cache(
         if old.name != cache.name:
             old.unlink(missing_ok=True)
     tmp = cache.with_name(f"{cache.name}.{os.getpid()}.tmp")
-    with tmp.open("wb") as fh:
-        np.savez(fh, __sha256__=np.asarray(sha), **arrays)
-    os.replace(tmp, cache)
+    try:
+        with tmp.open("wb") as fh:
+            np.savez(fh, __sha256__=np.asarray(sha), **arrays)
+        os.replace(tmp, cache)
+    except BaseException:  # a full disk or ^C: no orphan (a killed process still leaves one)
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def load_episodes(

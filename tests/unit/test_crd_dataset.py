@@ -144,6 +144,20 @@ def test_cache_write_is_whole_and_spares_other_writers(tmp_path: Path) -> None:
     assert sorted(p.name for p in cache_dir.iterdir()) == sorted([current.name, in_flight.name])
 
 
+class _Unwritable:
+    """An array whose conversion fails halfway through a cache write (as a full disk would)."""
+
+    def __array__(self, dtype: object = None, copy: object = None) -> np.ndarray:
+        raise OSError("no space left on device")
+
+
+def test_failed_cache_write_leaves_no_file_behind(tmp_path: Path) -> None:
+    current = tmp_path / CACHE_DIR / "ep.w1.abcdef0123456789.npz"
+    with pytest.raises(OSError, match="no space"):
+        write_cache(current, "ep", 1, "sha", {"x": np.array([1.0]), "y": _Unwritable()})
+    assert list(current.parent.iterdir()) == []
+
+
 def _episodes(gaits: list[str]) -> list[Episode]:
     s = _build(_stream(3))
     return [Episode(f"ep{i:02d}", f"sha{i}", {"gait": g}, s) for i, g in enumerate(gaits)]
