@@ -54,8 +54,10 @@ def _check_target(ens: Checkpoint, cfg: StackConfig) -> None:
     """Refuse to measure ``ens`` against a target other than its members' (``crd.data`` and the
     target window of ``cfg``): its test metrics and MPC calibration would be of another target."""
     data_cfg = msgspec.to_builtins(cfg.crd.data)
-    if ens.meta["config"]["data"] != data_cfg:
-        differ = sorted(k for k in data_cfg if ens.meta["config"]["data"].get(k) != data_cfg[k])
+    # a field added after the members were trained, which they ran without: its old behaviour
+    recorded = {"fallen": "truncate", **ens.meta["config"]["data"]}
+    if recorded != data_cfg:
+        differ = sorted(k for k in data_cfg if recorded.get(k) != data_cfg[k])
         raise CheckpointError(
             f"the members were trained with other crd.data settings ({', '.join(differ)}): "
             "give the same --set overrides as their training"

@@ -31,7 +31,8 @@ per-control-period value. Contact labels become the fraction of the window in co
 
 Samples need consecutive ticks (k+1 = k + 1): lockstep resends (same tick again) are dropped,
 a plant reset (tick going back) starts a new segment. After a fall (|roll| or |pitch| above
-``crd.data.fall_tilt_rad``) or an e-stop the rest of the episode is dropped.
+``crd.data.fall_tilt_rad``) or an e-stop the rest of the episode is dropped; with
+``crd.data.fallen: drop`` a fall drops the whole episode.
 
 Skipped ticks. A realtime plant that falls behind skips ticks (the hardware service does, and
 counts them), so its recording has states k and k+g with nothing between. With
@@ -217,7 +218,11 @@ def build_samples(
     )
     spans: list[int] = []
     for s0, s1 in consecutive_pairs(kept, cfg.max_tick_gap):
-        if s0.estop or max(abs(s0.base_rpy_rad[0]), abs(s0.base_rpy_rad[1])) > cfg.fall_tilt_rad:
+        if s0.estop:
+            break
+        if max(abs(s0.base_rpy_rad[0]), abs(s0.base_rpy_rad[1])) > cfg.fall_tilt_rad:
+            if cfg.fallen == "drop":
+                rows, spans = {k: [] for k in rows}, []
             break
         kin = model.kinematics(np.asarray(s0.joint_pos_rad))
         span = s1.tick - s0.tick

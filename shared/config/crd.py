@@ -83,6 +83,10 @@ class CrdDataConfig(Config, frozen=True, kw_only=True):
     # this field took the ground truth.
     nominal_contacts: ContactSource = "all_down"
     fall_tilt_rad: Positive = 0.8  # samples after |roll| or |pitch| first exceed this are dropped
+    # A recording that exceeds fall_tilt_rad: "truncate" keeps its samples up to there; "drop"
+    # keeps none, since the seconds before a fall (body and shins on the ground, legs folding)
+    # are dynamics the per-foot residual cannot represent and dominate any loss they are in
+    fallen: Literal["truncate", "drop"] = "truncate"
     stride_ticks: Annotated[int, msgspec.Meta(ge=1)] = 1  # keep every n-th control tick
     # Ground truth averaged over this many control ticks from t_k; null: the MPC's step mpc.dt_s
     target_window_ticks: Annotated[int, msgspec.Meta(ge=1)] | None = None

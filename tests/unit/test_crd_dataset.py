@@ -78,6 +78,9 @@ def test_samples_stop_at_a_fall() -> None:
     states = _stream(8)
     states[5] = msgspec.structs.replace(states[5], base_rpy_rad=(1.0, 0.0, 0.0))
     assert list(_build(states).tick) == [0, 1, 2, 3, 4]
+    dropped = _build(states, msgspec.structs.replace(CFG, fallen="drop"))
+    assert len(dropped) == 0 and dropped.contact is not None  # labelled, but nothing kept
+    assert len(_build(_stream(8), msgspec.structs.replace(CFG, fallen="drop"))) == 7
 
 
 def test_hardware_without_ground_truth() -> None:

@@ -179,3 +179,20 @@ def test_an_ensemble_is_not_measured_against_another_target(tmp_path: Path) -> N
         build_ensemble(paths, tmp_path / "no-data", other)
     with pytest.raises(CheckpointError, match="target window is 5 ticks, this config's"):
         build_ensemble(paths, tmp_path / "no-data", load_stack(["mpc.dt_s=0.02"]))
+    with pytest.raises(CheckpointError, match=r"other crd.data settings \(fallen\)"):
+        build_ensemble(paths, tmp_path / "no-data", load_stack(["crd.data.fallen=drop"]))
+
+
+def test_members_trained_before_crd_data_fallen_existed_ran_truncate(tmp_path: Path) -> None:
+    """The shipped model's members predate the field: they match its default, not ``drop``."""
+    paths = []
+    for seed in (3, 4):
+        member = _member(seed)
+        member.meta["config"]["data"] = msgspec.to_builtins(stack().crd.data)
+        del member.meta["config"]["data"]["fallen"]
+        paths.append(tmp_path / f"m{seed}.npz")
+        save_checkpoint(paths[-1], member)
+    with pytest.raises(FileNotFoundError):  # past the target check, at reading the data
+        build_ensemble(paths, tmp_path / "no-data", stack())
+    with pytest.raises(CheckpointError, match=r"other crd.data settings \(fallen\)"):
+        build_ensemble(paths, tmp_path / "no-data", load_stack(["crd.data.fallen=drop"]))
