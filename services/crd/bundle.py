@@ -21,6 +21,7 @@ from services.crd.dataset import target_window_ticks
 from services.crd.ensemble import ensemble_checkpoint, open_inference
 from services.crd.episodes import Episode, Split, select
 from services.crd.evaluate import evaluate
+from shared.config.crd import CrdDataConfig
 from shared.config.stack import StackConfig
 
 
@@ -50,12 +51,22 @@ def recorded_split(ckpt: Checkpoint, episodes: Sequence[Episode], where: str) ->
     return Split(*(tuple(r["name"] for r in roles[role]) for role in ("train", "val", "test")))
 
 
+def _recorded_data_config(ens: Checkpoint) -> dict[str, object]:
+    """The members' ``crd.data`` as this code reads it. A field added after they were trained
+    takes its default, which is always the behaviour they ran with (``crd.data.fallen``)."""
+    try:
+        data = msgspec.convert(ens.meta["config"]["data"], CrdDataConfig)
+    except msgspec.ValidationError as exc:
+        raise CheckpointError(f"the members' crd.data settings do not load here: {exc}") from exc
+    builtins: dict[str, object] = msgspec.to_builtins(data)
+    return builtins
+
+
 def _check_target(ens: Checkpoint, cfg: StackConfig) -> None:
     """Refuse to measure ``ens`` against a target other than its members' (``crd.data`` and the
     target window of ``cfg``): its test metrics and MPC calibration would be of another target."""
     data_cfg = msgspec.to_builtins(cfg.crd.data)
-    # a field added after the members were trained, which they ran without: its old behaviour
-    recorded = {"fallen": "truncate", **ens.meta["config"]["data"]}
+    recorded = _recorded_data_config(ens)
     if recorded != data_cfg:
         differ = sorted(k for k in data_cfg if recorded.get(k) != data_cfg[k])
         raise CheckpointError(
