@@ -19,6 +19,7 @@ import msgspec
 import yaml
 
 from shared.config.base import Config
+from shared.config.loader import yaml_load
 from shared.config.sim import SafetyConfig
 from shared.layout import JOINT_NAMES, N_JOINTS, N_PROPS
 
@@ -197,7 +198,7 @@ class Calibration(Config, frozen=True, kw_only=True):
 def load_calibration(path: Path) -> Calibration:
     """Read and validate a calibration file (raises ``msgspec.ValidationError``)."""
     with path.open() as f:
-        return msgspec.convert(yaml.safe_load(f), Calibration)
+        return msgspec.convert(yaml_load(f), Calibration)
 
 
 def dump_calibration(cal: Calibration) -> str:

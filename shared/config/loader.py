@@ -4,6 +4,9 @@
   (path relative to the configs directory), at any depth.
 * ``--set a.b.c=VALUE`` overrides one field; VALUE is parsed as YAML, so numbers, lists and maps
   work. A VALUE that names a ``.yaml`` file is included like any other.
+* Floats are read as YAML 1.2 reads them: ``3e-3`` is a number in a file and in ``--set``
+  (PyYAML's YAML 1.1 rules need a dot, ``3.0e-3``, and turn ``3e-3`` into a string, which the
+  typed field then rejects).
 * A validation error names the file that supplied the field (or the ``--set`` that did) and the
   field's dotted path.
 """
@@ -26,10 +29,26 @@ class ConfigError(ValueError):
     """A configuration file, field or override is invalid; the message says which."""
 
 
+class _Loader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that also reads a float without a dot (``3e-3``, ``1E+5``)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def yaml_load(text: Any) -> Any:
+    """``yaml.safe_load`` with :class:`_Loader`'s float rule (every config file is read with it)."""
+    return yaml.load(text, Loader=_Loader)  # a SafeLoader: plain data only, no objects
+
+
 def _read_yaml(path: Path) -> Any:
     try:
         with path.open() as f:
-            return yaml.safe_load(f)
+            return yaml_load(f)
     except FileNotFoundError:
         raise ConfigError(f"{path}: file not found") from None
     except yaml.YAMLError as err:
@@ -55,7 +74,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     if not sep or not key.strip():
         raise ConfigError(f"--set {text!r}: expected KEY=VALUE, e.g. sim.domain.mass_scale=1.1")
     try:
-        parsed = yaml.safe_load(value) if value.strip() else ""
+        parsed = yaml_load(value) if value.strip() else ""
     except yaml.YAMLError as err:
         raise ConfigError(f"--set {text!r}: VALUE is not valid YAML: {err}") from None
     return key.strip().split("."), parsed

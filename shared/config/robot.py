@@ -12,9 +12,9 @@ from pathlib import Path
 from typing import Annotated
 
 import msgspec
-import yaml
 
 from shared.config.base import Config
+from shared.config.loader import yaml_load
 from shared.layout import JOINTS_PER_LEG, N_JOINTS, N_LEGS, N_PROPS
 
 Positive = Annotated[float, msgspec.Meta(gt=0.0)]
@@ -121,5 +121,5 @@ class RobotParams(Config, frozen=True, kw_only=True):
 def load_robot_params(path: Path) -> RobotParams:
     """Read and validate a robot parameter YAML file (raises ``msgspec.ValidationError``)."""
     with path.open() as f:
-        raw = yaml.safe_load(f)
+        raw = yaml_load(f)
     return msgspec.convert(raw, RobotParams)

@@ -69,6 +69,17 @@ def test_missing_include_and_bad_override_syntax() -> None:
         parse_override("no-equals-sign")
 
 
+def test_floats_without_a_dot_are_numbers(tmp_path: Path) -> None:
+    assert parse_override("mpc.crd.thrust_weight=3e-3") == (["mpc", "crd", "thrust_weight"], 0.003)
+    assert parse_override("a=-1E+5")[1] == -1e5
+    assert parse_override("a=1.5e-3")[1] == 0.0015
+    assert parse_override("a=12")[1] == 12  # still an int
+    assert parse_override("a=e5")[1] == "e5"  # not a number
+    assert load_stack(["mpc.crd.thrust_weight=3e-3"]).mpc.crd.thrust_weight == 0.003
+    (tmp_path / "stack.yaml").write_text("lockstep:\n  reply_timeout_s: 2e1\n")
+    assert load_stack(configs_dir=tmp_path).lockstep.reply_timeout_s == 20.0
+
+
 def test_rates_must_divide() -> None:
     with pytest.raises(ConfigError, match="multiple"):
         load_stack(["rates.mpc_hz=300"])
