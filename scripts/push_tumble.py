@@ -38,7 +38,7 @@ from shared.experiments.protocol import Controller, Direction, PushProtocol, loa
 from shared.features import quat_to_matrix
 
 FloatArray = npt.NDArray[np.float64]
-FALL_TILT_RAD = 1.0  # |roll| or |pitch| beyond this counts as a fall (the sweep's criterion)
+FALL_TILT_RAD = 1.0  # early stop, as scripts/push_counterfactual.py (the sweep: shared.metrics)
 MODELS = ("every foot", "sim's contacts", "free body")
 
 
@@ -56,7 +56,7 @@ class Record:
 def run_trial(
     case: str, protocol: PushProtocol, period_s: float, args: argparse.Namespace, out: Record
 ) -> bool:
-    """Rerun one FORCE:DIRECTION:SEED trial into ``out``; True if it fell within --after-s."""
+    """Rerun one FORCE:DIRECTION:SEED trial into ``out``; True if it tipped past FALL_TILT_RAD within --after-s."""
     force, direction, seed = case.split(":")
     tr = trial(
         protocol,
