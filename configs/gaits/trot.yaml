@@ -1,5 +1,5 @@
 # Trot at normal width: diagonal pairs FL+RR and FR+RL in antiphase (shared.config.gait.GaitParams).
-frequency_hz: 2.0
+frequency_hz: 3.0                      # rule G (docs/results/findings.md, session 22): 784/960 set-4 recoveries vs 571 at 2.0 Hz
 duty_factor: 0.5
 phase_offsets: [0.0, 0.5, 0.5, 0.0]   # FL, FR, RL, RR
 foot_y_m: 0.112                        # feet under the hips (the stand's width)

@@ -14,8 +14,9 @@ Why these numbers (measured, not tuned to a result): undisturbed, the normal-wid
 0.3 m/s has |roll| up to 5.1° with the legs alone and 1.7° with the nominal MPC (8 s, after
 the 2 s start-up; docs/results/README.md). The band must contain every controller's own
 undisturbed gait with margin, or the legs-only baseline could never count as recovered:
-8° is 1.5x the largest of them. The hold is one full trot cycle (2 Hz), so a roll oscillation
-that merely crosses zero does not count.
+8° is 1.5x the largest of them. The hold was set at one full cycle of the 2 Hz trot the
+criterion was written for (1.5 cycles at today's 3 Hz), so a roll oscillation that merely
+crosses zero does not count.
 """
 
 from __future__ import annotations

@@ -16,6 +16,7 @@ from shared.experiments.common import (
     RunOptions,
     controller_result,
     envelope,
+    gait_period_s,
     model_info,
     skipped,
     unavailable,
@@ -167,9 +168,9 @@ def add_gait_checks(result: EvalResult) -> None:
         result.checks["crd_mean_thrust_below_nominal"] = a.mean_thrust_n < b.mean_thrust_n
 
 
-TITLES = {
-    "cat": "E3 cat gait (narrow, 1.5 Hz, 0.2 m/s): roll RMSE per controller",
-    "trot": "E4 normal-width trot (2 Hz, 0.3 m/s): roll RMSE and mean thrust per controller",
+TITLES = {  # {hz}: the gait's frequency as configured
+    "cat": "E3 cat gait (narrow, {hz:g} Hz, 0.2 m/s): roll RMSE per controller",
+    "trot": "E4 normal-width trot ({hz:g} Hz, 0.3 m/s): roll RMSE and mean thrust per controller",
 }
 
 
@@ -186,7 +187,9 @@ def run_gait_eval(
     gaits = load_protocol(GaitsProtocol, "gaits", protocol_overrides, opts.configs_dir)
     protocol: GaitProtocol = getattr(gaits, kind)
     variants = plain_variants(tuple(only) if only else protocol.controllers)
-    result, traces, falls = run_gait(kind, TITLES[kind], protocol, variants, opts)
+    period_s = gait_period_s(protocol.scenario, opts.overrides, opts.configs_dir)
+    title = TITLES[kind].format(hz=1.0 / period_s)
+    result, traces, falls = run_gait(kind, title, protocol, variants, opts)
     add_gait_checks(result)
     if traces:
         path = opts.out_dir / f"{kind}_roll.png"

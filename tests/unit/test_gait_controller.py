@@ -117,14 +117,20 @@ def test_switches_wait_for_a_cycle_boundary(robot: RobotModel) -> None:
 
 
 def _max_step(outs: list[GaitOutput]) -> tuple[float, float]:
+    """Largest per-tick joint-target step [rad] and foot-target second difference [m]."""
     q = np.array([o.q_rad for o in outs])
     f = np.array([o.foot_targets_m for o in outs])
-    return float(np.abs(np.diff(q, axis=0)).max()), float(np.abs(np.diff(f, axis=0)).max())
+    return float(np.abs(np.diff(q, axis=0)).max()), float(np.abs(np.diff(f, 2, axis=0)).max())
 
 
 def test_gait_and_velocity_switches_do_not_jump(robot: RobotModel) -> None:
-    """Joint and foot targets change per tick no more across switches than in a steady trot at
-    the fastest speed of the script (0.4 m/s)."""
+    """Across switches, joint targets step per tick no more than in a steady trot at the
+    fastest speed of the script (0.4 m/s), and foot targets never jump.
+
+    A foot jump of d metres shows as a second difference of about d, against 0.21 mm at most
+    in the steady trot, so 2x that catches any jump above 0.2 mm. The first difference would
+    not do: the swing that brings a fast trot to a stop travels farther than a steady one, and
+    at 3 Hz it moves 1.25x faster without any discontinuity."""
     ctl = make(robot)
     ctl.request(Command("trot", 0.4))
     steady = run(ctl, 0.0, 3.0)
@@ -144,7 +150,7 @@ def test_gait_and_velocity_switches_do_not_jump(robot: RobotModel) -> None:
     dq_steady, df_steady = _max_step(steady[-750:])
     dq, df = _max_step(outs)
     assert dq < 1.2 * dq_steady, (dq, dq_steady)
-    assert df < 1.2 * df_steady, (df, df_steady)
+    assert df < 2.0 * df_steady, (df, df_steady)
     assert {o.gait for o in outs} == {"trot", "cat", "stand"}
     assert all(np.isfinite(o.q_rad).all() for o in outs)
 
