@@ -11,10 +11,11 @@ A push trial is judged on the roll trace from the push onset to the end of the e
   on this clock.
 
 Why these numbers (measured, not tuned to a result): undisturbed, the normal-width trot at
-0.3 m/s has |roll| up to 5.1° with the legs alone and 1.7° with the nominal MPC (8 s, after
-the 2 s start-up; docs/results/README.md). The band must contain every controller's own
-undisturbed gait with margin, or the legs-only baseline could never count as recovered:
-8° is 1.5x the largest of them. The hold was set at one full cycle of the 2 Hz trot the
+0.3 m/s had |roll| up to 5.1° with the legs alone and 1.7° with the nominal MPC at the 2.0 Hz
+it was set for (8 s, after the 2 s start-up); at today's 3.0 Hz, E4 (20 s) gives 1.9° legs
+only, 2.8° nominal, 1.3° CRD (docs/results/README.md). The band must contain every
+controller's own undisturbed gait with margin, or the legs-only baseline could never count as
+recovered: 8° is 1.5x the largest of them (2.9x at 3.0 Hz). The hold was set at one full cycle of the 2 Hz trot the
 criterion was written for (1.5 cycles at today's 3 Hz), so a roll oscillation that merely
 crosses zero does not count.
 """
