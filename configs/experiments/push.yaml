@@ -6,8 +6,8 @@ onset_s: 2.0            # paper: "following two seconds of trotting gait"
 duration_s: 0.5         # paper: 0.5 s
 window_s: 3.0           # the episode ends this long after the push ends
 # A trial's seed k sets sim.seed = k and moves the onset by (k mod phases) / phases of a gait
-# period (trot 3 Hz: 0, 0.067, ..., 0.267 s), so the seeds sample WHERE in the gait cycle the push
-# lands. Seed 0 is the paper's onset. (With the nominal sim.domain the plant itself is
+# period (trot 3 Hz: 0, 0.067, ..., 0.267 s), so the seeds sample WHERE in the gait cycle the
+# push lands. Seed 0 is the paper's onset. (With the nominal sim.domain the plant itself is
 # deterministic: two seeds with the same onset would repeat the same episode.)
 phases: 5
 controllers: [none, nominal, crd]

@@ -15,9 +15,9 @@ Why these numbers (measured, not tuned to a result): undisturbed, the normal-wid
 it was set for (8 s, after the 2 s start-up); at today's 3.0 Hz, E4 (20 s) gives 1.9° legs
 only, 2.8° nominal, 1.3° CRD (docs/results/README.md). The band must contain every
 controller's own undisturbed gait with margin, or the legs-only baseline could never count as
-recovered: 8° is 1.5x the largest of them (2.9x at 3.0 Hz). The hold was set at one full cycle of the 2 Hz trot the
-criterion was written for (1.5 cycles at today's 3 Hz), so a roll oscillation that merely
-crosses zero does not count.
+recovered: 8° is 1.5x the largest of them (2.9x at 3.0 Hz). The hold, 0.5 s, was one full
+cycle of the 2 Hz trot the criterion was written for (1.5 cycles at today's 3 Hz), so a roll
+oscillation that merely crosses zero does not count.
 """
 
 from __future__ import annotations

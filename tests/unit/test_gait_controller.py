@@ -130,9 +130,9 @@ def test_gait_and_velocity_switches_do_not_jump(robot: RobotModel) -> None:
     A foot jump of d metres shows as a second difference of at least d minus the smooth
     curvature, which is 0.21 mm at most in the steady trot, so 2x that catches any jump above
     0.64 mm wherever in the cycle it falls (the first-difference bound let 2.2 mm pass where
-    a foot is still). The first difference would not do: the swing that
+    a foot is still). Nor could the first difference keep its 1.2x bound: the swing that
     brings a fast trot to a stop travels farther than a steady one, and at 3 Hz it moves 1.25x
-    faster without any discontinuity."""
+    faster, without any discontinuity."""
     ctl = make(robot)
     ctl.request(Command("trot", 0.4))
     steady = run(ctl, 0.0, 3.0)
