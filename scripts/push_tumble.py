@@ -35,7 +35,7 @@ from shared.experiments.common import gait_period_s
 from shared.experiments.grid import trial
 from shared.experiments.inproc import Chain
 from shared.experiments.protocol import Controller, Direction, PushProtocol, load_protocol
-from shared.features import quat_to_matrix
+from shared.features import world_to_body
 
 FloatArray = npt.NDArray[np.float64]
 FALL_TILT_RAD = 1.0  # early stop, as scripts/push_counterfactual.py (the sweep: shared.metrics)
@@ -87,8 +87,7 @@ def run_trial(
                 out.probe_thrust.append(np.asarray(state.thrust_n, dtype=np.float64))
             state = chain.step(state)
             if state.t_s >= tr.onset_s:
-                rot = quat_to_matrix(state.base_quat_xyzw)
-                v_y = float((rot.T @ np.asarray(state.base_lin_vel_m_s))[1])
+                v_y = float(world_to_body(state, np.asarray(state.base_lin_vel_m_s))[1])
                 roll, pitch = state.base_rpy_rad[0], state.base_rpy_rad[1]
                 out.ticks.append(np.array([*state.thrust_n, roll, pitch, v_y]))
                 if max(abs(roll), abs(pitch)) > FALL_TILT_RAD:
