@@ -1,7 +1,7 @@
 """Store the MPC calibration in a checkpoint made before ``thrustwalk train`` stored it.
 
 Measures the trust region and the residual's memory on the checkpoint's own TRAINING split
-(the episode names its metadata records, read from ``data_dir``; services/crd/calibrate.py)
+(the episode names its metadata records, read from ``data_dir``; thrustwalk/learn/calibrate.py)
 and writes them to its ``meta["mpc"]``, weights unchanged. Then ``mpc.crd.trust_z: checkpoint``
 and ``mpc.crd.residual_time_constant_s: checkpoint`` work with it.
 
@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from services.crd.calibrate import calibrate_split, load_windowed_episodes
-from services.crd.checkpoint import load_checkpoint, save_checkpoint
-from services.crd.ensemble import open_inference
+from services.crd.model import open_inference
 from shared.config import load_stack
+from shared.crd_checkpoint import load_checkpoint, save_checkpoint
+from thrustwalk.learn.calibrate import calibrate_split, load_windowed_episodes
 
 
 def main(checkpoint: Path, data_dir: Path) -> None:

@@ -3,7 +3,7 @@
 For every sample of the checkpoint's TRAINING split (the episode names its metadata records,
 read from ``data_dir``) this computes ``CrdInference.feature_z``, the largest |z-score| over
 the four legs' features, and prints its percentiles, which feature sets the maximum, and the
-trust region of services/crd/calibrate.py (``thrustwalk train`` stores the same in the
+trust region of thrustwalk/learn/calibrate.py (``thrustwalk train`` stores the same in the
 checkpoint's ``meta["mpc"]``; this script audits it, or measures a checkpoint made before).
 
     .venv/bin/python scripts/feature_range.py models/crd_default.npz data/crd/train_l
@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from services.crd.calibrate import Z_PERCENTILES, load_windowed_episodes, trust_region
-from services.crd.checkpoint import load_checkpoint
-from services.crd.ensemble import open_inference
+from services.crd.model import open_inference
 from shared.config import load_stack
+from shared.crd_checkpoint import load_checkpoint
 from shared.features import FEATURE_NAMES
+from thrustwalk.learn.calibrate import Z_PERCENTILES, load_windowed_episodes, trust_region
 
 
 def main(checkpoint: Path, data_dir: Path) -> None:

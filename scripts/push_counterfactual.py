@@ -1,6 +1,6 @@
 """Which part of a push trial does the learned term decide? Counterfactuals on sweep trials.
 
-Reruns sweep trials in process (``shared.experiments.inproc.Chain``, the sweep's own chain)
+Reruns sweep trials in process (``thrustwalk.experiments.inproc.Chain``, the sweep's own chain)
 for the nominal MPC, the CRD MPC, and the CRD MPC with its learned term switched off inside
 one time window: before the onset, during the push, after it, throughout. Switching off marks
 the prediction as far outside the training data (``feature_z_max``), so the MPC falls back to
@@ -21,11 +21,11 @@ from typing import Any, cast
 import msgspec
 
 from shared.config.stack import CONFIGS_DIR
-from shared.experiments.common import gait_period_s
-from shared.experiments.grid import PushTrial, onset_s
-from shared.experiments.inproc import Chain
-from shared.experiments.protocol import Direction, PushProtocol, load_protocol
 from shared.messages import CrdPrediction, RobotState
+from thrustwalk.experiments.common import gait_period_s
+from thrustwalk.experiments.grid import PushTrial, onset_s
+from thrustwalk.experiments.inproc import Chain
+from thrustwalk.experiments.protocol import Direction, PushProtocol, load_protocol
 
 FALL_TILT_RAD = 1.0  # |roll| or |pitch| beyond this counts as a fall
 _OUTSIDE = 1e9  # feature z-score far beyond any trust region: the nominal model is used

@@ -1,6 +1,6 @@
 """How much of a push the props spend at their limit, per force, for the nominal and CRD MPC.
 
-Reruns sweep trials in process (``shared.experiments.inproc.Chain``, the sweep's own chain)
+Reruns sweep trials in process (``thrustwalk.experiments.inproc.Chain``, the sweep's own chain)
 through the push window and prints, per force and controller over the given directions and
 seeds: the share of control ticks in the window with some prop at ≥ 95 % of f_max, the share
 with both props of the side that holds the push up (the two with the largest thrust) at that
@@ -17,10 +17,10 @@ from typing import cast
 import numpy as np
 
 from shared.config.stack import CONFIGS_DIR
-from shared.experiments.common import gait_period_s
-from shared.experiments.grid import trial
-from shared.experiments.inproc import Chain
-from shared.experiments.protocol import Controller, Direction, PushProtocol, load_protocol
+from thrustwalk.experiments.common import gait_period_s
+from thrustwalk.experiments.grid import trial
+from thrustwalk.experiments.inproc import Chain
+from thrustwalk.experiments.protocol import Controller, Direction, PushProtocol, load_protocol
 
 LIMIT_FRACTION = 0.95
 CONTROLLERS: tuple[Controller, ...] = ("nominal", "crd")

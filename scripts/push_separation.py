@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from services.crd.core import load_robot
-from services.crd.episodes import load_episodes
 from shared.config import load_stack
+from shared.robot import load_robot
+from thrustwalk.learn.episodes import load_episodes
 
 #: A push's first 50 ms are left out: no causal low-pass has seen it yet.
 ONSET_SKIP_S = 0.05

@@ -1,6 +1,6 @@
 """Trace one sweep trial every 20 ms: roll, thrusts, contacts, and what the CRD MPC is told.
 
-Reruns a sweep trial in process (``shared.experiments.inproc.Chain``, the sweep's own chain)
+Reruns a sweep trial in process (``thrustwalk.experiments.inproc.Chain``, the sweep's own chain)
 for the nominal and the CRD MPC, from 0.1 s before the push onset to 1 s after it (or a
 fall), and prints per line: time, roll [deg], body x rate [rad/s], applied thrust per prop
 [N], contacts (FL FR RL RR, 1 = in contact), the nominal model's roll row of M [rad/s² per N]
@@ -22,11 +22,11 @@ from typing import Any, cast
 import numpy as np
 
 from shared.config.stack import CONFIGS_DIR
-from shared.experiments.common import gait_period_s
-from shared.experiments.grid import PushTrial, trial
-from shared.experiments.inproc import Chain
-from shared.experiments.protocol import Direction, PushProtocol, load_protocol
 from shared.messages import CrdPrediction, RobotState
+from thrustwalk.experiments.common import gait_period_s
+from thrustwalk.experiments.grid import PushTrial, trial
+from thrustwalk.experiments.inproc import Chain
+from thrustwalk.experiments.protocol import Direction, PushProtocol, load_protocol
 
 FALL_TILT_RAD = 1.0  # as scripts/push_counterfactual.py
 EVERY_TICKS = 10  # 20 ms at the 500 Hz control rate

@@ -1,6 +1,6 @@
 """How much of a push the CRD MPC's trust region leaves to the learned term, per force.
 
-Reruns push trials in process (``shared.experiments.inproc.Chain``, the sweep's own chain)
+Reruns push trials in process (``thrustwalk.experiments.inproc.Chain``, the sweep's own chain)
 with the CRD MPC and records, per MPC-visible control tick, the weight the trust region gives
 the learned term (``mpc.crd.trust`` of the prediction's ``feature_z_max``: 1 inside the
 training data, fading to 0 at the region's outer edge). Prints per force, over the given
@@ -25,10 +25,10 @@ import numpy as np
 from push_trace import Remembering  # scripts/ is on sys.path when a script runs
 
 from shared.config.stack import CONFIGS_DIR
-from shared.experiments.common import gait_period_s
-from shared.experiments.grid import trial
-from shared.experiments.inproc import Chain
-from shared.experiments.protocol import Direction, PushProtocol, load_protocol
+from thrustwalk.experiments.common import gait_period_s
+from thrustwalk.experiments.grid import trial
+from thrustwalk.experiments.inproc import Chain
+from thrustwalk.experiments.protocol import Direction, PushProtocol, load_protocol
 
 FALL_TILT_RAD = 1.0  # as scripts/push_counterfactual.py
 AFTER_S = 0.5  # the stretch after the push window that is reported on its own

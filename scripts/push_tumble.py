@@ -1,7 +1,7 @@
 """Fore-aft tumbles: does M know what the props can do there, and how far over is the robot
 when a prop sits at its limit? (findings.md, session 22, D3.)
 
-Reruns push trials of a validation protocol in process (``shared.experiments.inproc.Chain``,
+Reruns push trials of a validation protocol in process (``thrustwalk.experiments.inproc.Chain``,
 the sweep's chain) from the onset. Every ``--every`` control ticks for ``--probe-s`` it
 measures each prop's true angular authority with ``thrust_authority.probe`` (one forked child
 per prop, ``--delta`` N more thrust, the tick's commands held for ``--window`` ticks) and sets
@@ -31,14 +31,14 @@ from thrust_authority import probe
 
 from services.mpc.controller import RobotThrustModel
 from shared.config.stack import CONFIGS_DIR
-from shared.experiments.common import gait_period_s
-from shared.experiments.grid import trial
-from shared.experiments.inproc import Chain
-from shared.experiments.protocol import Controller, Direction, PushProtocol, load_protocol
 from shared.features import world_to_body
+from thrustwalk.experiments.common import gait_period_s
+from thrustwalk.experiments.grid import trial
+from thrustwalk.experiments.inproc import Chain
+from thrustwalk.experiments.protocol import Controller, Direction, PushProtocol, load_protocol
 
 FloatArray = npt.NDArray[np.float64]
-FALL_TILT_RAD = 1.0  # early stop, as scripts/push_counterfactual.py (the sweep: shared.metrics)
+FALL_TILT_RAD = 1.0  # early stop, as scripts/push_counterfactual.py (the sweep: thrustwalk.metrics)
 MODELS = ("every foot", "sim's contacts", "free body")
 
 

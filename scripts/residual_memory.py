@@ -3,7 +3,7 @@
 The MPC holds (or decays) the residual over its horizon (``mpc.crd.residual_time_constant_s``).
 That choice should come from the TRAINING data, not from the evaluation scenarios: this prints
 the autocorrelation of each axis of the target at lags of j MPC steps, pooled over the training
-split's episodes, and the τ that services/crd/calibrate.py fits to roll (``thrustwalk train``
+split's episodes, and the τ that thrustwalk/learn/calibrate.py fits to roll (``thrustwalk train``
 stores the same in the checkpoint's ``meta["mpc"]``).
 
     .venv/bin/python scripts/residual_memory.py data/crd/train_l
@@ -18,14 +18,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from services.crd.calibrate import (
+from shared.config import load_stack
+from thrustwalk.learn.calibrate import (
     fit_time_constant,
     load_windowed_episodes,
     residual_autocorrelation,
 )
-from services.crd.dataset import target_window_ticks
-from services.crd.episodes import split_episodes
-from shared.config import load_stack
+from thrustwalk.learn.dataset import target_window_ticks
+from thrustwalk.learn.episodes import split_episodes
 
 
 def main(data_dir: Path, overrides: list[str]) -> None:

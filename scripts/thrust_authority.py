@@ -31,11 +31,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from shared.episode import EpisodeSpec
-from shared.experiments.grid import PushTrial
-from shared.experiments.inproc import Chain
 from shared.layout import N_PROPS
 from shared.messages import RobotState
+from thrustwalk.episode import EpisodeSpec
+from thrustwalk.experiments.grid import PushTrial
+from thrustwalk.experiments.inproc import Chain
 
 FloatArray = npt.NDArray[np.float64]
 

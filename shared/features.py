@@ -1,6 +1,6 @@
 """The CRD network's per-leg input: a 24-d feature vector per leg, defined once, versioned.
 
-Used by BOTH the dataset builder (``services.crd.dataset``) and the inference service
+Used by BOTH the dataset builder (``thrustwalk.learn.dataset``) and the inference service
 (``services.crd.service``), so training and inference cannot drift apart. Any change to a slot,
 its frame, unit or source bumps :data:`FEATURE_LAYOUT_VERSION`; a checkpoint records the
 version it was trained with and the service refuses a mismatch.

@@ -30,6 +30,8 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from shared.config.robot import RobotParams, load_robot_params
+from shared.config.stack import StackConfig
 from shared.layout import BASE_LINK, FOOT_LINKS, JOINT_NAMES, JOINTS_PER_LEG, N_JOINTS, PROP_LINKS
 
 FloatArray = npt.NDArray[np.float64]
@@ -278,3 +280,9 @@ class RobotModel:
                 jac = pin.getFrameJacobian(self._model, self._data, fid, pin.LOCAL_WORLD_ALIGNED)
                 out[leg] = jac[:3, self._iv[n * leg : n * (leg + 1)]]
         return out
+
+
+def load_robot(cfg: StackConfig) -> tuple[RobotModel, RobotParams]:
+    """The Pinocchio model and the parameters of the config's robot."""
+    params = load_robot_params(cfg.path(cfg.robot_model))
+    return RobotModel.load(params.urdf_path(Path(cfg.configs_dir))), params

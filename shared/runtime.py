@@ -20,8 +20,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from shared.args import add_config_args, load_from_args, setup_logging
 from shared.bus import Bus
-from shared.cli.common import add_config_args, load_from_args, setup_logging
 from shared.config import ConfigError, StackConfig
 from shared.messages import Health
 from shared.stats import HandlerStats

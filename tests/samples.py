@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from shared.benchmarks.sample import sample_state
 from shared.messages import (
     CrdPrediction,
     EStop,
@@ -19,6 +18,7 @@ from shared.messages import (
     ResetRequest,
     ThrustCommand,
 )
+from thrustwalk.benchmarks.sample import sample_state
 
 
 def samples() -> dict[type[Msg], Msg]:

@@ -1,6 +1,6 @@
-# Push recovery: E2 (the paper's push) and the sweep (shared.experiments.protocol.PushProtocol).
+# Push recovery: E2 (the paper's push) and the sweep (thrustwalk.experiments.protocol.PushProtocol).
 # Every trial is the scenario below with ONE push; the recovery criterion (band 8°, hold 0.5 s)
-# is defined once in shared/experiments/criteria.py and is the same for every controller.
+# is defined once in thrustwalk/experiments/criteria.py and is the same for every controller.
 scenario: push          # configs/scenarios/push.yaml: normal-width trot, 0.3 m/s
 onset_s: 2.0            # paper: "following two seconds of trotting gait"
 duration_s: 0.5         # paper: 0.5 s

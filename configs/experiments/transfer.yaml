@@ -1,4 +1,4 @@
-# E5 transfer (shared.experiments.protocol.TransferProtocol): collect on the stand-in, strip
+# E5 transfer (thrustwalk.experiments.protocol.TransferProtocol): collect on the stand-in, strip
 # the contact labels (hardware has no contact sensors), fine-tune the shipped model with its
 # contact head frozen (thrustwalk train --init ... --freeze-contact), and compare before/after
 # offline (thrustwalk eval offline on held-out stand-in episodes) and closed loop (cat gait).

@@ -85,7 +85,7 @@ crd:
   linearize_thrust: true
   # The residual's thrust-independent part decays over the horizon with this time constant:
   # the training target's own memory, which `thrustwalk train` measures on the model's training
-  # split and stores in the checkpoint (services/crd/calibrate.py; `checkpoint` reads it). The
+  # split and stores in the checkpoint (thrustwalk/learn/calibrate.py; `checkpoint` reads it). The
   # shipped model: roll lag-1 autocorrelation 0.14, negative from lag 2, exponential fit
   # 0.00464 s (scripts/residual_memory.py data/crd/train_l prints the same; train_x2 gave
   # 0.0051 s). Until session 8 it was 0.013 s, the fit against the free-body target (the same
@@ -102,7 +102,7 @@ crd:
   # Trust region on CrdPrediction.feature_z_max (the input's largest z-score against the
   # model's training split): residual and J whole up to the split's p99, faded linearly to none
   # at twice that. A model's own numbers: `thrustwalk train` stores them in the checkpoint
-  # (meta["mpc"], services/crd/calibrate.py) and `checkpoint` takes them from crd.checkpoint
+  # (meta["mpc"], thrustwalk/learn/calibrate.py) and `checkpoint` takes them from crd.checkpoint
   # when the mpc starts. The shipped model: p50 2.13, p99 7.578, p99.9 19.5, so [7.578, 15.156]
   # (scripts/feature_range.py models/crd_default.npz data/crd/train_l prints the same; the
   # largest z come from tau_hip_sagittal, wy, thrust). p99 was chosen among {off, p99, p99.9}

@@ -1,1 +1,1 @@
-"""Contact Residual Dynamics: per-leg network, physics-informed loss, dataset, training, service."""
+"""Contact Residual Dynamics inference service: features, numpy network, ensemble mean."""

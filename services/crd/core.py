@@ -10,13 +10,11 @@ thrust Jacobian of the residual (forward-mode through the network, for the MPC's
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 
-from services.crd.ensemble import CrdModel
-from shared.config.robot import RobotParams, load_robot_params
-from shared.config.stack import StackConfig
+from services.crd.model import CrdModel
+from shared.config.robot import RobotParams
 from shared.features import contact_lever_arms, leg_features
 from shared.messages import CrdPrediction, RobotState
 from shared.robot import RobotModel
@@ -66,9 +64,3 @@ class CrdPredictor:
             feature_z_max=self.inference.feature_z(features),
             **optional,
         )
-
-
-def load_robot(cfg: StackConfig) -> tuple[RobotModel, RobotParams]:
-    """The Pinocchio model and the parameters of the config's robot."""
-    params = load_robot_params(cfg.path(cfg.robot_model))
-    return RobotModel.load(params.urdf_path(Path(cfg.configs_dir))), params

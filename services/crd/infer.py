@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from services.crd.checkpoint import Checkpoint
-from services.crd.layout import sharing_layout
+from shared.crd_checkpoint import Checkpoint
+from shared.crd_layout import sharing_layout
 from shared.features import FEATURE_SLOTS
 from shared.layout import N_LEGS
 

@@ -13,10 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from services.crd.checkpoint import load_checkpoint, resolve_checkpoint_path
-from services.crd.core import CrdPredictor, load_robot
-from services.crd.ensemble import open_inference
+from services.crd.core import CrdPredictor
+from services.crd.model import open_inference
+from shared.crd_checkpoint import load_checkpoint, resolve_checkpoint_path
 from shared.messages import CrdPrediction, RobotState
+from shared.robot import load_robot
 from shared.runtime import ServiceBase, ServiceContext
 from shared.topics import CRD_PREDICTION, STATE
 

@@ -23,10 +23,10 @@ from services.hardware.frames import FcFrames, rpy_to_quat_xyzw
 from services.hardware.interfaces import FcSnapshot, FlightController, JointReading, ServoBus
 from services.hardware.safety import Decision, Supervisor
 from services.hardware.units import EscMap
-from services.sim.inbox import CommandInbox
 from shared.bus import DropCounter
 from shared.config.robot import RobotParams
 from shared.config.stack import StackConfig
+from shared.inbox import CommandInbox
 from shared.layout import JOINT_NAMES
 from shared.messages import RobotState
 from shared.robot import RobotModel

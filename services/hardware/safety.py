@@ -1,6 +1,6 @@
 """The hardware plant's own safety layer, between the command inbox and the drivers. Pure.
 
-``services.sim.inbox.CommandInbox`` (shared with the simulator) has already refused malformed,
+``shared.inbox.CommandInbox`` (shared with the simulator) has already refused malformed,
 out-of-range and out-of-sequence commands and applied the command timeouts (no JointCommand:
 hold; no ThrustCommand: speed 0). On top of that, every tick, :class:`Supervisor`:
 
@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from services.sim.inbox import Selection
 from shared.config.hardware import HardwareSafetyConfig
+from shared.inbox import Selection
 
 FloatArray = npt.NDArray[np.float64]
 

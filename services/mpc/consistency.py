@@ -2,7 +2,7 @@
 
 At each crd-mode solve the MPC has the body rate ω_k, the applied thrust f_k, the nominal thrust
 model M_k and the network's residual r_k for the step [t_k, t_k+Δt]. One solve later the step
-has happened and is measured the way the training target is (services/crd/dataset.py):
+has happened and is measured the way the training target is (thrustwalk/learn/dataset.py):
 
     ω̇_meas = (ω_k+1 − ω_k) / Δt,  ω̇_nom = M_k (f_k + f_k+1) / 2,
     e_nom = ω̇_meas − ω̇_nom,      e_crd = e_nom − r_k.

@@ -16,11 +16,11 @@ from typing import Literal
 import msgspec
 import numpy as np
 
-from services.crd.checkpoint import CheckpointError, load_checkpoint, resolve_checkpoint_path
 from services.mpc.controller import RobotThrustModel, ThrustMpc
 from services.mpc.loop import MpcLoop, Reply
 from shared.config.robot import load_robot_params
 from shared.config.stack import StackConfig
+from shared.crd_checkpoint import CheckpointError, load_checkpoint, resolve_checkpoint_path
 from shared.messages import ControllerMode, CrdPrediction, EStop, ModeCommand, RobotState
 from shared.robot import RobotModel
 from shared.runtime import ServiceBase, ServiceContext
@@ -38,7 +38,7 @@ _EXPIRE_POLL_S = 0.02
 
 def resolve_from_checkpoint(cfg: StackConfig) -> StackConfig:
     """``cfg`` with every ``mpc.crd`` setting that says ``checkpoint`` replaced by the value
-    ``thrustwalk train`` stored in ``crd.checkpoint`` (``meta["mpc"]``, services/crd/calibrate.py).
+    ``thrustwalk train`` stored in ``crd.checkpoint`` (``meta["mpc"]``, thrustwalk/learn/calibrate.py).
 
     The trust region and the residual's memory belong to the model that runs: taken from the
     checkpoint they cannot go stale when ``crd.checkpoint`` points at another model. Raises

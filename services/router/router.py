@@ -11,7 +11,7 @@ from typing import Any
 
 import zenoh
 
-from shared.cli.common import add_config_args, load_from_args, setup_logging
+from shared.args import add_config_args, load_from_args, setup_logging
 from shared.config import ConfigError, StackConfig
 from shared.topics import liveliness_key
 

@@ -20,8 +20,8 @@ import logging
 import time
 from typing import Literal
 
-from services.sim.inbox import CommandInbox, Selection, Verdict
 from services.sim.plant import Plant
+from shared.inbox import CommandInbox, Selection, Verdict
 from shared.messages import (
     EStop,
     JointCommand,

@@ -62,7 +62,7 @@ class CrdTrainConfig(Config, frozen=True, kw_only=True):
     # Exponential moving average of the weights, updated every optimiser step; when set, the
     # average is what is validated, early-stopped and saved (null: the raw weights)
     ema_decay: Annotated[float, msgspec.Meta(gt=0.0, lt=1.0)] | None = None
-    # β of L_swing (services/crd/loss.py): a leg out of contact has no ground reaction, so its
+    # β of L_swing (thrustwalk/learn/loss.py): a leg out of contact has no ground reaction, so its
     # share of ω̇_res must not move with its thrust; 0 = off (on: one more forward pass)
     swing_jacobian_weight: NonNegative = 10.0
     swing_jacobian_delta_n: Positive = 4.0  # δ, the thrust step it is measured over [N]
@@ -73,7 +73,7 @@ class CrdTrainConfig(Config, frozen=True, kw_only=True):
 
 
 class CrdDataConfig(Config, frozen=True, kw_only=True):
-    """How recordings become samples (see services/crd/dataset.py for the alignment)."""
+    """How recordings become samples (see thrustwalk/learn/dataset.py for the alignment)."""
 
     nominal_rotor_drag: bool = True  # ω̇_nominal includes the rotor drag torque (as the MPC)
     # The nominal thrust model the target is taken against (must equal mpc.crd.moment_reference):
@@ -91,14 +91,14 @@ class CrdDataConfig(Config, frozen=True, kw_only=True):
     # Ground truth averaged over this many control ticks from t_k; null: the MPC's step mpc.dt_s
     target_window_ticks: Annotated[int, msgspec.Meta(ge=1)] | None = None
     # States at most this many ticks apart still form one sample interval (a realtime plant that
-    # falls behind skips ticks, e.g. hardware; see services/crd/dataset.py). 1: consecutive only
+    # falls behind skips ticks, e.g. hardware; see thrustwalk/learn/dataset.py). 1: consecutive only
     max_tick_gap: Annotated[int, msgspec.Meta(ge=1)] = 1
 
 
 class CrdCollectConfig(Config, frozen=True, kw_only=True):
     """The paper's randomisation for data collection (thrustwalk collect), per episode.
 
-    Each episode draws (services/crd/collect_plan.py): a gait from ``gaits`` (alternating), an
+    Each episode draws (thrustwalk/learn/collect_plan.py): a gait from ``gaits`` (alternating), an
     initial base offset uniform in ``init_x_m`` x ``init_y_m``, a forward speed command, and
     ``n_pushes`` pushes along x or y (random sign and axis) with start, duration and magnitude
     uniform in their ranges, and a thrust-excitation seed.

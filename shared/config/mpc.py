@@ -108,7 +108,7 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
     # as exp(-j dt / tau) times itself; null holds it over the horizon (the paper). The network
     # is trained on the mean over ONE step (10 ms) and touchdown transients last a few steps.
     # "checkpoint": the value ``thrustwalk train`` measured on the model's training split and
-    # stored in the checkpoint (services/crd/calibrate.py); resolved when the mpc core is built
+    # stored in the checkpoint (thrustwalk/learn/calibrate.py); resolved when the mpc core is built
     # (the stack's YAML says so). The number here serves MpcConfig built by hand, which has no
     # checkpoint: the previous model's fit.
     residual_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | FromCheckpoint | None = (

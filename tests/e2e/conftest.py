@@ -17,12 +17,12 @@ from typing import Any
 import pytest
 from playwright.sync_api import sync_playwright
 
-from shared.browser import CHROMIUM, CHROMIUM_ARGS
 from shared.bus import Bus
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import ProcessGroup, free_port, wait_for_tcp
 from shared.messages import MpcDiagnostics, RobotState
 from shared.topics import MPC_DIAGNOSTICS, STATE
+from thrustwalk.browser import CHROMIUM, CHROMIUM_ARGS
 
 ARTIFACTS = Path(__file__).resolve().parents[2] / "artifacts"
 ROBOT = "e2e"

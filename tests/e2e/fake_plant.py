@@ -14,7 +14,6 @@ import time
 
 import msgspec
 
-from shared.benchmarks.sample import sample_state
 from shared.messages import (
     ControllerMode,
     CrdPrediction,
@@ -27,6 +26,7 @@ from shared.messages import (
 )
 from shared.runtime import ServiceBase, ServiceContext, service_main
 from shared.topics import CONTROL_MODE, CRD_PREDICTION, MPC_DIAGNOSTICS, PUSH_REQUEST, RESET, STATE
+from thrustwalk.benchmarks.sample import sample_state
 
 MASS_KG = 6.7
 MAX_FORCE_N = 40.0

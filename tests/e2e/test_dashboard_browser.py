@@ -96,7 +96,7 @@ def stack_dt(stack: Stack) -> float:
 
 
 def _push_cli(stack: Stack, force: str, duration: str) -> subprocess.CompletedProcess[str]:
-    cmd = [sys.executable, "-m", "shared.cli.main", "push", "--force", force]
+    cmd = [sys.executable, "-m", "thrustwalk.cli.main", "push", "--force", force]
     cmd += [
         "--duration",
         duration,

@@ -7,11 +7,11 @@ from pathlib import Path
 
 import pytest
 
-from services.crd.checkpoint import load_checkpoint
 from services.mpc.service import resolve_from_checkpoint
-from shared.cli.main import main
 from shared.config import load_stack
-from shared.provenance import code_version
+from shared.crd_checkpoint import load_checkpoint
+from thrustwalk.cli.main import main
+from thrustwalk.provenance import code_version
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 

@@ -7,13 +7,13 @@ from pathlib import Path
 
 import pytest
 
-from services.crd.checkpoint import random_checkpoint, save_checkpoint
-from shared.benchmarks.sample import sample_state
 from shared.bus import Bus
 from shared.config.zenoh import ZenohConfig
+from shared.crd_checkpoint import random_checkpoint, save_checkpoint
 from shared.launcher import ProcessGroup, wait_until
 from shared.messages import CrdPrediction
 from shared.topics import CRD_PREDICTION, STATE
+from thrustwalk.benchmarks.sample import sample_state
 
 pytestmark = pytest.mark.integration
 

@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from shared.experiments.criteria import judge_push
-from shared.experiments.grid import PushTrial
-from shared.experiments.inproc import run_inproc
-from shared.experiments.results import PushMetrics, decode
+from thrustwalk.experiments.criteria import judge_push
+from thrustwalk.experiments.grid import PushTrial
+from thrustwalk.experiments.inproc import run_inproc
+from thrustwalk.experiments.results import PushMetrics, decode
 
 pytestmark = pytest.mark.integration
 THRUSTWALK = str(Path(sys.executable).parent / "thrustwalk")

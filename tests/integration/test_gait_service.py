@@ -13,12 +13,12 @@ from typing import TypeVar
 import msgspec
 import pytest
 
-from shared.benchmarks.sample import sample_state
 from shared.bus import Bus
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import Child, ProcessGroup, wait_until
 from shared.messages import EStop, GaitCommand, GaitPhase, Health, JointCommand, Msg
 from shared.topics import CMD_JOINTS, CONTROL_ESTOP, CONTROL_GAIT, GAIT_PHASE, HEALTH, STATE
+from thrustwalk.benchmarks.sample import sample_state
 
 pytestmark = pytest.mark.integration
 ROBOT = "gaittest"

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from shared.cli.main import main
 from shared.config.hardware import load_calibration
 from shared.layout import JOINT_NAMES
+from thrustwalk.cli.main import main
 
 pytestmark = pytest.mark.integration
 TRUE_OFFSETS = {name: 1950 + 17 * i for i, name in enumerate(JOINT_NAMES)}

@@ -295,7 +295,7 @@ def test_the_arm_command_line(rig: Rig) -> None:
         "--timeout",
         "15",
     ]
-    run = [sys.executable, "-m", "shared.cli.main", "arm"]
+    run = [sys.executable, "-m", "thrustwalk.cli.main", "arm"]
     armed = subprocess.run([*run, "arm", *sets], capture_output=True, text=True, check=False)
     assert armed.returncode == 0 and armed.stdout.startswith("ARMED"), (armed.stderr, rig.log())
     off = subprocess.run([*run, "disarm", *sets], capture_output=True, text=True, check=False)

@@ -20,15 +20,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from services.crd.checkpoint import random_checkpoint, save_checkpoint
-from services.crd.core import load_robot
-from services.crd.dataset import build_samples, load_states
 from shared.bus import Bus
 from shared.config import load_stack
 from shared.config.zenoh import ZenohConfig
+from shared.crd_checkpoint import random_checkpoint, save_checkpoint
 from shared.launcher import ProcessGroup, wait_until
 from shared.messages import ArmRequest, Health, RobotState
+from shared.robot import load_robot
 from shared.topics import ARM, HEALTH, STATE
+from thrustwalk.learn.dataset import build_samples, load_states
 
 pytestmark = pytest.mark.integration
 ROBOT = "hwstack"

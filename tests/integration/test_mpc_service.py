@@ -13,12 +13,10 @@ from typing import TypeVar
 import msgspec
 import pytest
 
-from shared.benchmarks.sample import sample_state
 from shared.bus import Bus
 from shared.config import load_stack
 from shared.config.robot import load_robot_params
 from shared.config.zenoh import ZenohConfig
-from shared.episode import EpisodeSpec, run_episode
 from shared.launcher import ProcessGroup, wait_until
 from shared.messages import (
     CrdPrediction,
@@ -37,6 +35,8 @@ from shared.topics import (
     MPC_DIAGNOSTICS,
     STATE,
 )
+from thrustwalk.benchmarks.sample import sample_state
+from thrustwalk.episode import EpisodeSpec, run_episode
 
 pytestmark = pytest.mark.integration
 M = TypeVar("M", bound=Msg)

@@ -198,7 +198,7 @@ def test_sigkill_then_recover_keeps_all_but_the_last_chunk(
     with pytest.raises(TruncatedRecordingError):
         list(iter_messages(path))
     out = tmp_path / "fixed.mcap"
-    cli = [sys.executable, "-m", "shared.cli.main", "recover", str(path), "--out", str(out)]
+    cli = [sys.executable, "-m", "thrustwalk.cli.main", "recover", str(path), "--out", str(out)]
     done = subprocess.run(cli, capture_output=True, text=True, timeout=60, check=False)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "truncated" in done.stdout

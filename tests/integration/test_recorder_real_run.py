@@ -23,7 +23,15 @@ DURATION_S = 3.0
 
 def test_recorded_lockstep_run_has_every_tick_and_schema(tmp_path: Path) -> None:
     path = tmp_path / "run.mcap"
-    cmd = [sys.executable, "-m", "shared.cli.main", "run", "trot", "--duration", str(DURATION_S)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "thrustwalk.cli.main",
+        "run",
+        "trot",
+        "--duration",
+        str(DURATION_S),
+    ]
     cmd += ["--record", str(path), "--json", "--quiet"]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=900, check=False)
     assert done.returncode == 0, done.stdout + done.stderr

@@ -81,7 +81,7 @@ def test_replay_reproduces_the_recorded_state_stream(
         group.start_service("dashboard", _argv(router_endpoint, TARGET, f"dashboard.port={port}"))
         try:
             assert not bus.wait_alive({"dashboard"}, 60.0)
-            cmd = [sys.executable, "-m", "shared.cli.main", "replay", str(recording)]
+            cmd = [sys.executable, "-m", "thrustwalk.cli.main", "replay", str(recording)]
             cmd += ["--robot", TARGET, "--speed", str(SPEED), "--wait-for", "dashboard"]
             cmd += ["--wait-for", "listener", "--set", f"zenoh.router_endpoint={router_endpoint}"]
             done = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)

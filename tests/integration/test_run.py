@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from shared.episode import EpisodeSpec, run_episode
 from shared.mcap_io import iter_messages
+from thrustwalk.episode import EpisodeSpec, run_episode
 
 pytestmark = pytest.mark.integration
 THRUSTWALK = str(Path(sys.executable).parent / "thrustwalk")

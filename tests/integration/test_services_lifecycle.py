@@ -11,13 +11,13 @@ import time
 
 import pytest
 
-from shared.benchmarks.sample import sample_state
 from shared.bus import Bus
 from shared.config import load_stack
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import ProcessGroup, wait_until
 from shared.messages import Health, RobotState
 from shared.topics import HEALTH, STATE
+from thrustwalk.benchmarks.sample import sample_state
 
 pytestmark = pytest.mark.integration
 STACK = load_stack()

@@ -17,7 +17,7 @@ pytestmark = pytest.mark.integration
 
 _PARENT = """
 import sys, time
-from shared.worker_pool import spawn_pool
+from thrustwalk.worker_pool import spawn_pool
 from tests.integration.test_worker_pool import hold
 pool = spawn_pool(1)
 pool.submit(hold, sys.argv[1])

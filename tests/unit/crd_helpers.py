@@ -9,15 +9,14 @@ import msgspec
 import numpy as np
 import numpy.typing as npt
 
-from services.crd.core import load_robot
-from services.crd.dataset import Samples
-from services.crd.layout import sharing_layout
-from shared.benchmarks.sample import sample_state
 from shared.config import StackConfig, load_stack
 from shared.config.robot import RobotParams
+from shared.crd_layout import sharing_layout
 from shared.features import N_FEATURES
 from shared.messages import CrdPrediction, RobotState
-from shared.robot import RobotModel
+from shared.robot import RobotModel, load_robot
+from thrustwalk.benchmarks.sample import sample_state
+from thrustwalk.learn.dataset import Samples
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -34,7 +34,7 @@ from services.hardware.emulators.dxl_bus import DxlBusEmulator
 from services.hardware.emulators.dxl_servo import ServoModel
 from services.hardware.emulators.mavlink_fc import FcEmulator
 from services.hardware.units import TICKS_PER_REV, JointMap
-from shared.cli.common import add_config_args, load_from_args, setup_logging
+from shared.args import add_config_args, load_from_args, setup_logging
 from shared.config.robot import load_robot_params
 from shared.config.stack import StackConfig
 from shared.layout import JOINT_NAMES

@@ -1,0 +1,1 @@
+"""The applications above the services: the CLI, experiments, benchmarks, the CRD learning pipeline."""

@@ -1,0 +1,54 @@
+"""``thrustwalk``: one entry point; each subcommand lives in its own module."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+#: Subcommand name -> module with ``add_arguments(parser)`` and ``run(args) -> int``.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "up": ("thrustwalk.cli.up", "start the router and every service of the stack"),
+    "status": ("thrustwalk.cli.status", "list services alive or not, with their rates"),
+    "bench": ("thrustwalk.cli.bench", "measure transport and control-loop costs"),
+    "run": ("thrustwalk.cli.run", "run one headless lockstep episode of the real stack"),
+    "service": ("thrustwalk.cli.service", "run one process of the stack in the foreground"),
+    "replay": ("thrustwalk.cli.replay", "republish an MCAP recording on the bus with its timing"),
+    "recover": ("thrustwalk.cli.recover", "rewrite a clean MCAP from one whose writer was killed"),
+    "push": ("thrustwalk.cli.push", "push the robot (same as the dashboard's Push button)"),
+    "collect": ("thrustwalk.cli.collect", "record randomized lockstep episodes for CRD training"),
+    "train": ("thrustwalk.cli.train", "train the CRD network on recorded episodes"),
+    "ensemble": ("thrustwalk.cli.ensemble", "bundle trained CRD checkpoints into one ensemble"),
+    "eval": ("thrustwalk.cli.eval", "evaluations (offline: E1 ω̇ RMSE nominal vs CRD)"),
+    "arm": ("thrustwalk.cli.arm", "arm or disarm the thrusters (hardware plant)"),
+    "calibrate": (
+        "thrustwalk.cli.calibrate",
+        "measure joint zero offsets and the ESC table (hardware)",
+    ),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full parser (imports each subcommand module to add its arguments)."""
+    parser = argparse.ArgumentParser(
+        prog="thrustwalk",
+        description="Thruster-assisted quadruped control stack (Raibert gait + thrust MPC + CRD).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (module, help_text) in COMMANDS.items():
+        mod = importlib.import_module(module)
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        mod.add_arguments(p)
+        p.set_defaults(_module=mod)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse and dispatch."""
+    args = build_parser().parse_args(argv)
+    code: int = args._module.run(args)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,144 @@
+"""Run many episodes in parallel worker processes, with a progress bar, on one of two backends.
+
+* ``stack``: ``thrustwalk.episode.run_episode``, the real distributed stack (router + one process
+  per service, lockstep); the default of every single-episode-per-controller eval.
+* ``inproc``: ``thrustwalk.experiments.inproc.run_inproc``, the same cores in one process, same
+  states (verified by tests/integration/test_experiments_eval.py); the sweep's default, since
+  on this 2-core machine it is 2-4x faster and it can stop an episode at its fall.
+
+A job that fails is retried twice (on a loaded machine the distributed stack's start-up can
+miss ``lockstep.startup_timeout_s``) and then reported with its error, never dropped. A stack episode whose observer saw fewer states than
+the plant published is such a failure: its metrics would be wrong, not just incomplete.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Sequence
+from concurrent import futures
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from thrustwalk.episode import EpisodeError, EpisodeResult, EpisodeSpec, run_episode
+from thrustwalk.experiments.criteria import PushOutcome, judge_push
+from thrustwalk.experiments.results import config_hash
+from thrustwalk.metrics import Trace
+from thrustwalk.worker_pool import spawn_pool
+
+Backend = Literal["stack", "inproc"]
+BACKENDS: tuple[Backend, ...] = ("stack", "inproc")
+_ATTEMPTS = 3
+_BACKOFF_S = 10.0  # before a retry: a start-up that timed out under load may just be slow
+
+
+@dataclass(frozen=True)
+class Job:
+    """One episode to run; ``onset_s`` set = a push trial, judged by ``criteria.judge_push``."""
+
+    key: str
+    spec: EpisodeSpec
+    onset_s: float | None = None
+    keep_trace: bool = False  # return the trace (for plots)
+
+
+@dataclass
+class JobResult:
+    """What came back: the episode's metrics, the verdict, the trace if asked, or the error."""
+
+    key: str
+    metrics: dict[str, Any]
+    outcome: PushOutcome | None
+    trace: Trace | None
+    config_hash: str
+    error: str | None = None
+    attempts: int = 1
+
+
+def _episode(job: Job, backend: Backend) -> EpisodeResult:
+    trace = job.keep_trace or job.onset_s is not None
+    if backend == "inproc":
+        from thrustwalk.experiments.inproc import run_inproc  # noqa: PLC0415 (PyBullet, OSQP)
+
+        return run_inproc(job.spec, keep_trace=trace, stop_on_fall=job.onset_s is not None)
+    result = run_episode(job.spec, keep_trace=trace)
+    cfg = result.config
+    expected = round(cfg.scenario.duration_s * cfg.rates.control_hz) + 1 if cfg else 0
+    if result.metrics["ticks"] < expected:
+        raise EpisodeError(
+            f"the observer saw {result.metrics['ticks']} of {expected} states "
+            "(its subscription missed the plant)"
+        )
+    return result
+
+
+def run_job(job: Job, backend: Backend) -> JobResult:
+    """Run one job (in a worker process or inline); never raises for an episode failure."""
+    error = ""
+    for attempt in range(1, _ATTEMPTS + 1):
+        try:
+            result = _episode(job, backend)
+        except Exception as err:  # the message names the process; reported, then retried
+            error = f"{type(err).__name__}: {err}"
+            time.sleep(_BACKOFF_S if attempt < _ATTEMPTS else 0.0)
+            continue
+        outcome = None
+        if job.onset_s is not None and result.trace is not None:
+            outcome = judge_push(
+                np.asarray(result.trace.t_s),
+                np.asarray(result.trace.roll_rad),
+                onset_s=job.onset_s,
+                fall_time_s=result.metrics["fall_time_s"],
+            )
+        trace = result.trace if job.keep_trace else None
+        chash = config_hash(result.config or job.spec.load())
+        return JobResult(job.key, result.metrics, outcome, trace, chash, attempts=attempt)
+    chash = config_hash(job.spec.load())
+    return JobResult(job.key, {}, None, None, chash, error=error, attempts=_ATTEMPTS)
+
+
+def run_jobs(
+    jobs: Sequence[Job],
+    *,
+    backend: Backend,
+    n_jobs: int = 2,
+    desc: str = "eval",
+    progress: bool = True,
+) -> list[JobResult]:
+    """Run every job, ``n_jobs`` at a time in spawned worker processes; results in job order."""
+    from tqdm import tqdm  # noqa: PLC0415
+
+    out: dict[str, JobResult] = {}
+    bar = tqdm(total=len(jobs), desc=desc, unit="ep", file=sys.stderr, disable=not progress)
+    t0 = time.monotonic()
+    try:
+        if n_jobs <= 1:
+            for job in jobs:
+                out[job.key] = _note(run_job(job, backend), bar)
+        else:
+            with spawn_pool(n_jobs) as pool:
+                pending = {pool.submit(run_job, job, backend): job for job in jobs}
+                try:
+                    for fut in futures.as_completed(pending):
+                        out[pending[fut].key] = _note(fut.result(), bar)
+                except BaseException:
+                    pool.shutdown(wait=True, cancel_futures=True)
+                    raise
+    finally:
+        bar.close()
+    failed = sum(r.error is not None for r in out.values())
+    print(
+        f"{desc}: {len(jobs)} episodes ({failed} failed) in {time.monotonic() - t0:.0f} s "
+        f"with {n_jobs} job(s), backend {backend}",
+        file=sys.stderr,
+    )
+    return [out[job.key] for job in jobs]
+
+
+def _note(result: JobResult, bar: Any) -> JobResult:
+    if result.error is not None:
+        bar.write(f"{result.key}: FAILED after {result.attempts} attempts: {result.error}")
+    bar.update(1)
+    return result
