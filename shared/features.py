@@ -52,6 +52,7 @@ import numpy.typing as npt
 from shared.layout import JOINTS_PER_LEG, N_LEGS
 from shared.messages import RobotState
 from shared.robot import Kinematics
+from shared.rotations import quat_to_matrix
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -95,20 +96,6 @@ FORCE_MIRROR_SIGNS: Final = np.array([1.0, -1.0, 1.0])
 
 assert len(FEATURE_NAMES) == N_FEATURES == MIRROR_SIGNS.size
 assert sum(s.stop - s.start for s, _ in FEATURE_SLOTS.values()) == N_FEATURES
-
-
-def quat_to_matrix(q_xyzw: tuple[float, float, float, float] | FloatArray) -> FloatArray:
-    """(3, 3) rotation matrix R (B -> W) of a unit quaternion ordered (x, y, z, w)."""
-    x, y, z, w = (float(c) for c in q_xyzw)
-    n = x * x + y * y + z * z + w * w
-    s = 2.0 / n if n > 0.0 else 0.0
-    return np.array(
-        [
-            [1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)],
-            [s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w)],
-            [s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)],
-        ]
-    )
 
 
 def leg_features(state: RobotState, kin: Kinematics) -> FloatArray:

@@ -37,15 +37,7 @@ import numpy.typing as npt
 
 from services.gait.command import Command, HeadingHold, Vel3, VelocityFilter, VelocityRamp
 from services.gait.ik import LegIK
-from services.gait.placement import (
-    Rows3,
-    hip_velocity,
-    posture_dz,
-    raibert_placement,
-    tilt_matrix,
-    to_body,
-    to_level,
-)
+from services.gait.placement import hip_velocity, posture_dz, raibert_placement
 from services.gait.schedule import leg_phases, stance_flags, swing_progress
 from services.gait.sequencer import Sequencer
 from services.gait.servo_ff import LoadRamp, ServoFeedforward
@@ -54,6 +46,7 @@ from shared.config.gait import STAND, GaitConfig
 from shared.config.robot import RobotParams
 from shared.layout import LEG_SIDE, N_LEGS
 from shared.robot import RobotModel
+from shared.rotations import Rows3, tilt_matrix, to_body, to_level
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]

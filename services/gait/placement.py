@@ -27,34 +27,7 @@ B (dz > 0). Both configured gains are non-negative "levelling strengths".
 
 from __future__ import annotations
 
-import math
-
 Vec2 = tuple[float, float]
-Rows3 = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
-
-
-def tilt_matrix(roll_rad: float, pitch_rad: float) -> Rows3:
-    """Rows of the rotation ``Ry(pitch) Rx(roll)`` taking B vectors into the yaw frame H.
-
-    H shares B's origin and heading but is level (z along gravity up); with Z-Y-X Euler angles
-    ``R_WB = Rz(yaw) Ry(pitch) Rx(roll)``, so ``p_H = tilt @ p_B`` and ``p_B = tilt.T @ p_H``.
-    """
-    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
-    cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
-    return ((cp, sp * sr, sp * cr), (0.0, cr, -sr), (-sp, cp * sr, cp * cr))
-
-
-def to_level(tilt: Rows3, p: tuple[float, float, float] | list[float]) -> list[float]:
-    """``tilt @ p``: a point in B expressed in H."""
-    x, y, z = p
-    return [r[0] * x + r[1] * y + r[2] * z for r in tilt]
-
-
-def to_body(tilt: Rows3, p: tuple[float, float, float] | list[float]) -> list[float]:
-    """``tilt.T @ p``: a point in H expressed in B."""
-    x, y, z = p
-    (a, b, c), (d, e, f), (g, h, i) = tilt
-    return [a * x + d * y + g * z, b * x + e * y + h * z, c * x + f * y + i * z]
 
 
 def hip_velocity(vx: float, vy: float, yaw_rate_rad_s: float, px: float, py: float) -> Vec2:

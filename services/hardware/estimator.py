@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from services.hardware.frames import rpy_to_matrix
 from shared.config.hardware import EstimatorConfig
 from shared.robot import RobotModel
+from shared.rotations import rpy_to_matrix
 
 FloatArray = npt.NDArray[np.float64]
 G_WORLD = np.array([0.0, 0.0, -9.80665])

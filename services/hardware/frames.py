@@ -14,68 +14,13 @@ Euler angles everywhere are (roll, pitch, yaw), intrinsic Z-Y-X; quaternions (x,
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import numpy.typing as npt
 
+from shared.rotations import matrix_to_rpy, rpy_to_matrix, wrap_angle
+
 FloatArray = npt.NDArray[np.float64]
 _FLIP = np.array([1.0, -1.0, -1.0])  # FRD <-> FLU, NED <-> NWU (vectors)
-
-
-def rpy_to_matrix(rpy: npt.ArrayLike) -> FloatArray:
-    """R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    r, p, y = (float(v) for v in np.asarray(rpy, dtype=np.float64))
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r),
-        math.sin(r),
-        math.cos(p),
-        math.sin(p),
-        math.cos(y),
-        math.sin(y),
-    )
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def matrix_to_rpy(m: FloatArray) -> FloatArray:
-    """Inverse of :func:`rpy_to_matrix` (pitch in [-π/2, π/2])."""
-    pitch = math.asin(max(-1.0, min(1.0, -float(m[2, 0]))))
-    roll = math.atan2(float(m[2, 1]), float(m[2, 2]))
-    yaw = math.atan2(float(m[1, 0]), float(m[0, 0]))
-    return np.array([roll, pitch, yaw])
-
-
-def rpy_to_quat_xyzw(rpy: npt.ArrayLike) -> FloatArray:
-    """Quaternion (x, y, z, w) of Rz(yaw) Ry(pitch) Rx(roll), w >= 0."""
-    r, p, y = (0.5 * float(v) for v in np.asarray(rpy, dtype=np.float64))
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r),
-        math.sin(r),
-        math.cos(p),
-        math.sin(p),
-        math.cos(y),
-        math.sin(y),
-    )
-    q = np.array(
-        [
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy,
-        ]
-    )
-    return q if q[3] >= 0 else -q
-
-
-def wrap_angle(a: float) -> float:
-    """Angle in [-π, π)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class FcFrames:

@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from services.hardware.estimator import BaseEstimator
-from services.hardware.frames import FcFrames, rpy_to_quat_xyzw
+from services.hardware.frames import FcFrames
 from services.hardware.interfaces import FcSnapshot, FlightController, JointReading, ServoBus
 from services.hardware.safety import Decision, Supervisor
 from services.hardware.units import EscMap
@@ -30,6 +30,7 @@ from shared.inbox import CommandInbox
 from shared.layout import JOINT_NAMES
 from shared.messages import RobotState
 from shared.robot import RobotModel
+from shared.rotations import rpy_to_quat_xyzw
 
 FloatArray = npt.NDArray[np.float64]
 _OUTPUT_TOLERANCE_US = 25

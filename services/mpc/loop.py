@@ -38,9 +38,9 @@ from services.mpc.consistency import ConsistencyGate
 from services.mpc.controller import MpcOutput, RobotThrustModel, ThrustMpc
 from services.mpc.excitation import ThrustExcitation
 from shared.config.stack import StackConfig
-from shared.features import quat_to_matrix
 from shared.layout import N_PROPS
 from shared.messages import ControllerMode, CrdPrediction, MpcDiagnostics, RobotState, ThrustCommand
+from shared.rotations import quat_to_matrix
 
 FloatArray = npt.NDArray[np.float64]
 _ZERO3 = (0.0, 0.0, 0.0)

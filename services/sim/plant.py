@@ -29,14 +29,7 @@ import pybullet as p
 
 from services.sim.domain import DomainSample, sample_domain
 from services.sim.pushes import PushSchedule
-from services.sim.readout import (
-    ContactReader,
-    base_state,
-    joint_state,
-    link_positions,
-    link_y_axes,
-    rpy_zyx,
-)
+from services.sim.readout import ContactReader, base_state, joint_state, link_positions, link_y_axes
 from services.sim.servo import DelayLine, ServoBank
 from services.sim.thruster import ThrusterBank
 from services.sim.world import World, build_world
@@ -45,6 +38,7 @@ from shared.config.stack import StackConfig
 from shared.layout import N_LEGS, N_PROPS
 from shared.messages import Push, PushAck, RobotState
 from shared.robot import PROP_AXIS_LOCAL
+from shared.rotations import rpy_zyx
 
 FloatArray = npt.NDArray[np.float64]
 assert PROP_AXIS_LOCAL == 1, "readout.link_y_axes assumes the prop axis is local +y"

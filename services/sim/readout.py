@@ -13,8 +13,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import numpy.typing as npt
 import pybullet as p
@@ -28,15 +26,6 @@ FloatArray = npt.NDArray[np.float64]
 def rotation_matrix(quat_xyzw: tuple[float, ...]) -> FloatArray:
     """3x3 rotation (body -> world) of a quaternion (x, y, z, w)."""
     return np.array(p.getMatrixFromQuaternion(quat_xyzw), dtype=np.float64).reshape(3, 3)
-
-
-def rpy_zyx(quat_xyzw: tuple[float, ...]) -> tuple[float, float, float]:
-    """(roll, pitch, yaw) [rad], intrinsic Z-Y-X, of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = quat_xyzw
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
 
 
 class ContactReader:

@@ -25,8 +25,9 @@ from typing import Any
 import numpy as np
 from pymavlink import mavutil
 
-from services.hardware.frames import FcFrames, rpy_to_matrix
+from services.hardware.frames import FcFrames
 from shared.config.hardware import EmulatorConfig
+from shared.rotations import rpy_to_matrix
 
 _M = mavutil.mavlink
 G = 9.80665

@@ -13,10 +13,10 @@ from shared.features import (
     N_FEATURES,
     contact_lever_arms,
     leg_features,
-    quat_to_matrix,
     unpack_leg_features,
     world_to_body,
 )
+from shared.rotations import quat_to_matrix
 from tests.unit.crd_helpers import quat_from_rpy, random_state, robot
 
 FR_FROM_FL = 1  # leg index of FL's mirror twin

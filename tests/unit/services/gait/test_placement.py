@@ -7,15 +7,9 @@ import numpy.typing as npt
 import pinocchio as pin
 import pytest
 
-from services.gait.placement import (
-    hip_velocity,
-    posture_dz,
-    raibert_placement,
-    tilt_matrix,
-    to_body,
-    to_level,
-)
+from services.gait.placement import hip_velocity, posture_dz, raibert_placement
 from services.gait.swing import blend, bump, swing_position
+from shared.rotations import tilt_matrix, to_body, to_level
 
 FloatArray = npt.NDArray[np.float64]
 P_REF = np.array([[0.2, 0.1], [0.2, -0.1], [-0.2, 0.1], [-0.2, -0.1]])

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from services.hardware.estimator import VelocityFilter, crossover_hz, kinematic_velocity
-from services.hardware.frames import rpy_to_matrix
 from shared.config import CONFIGS_DIR
 from shared.robot import RobotModel
+from shared.rotations import rpy_to_matrix
 
 STAND = np.array([0.0, 0.6981, -1.0530] * 4)
 

@@ -9,12 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from services.hardware.frames import (
-    FcFrames,
-    matrix_to_rpy,
-    rpy_to_matrix,
-    rpy_to_quat_xyzw,
-)
+from services.hardware.frames import FcFrames
 from services.hardware.units import (
     AMPERE_PER_CURRENT_UNIT,
     RAD_PER_TICK,
@@ -27,6 +22,7 @@ from services.hardware.units import (
 from shared.config.hardware import Calibration, EscCalibration, JointCalibration
 from shared.config.robot import ThrusterParams
 from shared.layout import JOINT_NAMES
+from shared.rotations import matrix_to_rpy, rpy_to_matrix, rpy_to_quat_xyzw
 
 THRUSTER = ThrusterParams(
     f_max_n=29.4,

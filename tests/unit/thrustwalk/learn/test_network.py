@@ -19,12 +19,7 @@ from shared.crd_checkpoint import (
     save_checkpoint,
 )
 from shared.crd_layout import sharing_layout
-from shared.features import (
-    FEATURE_LAYOUT_VERSION,
-    FORCE_MIRROR_SIGNS,
-    MIRROR_SIGNS,
-    N_FEATURES,
-)
+from shared.features import FEATURE_LAYOUT_VERSION, FORCE_MIRROR_SIGNS, MIRROR_SIGNS, N_FEATURES
 from thrustwalk.learn.network import (
     CrdNetwork,
     CrdOutput,

@@ -13,8 +13,9 @@ import msgspec
 import numpy as np
 import pytest
 
-from shared.features import contact_lever_arms, quat_to_matrix, world_to_body
+from shared.features import contact_lever_arms, world_to_body
 from shared.messages import RobotState
+from shared.rotations import quat_to_matrix
 from shared.thrust_model import drag_coefficients_m, torque_per_thrust
 from tests.unit.crd_helpers import random_state, robot, stack
 from thrustwalk.learn.dataset import build_samples
