@@ -4,12 +4,12 @@ robot: husky
 plant: sim          # the one place that picks sim or hardware
 services: [gait, crd, mpc, recorder, dashboard]
 rates:
-  physics_hz: 1000   # PyBullet step (DESIGN.md: 1 kHz physics)
-  control_hz: 500    # RobotState / JointCommand
-  mpc_hz: 100        # ThrustCommand
+  physics_hz: 1000   # PyBullet steps [Hz]
+  control_hz: 500    # RobotState / JointCommand [Hz]
+  mpc_hz: 100        # ThrustCommand [Hz]
 lockstep:
   enabled: true
-  reply_timeout_s: 10.0
+  reply_timeout_s: 10.0   # wall-clock wait for a service's reply to one tick [s]
 zenoh:
   router_endpoint: tcp/127.0.0.1:7447
 gait: gaits/service.yaml

@@ -1,7 +1,6 @@
 # E3 (cat gait, 1.5 Hz, narrow) and E4 (normal-width trot): closed-loop episodes of the stock
-# scenarios, no pushes (shared.experiments.protocol.GaitsProtocol). duration_s null = the
-# scenario's own (20 s). The stack is lockstep and the nominal sim.domain is fixed, so one seed
-# is one deterministic episode.
+# scenarios, no pushes (shared.experiments.protocol.GaitsProtocol). duration_s [s], null: the
+# scenario's own (20 s). With the nominal sim.domain one seed is one deterministic episode.
 cat:
   scenario: cat
   controllers: [none, nominal, crd]

@@ -1,7 +1,6 @@
 # Trot at normal width: diagonal pairs FL+RR and FR+RL in antiphase (shared.config.gait.GaitParams).
-# 3.0 Hz by rule G (docs/results/findings.md, session 22): the nominal MPC recovered 784 of
-# validation set 4's 960 pushes, against 571 at 2.0 Hz. The lab's own trot is 2.5 Hz (0.4 s).
-frequency_hz: 3.0
+# docs/decisions.md says why 3.0 Hz.
+frequency_hz: 3.0                      # gait cycles per second [Hz]
 duty_factor: 0.5
 phase_offsets: [0.0, 0.5, 0.5, 0.0]   # FL, FR, RL, RR
 foot_y_m: 0.112                        # feet under the hips (the stand's width)

@@ -19,14 +19,14 @@ servo:
                RL_hip_frontal, RL_hip_sagittal, RL_knee, RR_hip_frontal, RR_hip_sagittal, RR_knee]
   usb_latency_ms: 1.0           # set the FTDI latency timer to 1 ms (docs/hardware.md)
   reply_margin_ms: 1.0          # reply timeout = wire time + 2 x latency + margin
-  return_delay_time_us: 0       # written to every servo (factory default is 500 us)
+  return_delay_time_us: 0       # written to every servo [us]
   hip_p_gain: 800               # Position P Gain register (ROBOTIS units), factory default 800
   hip_i_gain: 0
   hip_d_gain: 0
   knee_p_gain: 800
   knee_i_gain: 0
   knee_d_gain: 0
-  torque_constant_nm_per_a: 2.409   # 10.6 N m / 4.4 A at 12 V (datasheet stall point)
+  torque_constant_nm_per_a: 2.409   # joint torque per servo current [N m/A]
   read_timeout_s: 0.05          # a joint without a good reading for this long is a fault
 fc:
   url: udpin:127.0.0.1:14550    # pymavlink URL; a serial FC: /dev/ttyACM0,921600
@@ -38,7 +38,7 @@ fc:
   attitude_hz: 250.0
   imu_hz: 250.0
   outputs_hz: 100.0
-  heartbeat_timeout_s: 3.0      # the FC beats at 1 Hz: 3 missed heartbeats = link lost (1.0 s raced the beat)
+  heartbeat_timeout_s: 3.0      # link lost after this long without an FC heartbeat (it beats at 1 Hz) [s]
   attitude_timeout_s: 0.1
   arm_timeout_s: 1.0
   imu_mount_rpy_rad: [0.0, 0.0, 0.0]

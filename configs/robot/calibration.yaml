@@ -22,7 +22,7 @@ joints:
   RR_knee: {zero_offset_ticks: 2048, direction: 1, ratio: 1.0}
 esc:
   pwm_stop_us: 1000          # motor stopped; also what a disarmed output sends
-  # Assumed linear until measured on a thrust stand (`thrustwalk calibrate esc`): spin-up at
-  # 1100 us, v_max (733 rad/s, husky_beta.yaml) at 1940 us.
+  # PWM command [us] -> rotor speed [rad/s]; a two-point placeholder until
+  # `thrustwalk calibrate esc` measures it on a thrust stand
   table_pwm_us: [1100, 1940]
   table_speed_rad_s: [0.0, 733.04]

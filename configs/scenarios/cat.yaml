@@ -1,6 +1,4 @@
 # The paper's narrow-path cat gait at 1.5 Hz (configs/gaits/cat.yaml), 0.2 m/s forward for 20 s.
-# Without thrust this gait is expected to be roll-unstable (paper, hardware section); it is not
-# tuned to fall nor to hide that.
 name: cat
 duration_s: 20.0
 gait: cat

@@ -1,4 +1,4 @@
-# Stand still for 10 s: the sim's baseline (height, m*g in the contact forces).
+# Stand still for 10 s.
 name: stand
 duration_s: 10.0
 gait: stand

@@ -1,6 +1,5 @@
-# Trot at normal width, 0.3 m/s forward for 20 s (a brisk walk for a 6.7 kg, 0.47 m tall robot:
-# 0.05 m of travel per stance at 3 Hz). The first 0.5 s are standing (gait.start_delay_s),
-# then the command ramps in at gait.accel_limit_m_s2.
+# Trot at normal width, 0.3 m/s forward for 20 s. The first 0.5 s are standing
+# (gait.start_delay_s), then the command ramps in at gait.accel_limit_m_s2.
 name: trot
 duration_s: 20.0
 gait: trot
