@@ -1,14 +1,17 @@
 """``OUT/README.md`` from the eval documents in OUT (``<eval>.json``, ``e1_offline.json``).
 
 Everything in it comes from those files: tables, checks, plots, the exact commands with their
-wall times and exit codes (``suite.json``), seeds, config hashes and package versions. A
-hand-written ``OUT/findings.md`` (the investigation of the numbers) is included verbatim.
+wall times and exit codes (``suite.json``), seeds, config hashes and package versions. It also
+reads, when present, the 40-onset sweep of both MPCs (``OUT/sweep40/nominal.json`` and
+``OUT/sweep40/crd.json``, paired trial by trial) and includes the hand-written
+``OUT/reading.md`` (what the numbers mean and where they stop) verbatim.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 import shlex
 from pathlib import Path
 from typing import Any
@@ -22,6 +25,7 @@ SECTIONS = {
     "offline": "E1 offline: ω̇ prediction on held-out episodes",
     "push": "E2 push recovery (the paper's Fig. 6)",
     "sweep": "Push-recovery sweep",
+    "sweep40": "Push-recovery sweep with 40 onsets per cell (paired)",
     "cat": "E3 cat gait (1.5 Hz, narrow)",
     "trot": "E4 normal-width trot",
     "transfer": "E5 transfer to a hardware stand-in",
@@ -66,6 +70,66 @@ def _offline_section(doc: dict[str, Any]) -> list[str]:
     lines += ["", *(f"- check `{k}`: **{'PASS' if v else 'FAIL'}**" for k, v in checks.items())]
     if (Path(doc.get("plot", "")).name or "") != "":
         lines += ["", f"![E1]({Path(doc['plot']).name})"]
+    return lines
+
+
+def sign_test_p(n_a: int, n_b: int) -> float:
+    """Two-sided exact binomial p of n_a against n_b discordant trials (p = 1/2)."""
+    n = n_a + n_b
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, k) for k in range(min(n_a, n_b) + 1)) / 2.0**n
+    return min(1.0, 2.0 * tail)
+
+
+Trial = tuple[float, str, int]
+
+
+def _outcomes(r: EvalResult, controller: str) -> dict[Trial, bool]:
+    """recovered per (force, direction, seed) of one controller of a sweep document."""
+    episodes = r.controllers[controller].episodes
+    return {(e["force_n"], e["direction"], e["seed"]): bool(e["recovered"]) for e in episodes}
+
+
+def paired_sweep_section(out: Path) -> list[str]:
+    """The 40-onset sweep of ``OUT/sweep40/``: CRD against nominal, trial by trial."""
+    folder = out / "sweep40"
+    paths = {name: folder / f"{name}.json" for name in ("nominal", "crd")}
+    if not all(p.is_file() for p in paths.values()):
+        return []
+    docs = {name: decode(p.read_bytes()) for name, p in paths.items()}
+    nom, crd = _outcomes(docs["nominal"], "nominal"), _outcomes(docs["crd"], "crd")
+    common = sorted(set(nom) & set(crd))
+    groups: list[tuple[str, list[Trial]]] = [("all", common)]
+    groups += [
+        (f"{f:g} N", [t for t in common if t[0] == f]) for f in sorted({t[0] for t in common})
+    ]
+    groups += [(d, [t for t in common if t[1] == d]) for d in ("+y", "-y", "+x", "-x")]
+    lines = [
+        f"Both MPCs on the sweep's forces and directions with 40 onsets per cell, spread over one "
+        f"gait period ({len(common)} paired trials). Only CRD / only nominal: trials one of them "
+        "recovers and the other does not; p: two-sided sign test on those.",
+        "",
+        "| cell | trials | nominal | CRD | only CRD / only nominal | p |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, trials in groups:
+        n_nom, n_crd = sum(nom[t] for t in trials), sum(crd[t] for t in trials)
+        only_crd = sum(crd[t] and not nom[t] for t in trials)
+        only_nom = sum(nom[t] and not crd[t] for t in trials)
+        lines.append(
+            f"| {name} | {len(trials)} | {n_nom} | {n_crd} | {only_crd} / {only_nom} | "
+            f"{sign_test_p(only_crd, only_nom):.3f} |"
+        )
+    lines.append("")
+    for name, r in docs.items():
+        model = r.controllers[name].model
+        lines.append(
+            f"- {name}: commit `{r.versions.get('thrustwalk_commit', '?')}`, "
+            f"wall time {r.wall_s:.0f} s, config_hash `{r.controllers[name].config_hash}`"
+            + (f", CRD model {model['model_id']}" if model else "")
+            + f", command `{shlex.join(r.command)}`"
+        )
     return lines
 
 
@@ -130,9 +194,9 @@ def write_report(out: Path) -> Path:
     commands = commands_table(out)
     if commands:
         lines += ["## Commands", "", *commands, ""]
-    findings = out / "findings.md"
-    if findings.is_file():
-        lines += [findings.read_text().strip(), ""]
+    reading = out / "reading.md"
+    if reading.is_file():
+        lines += [reading.read_text().strip(), ""]
     offline = out / "e1_offline.json"
     if offline.is_file():
         lines += [
@@ -144,6 +208,9 @@ def write_report(out: Path) -> Path:
     for name in ORDER:
         if name in results:
             lines += [f"## {SECTIONS[name]}", "", *_eval_section(results[name]), ""]
+        paired = paired_sweep_section(out) if name == "sweep" else []
+        if paired:
+            lines += [f"## {SECTIONS['sweep40']}", "", *paired, ""]
     if any_result is not None:
         lines += ["## Versions", "", "| package | version |", "|---|---|"]
         lines += [f"| {k} | {v} |" for k, v in any_result.versions.items()]
