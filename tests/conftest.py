@@ -2,8 +2,8 @@
 
 Also the hypothesis profile: under CI (``CI`` set, as .ci/run's runner sets it) the property
 tests draw the same examples every run, so a gate does not fail on a counterexample that a
-random draw happens to find that day (session 9's SDK unstuffing bug was found that way, in a
-developer's run). Developers' runs stay random and keep finding new ones.
+random draw happens to find that day (a Dynamixel SDK unstuffing bug was found that way, in
+a developer's run). Developers' runs stay random and keep finding new ones.
 """
 
 from __future__ import annotations

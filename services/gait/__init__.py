@@ -1,4 +1,4 @@
-"""The gait service: Raibert foot placement, posture correction and Pinocchio IK (issue 4).
+"""The gait service: Raibert foot placement, posture correction and Pinocchio IK.
 
 Pure core modules (no I/O): ``schedule`` (phases), ``placement`` (Raibert, posture),
 ``swing`` (swing curve), ``ik`` (damped least squares), ``servo_ff`` (servo feedforward),

@@ -11,7 +11,7 @@ Exponential averages of |e_nom|² and |e_crd|² (time constant τ) give the weig
 network's recent error is at most the nominal model's, falling linearly to 0 at twice it. Why:
 the trust region (``mpc.crd.trust_z``) only sees the inputs; a push far beyond the training
 range leaves the inputs in range for a while and the dynamics not, and the CRD MPC then acts
-on predictions that no longer hold (docs/results/findings.md, 40 N). This checks the output
+on predictions that no longer hold (a 40 N push, docs/decisions.md). This checks the output
 against what the robot does, in the units the network was trained in, with no scenario rule.
 """
 

@@ -47,8 +47,7 @@ class MpcModelOptions(Config, frozen=True, kw_only=True):
     # no foot touches). See configs/mpc/default.yaml for why it matters.
     moment_reference: Literal["com", "support"] = "support"
     # The feet the support model stands on, for both modes (shared.config.base.ContactSource).
-    # Controllers read no ground-truth field: until session 10 both MPCs took M under the sim's
-    # true contacts, so the sim evaluated controllers that cannot run on the robot. The crd mode
+    # Controllers read no ground-truth field (the robot has no contact sensors). The crd mode
     # must match the checkpoint's crd.data.nominal_contacts (the CRD service warns).
     contacts: ContactSource = "all_down"
     # Scale on the roll entries of M for props whose leg is out of contact. Measured in the sim

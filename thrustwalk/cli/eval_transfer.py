@@ -47,7 +47,10 @@ def run(args: argparse.Namespace) -> int:
     )
     model = base_model(args, protocol.base_model)
     if not model.is_file():
-        print(f"eval transfer: no CRD model at {model} to transfer (issue 6)", file=sys.stderr)
+        print(
+            f"eval transfer: no CRD model at {model} to transfer: make one with thrustwalk collect + thrustwalk train",
+            file=sys.stderr,
+        )
         return 1
     try:
         result = run_transfer(protocol, options(args), args.work, model)

@@ -56,7 +56,7 @@ def unavailable(spec: EpisodeSpec) -> str | None:
     if not path.is_file():
         return (
             f"no CRD checkpoint at {path} (crd.checkpoint): make one with thrustwalk collect "
-            "+ thrustwalk train (issue 6)"
+            "+ thrustwalk train"
         )
     return None
 
