@@ -21,8 +21,10 @@ engagement and thrust 0. Pure Python/numpy: ticks only, no clocks.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -31,7 +33,11 @@ from shared.bus import DropCounter
 from shared.config.robot import ThrusterParams
 from shared.config.sim import SafetyConfig
 from shared.messages import EStop, JointCommand, ThrustCommand
+from shared.ticks import Due
 from shared.topics import CMD_JOINTS, CMD_THRUST
+
+if TYPE_CHECKING:
+    from shared.robot import RobotModel
 
 FloatArray = npt.NDArray[np.float64]
 _LIMIT_TOL = 1e-9
@@ -180,3 +186,31 @@ def speed_for_thrust(thruster: ThrusterParams, thrust_n: FloatArray) -> FloatArr
     """Prop speeds v = sqrt(f / c_f) for thrusts ``thrust_n`` (tests and tools)."""
     f = np.clip(np.asarray(thrust_n, dtype=np.float64), 0.0, thruster.f_max_n)
     return np.asarray(np.sqrt(f / thruster.c_f_n_s2_per_rad2), dtype=np.float64)
+
+
+def plant_inbox(
+    model: RobotModel,
+    *,
+    stand_rad: FloatArray,
+    thruster: ThrusterParams,
+    safety: SafetyConfig,
+    control_hz: int,
+    drops: DropCounter,
+    due: Sequence[Due] | None,
+) -> CommandInbox:
+    """The one way a plant (sim, hardware, the in-process chain) builds its command inbox.
+
+    Joint limits come from the robot model; ``due`` is the lockstep schedule
+    (:func:`shared.ticks.schedule`), or None for a plant on the wall clock.
+    """
+    return CommandInbox(
+        joint_lower_rad=model.joint_lower_rad,
+        joint_upper_rad=model.joint_upper_rad,
+        stand_rad=stand_rad,
+        thruster=thruster,
+        safety=safety,
+        control_hz=control_hz,
+        drops=drops,
+        lockstep=due is not None,
+        every_ticks=None if due is None else {d.topic: d.every_ticks for d in due},
+    )

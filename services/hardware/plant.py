@@ -26,7 +26,7 @@ from services.hardware.units import EscMap
 from shared.bus import DropCounter
 from shared.config.robot import RobotParams
 from shared.config.stack import StackConfig
-from shared.inbox import CommandInbox
+from shared.inbox import plant_inbox
 from shared.layout import JOINT_NAMES
 from shared.messages import RobotState
 from shared.robot import RobotModel
@@ -63,15 +63,14 @@ class HardwarePlant:
         self.esc = EscMap(hw.calibration.esc, params.thruster)
         self.estimator = BaseEstimator(model, hw.estimator, params.contact.foot_radius_m)
         first = servo.read()
-        self.inbox = CommandInbox(
-            joint_lower_rad=model.joint_lower_rad,
-            joint_upper_rad=model.joint_upper_rad,
+        self.inbox = plant_inbox(
+            model,
             stand_rad=first.position_rad,
             thruster=params.thruster,
             safety=hw.safety.commands,
             control_hz=cfg.rates.control_hz,
             drops=drops,
-            lockstep=False,
+            due=None,
         )
         cap = hw.safety.max_thrust_n
         v_cap = self.esc.v_max_rad_s

@@ -21,7 +21,7 @@ import time
 from typing import Literal
 
 from services.sim.plant import Plant
-from shared.inbox import CommandInbox, Selection, Verdict
+from shared.inbox import Selection, Verdict, plant_inbox
 from shared.messages import (
     EStop,
     JointCommand,
@@ -56,16 +56,14 @@ class SimService(ServiceBase):
         self.plant = Plant(cfg)
         self.due = schedule(cfg.rates, cfg.services) if cfg.lockstep.enabled else ()
         model = RobotModel.load(self.plant.urdf)
-        self.inbox = CommandInbox(
-            joint_lower_rad=model.joint_lower_rad,
-            joint_upper_rad=model.joint_upper_rad,
+        self.inbox = plant_inbox(
+            model,
             stand_rad=self.plant.stand_rad,
             thruster=self.plant.params.thruster,
             safety=cfg.sim.safety,
             control_hz=cfg.rates.control_hz,
             drops=ctx.bus.drops,
-            lockstep=cfg.lockstep.enabled,
-            every_ticks={d.topic: d.every_ticks for d in self.due},
+            due=self.due if cfg.lockstep.enabled else None,
         )
         self.barrier = TickBarrier(self.due)
         self._pub = ctx.bus.publisher(STATE)

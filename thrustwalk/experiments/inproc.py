@@ -40,7 +40,7 @@ class Chain:
         from services.mpc.service import build_loop as build_mpc  # noqa: PLC0415
         from services.sim.plant import Plant  # noqa: PLC0415
         from shared.bus import DropCounter  # noqa: PLC0415
-        from shared.inbox import CommandInbox  # noqa: PLC0415
+        from shared.inbox import plant_inbox  # noqa: PLC0415
         from shared.robot import RobotModel  # noqa: PLC0415
         from shared.ticks import schedule  # noqa: PLC0415
 
@@ -49,16 +49,14 @@ class Chain:
         model = RobotModel.load(self.plant.urdf)
         due = schedule(cfg.rates, services)
         self.drops = DropCounter()
-        self.inbox = CommandInbox(
-            joint_lower_rad=model.joint_lower_rad,
-            joint_upper_rad=model.joint_upper_rad,
+        self.inbox = plant_inbox(
+            model,
             stand_rad=self.plant.stand_rad,
             thruster=self.plant.params.thruster,
             safety=cfg.sim.safety,
             control_hz=cfg.rates.control_hz,
             drops=self.drops,
-            lockstep=True,
-            every_ticks={d.topic: d.every_ticks for d in due},
+            due=due,
         )
         self.gait = build_gait(cfg) if "gait" in services else None
         self.mpc = build_mpc(cfg) if "mpc" in services else None
