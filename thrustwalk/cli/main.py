@@ -20,6 +20,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("thrustwalk.cli.train", "train the CRD network on recorded episodes"),
     "ensemble": ("thrustwalk.cli.ensemble", "bundle trained CRD checkpoints into one ensemble"),
     "eval": ("thrustwalk.cli.eval", "evaluations (offline: E1 ω̇ RMSE nominal vs CRD)"),
+    "screenshot": ("thrustwalk.cli.screenshot", "take the README's picture of the live dashboard"),
     "arm": ("thrustwalk.cli.arm", "arm or disarm the thrusters (hardware plant)"),
     "calibrate": (
         "thrustwalk.cli.calibrate",
