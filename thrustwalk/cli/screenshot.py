@@ -22,7 +22,7 @@ from thrustwalk.cli.up import start_stack
 
 log = logging.getLogger("screenshot")
 PAGE_TIMEOUT_MS = 180_000
-VIEWPORT = {"width": 1280, "height": 800}
+VIEWPORT_W, VIEWPORT_H = 1280, 800
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
             try:
-                page = browser.new_page(viewport=VIEWPORT)
+                page = browser.new_page(viewport={"width": VIEWPORT_W, "height": VIEWPORT_H})
                 page.set_default_timeout(PAGE_TIMEOUT_MS)
                 page.goto(f"http://127.0.0.1:{cfg.dashboard.port}")
                 push = page.get_by_role("button", name="Push")
