@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 
 #: Subcommand name -> module with ``add_arguments(parser)`` and ``run(args) -> int``.
@@ -15,6 +16,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "service": ("thrustwalk.cli.service", "run one process of the stack in the foreground"),
     "replay": ("thrustwalk.cli.replay", "republish an MCAP recording on the bus with its timing"),
     "recover": ("thrustwalk.cli.recover", "rewrite a clean MCAP from one whose writer was killed"),
+    "echo": ("thrustwalk.cli.echo", "print the messages on a key expression as they arrive"),
     "push": ("thrustwalk.cli.push", "push the robot (same as the dashboard's Push button)"),
     "collect": ("thrustwalk.cli.collect", "record randomized lockstep episodes for CRD training"),
     "train": ("thrustwalk.cli.train", "train the CRD network on recorded episodes"),
@@ -44,9 +46,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: A comma-separated vector whose first component is negative ("-20,5,0"): argparse would take
+#: it for an option, so it is attached to the option before it ("--force=-20,5,0").
+_NEGATIVE_VECTOR = re.compile(r"^-(\d|\.\d)[^,\s]*(,[^,\s]*)+$")
+
+
+def attach_negative_vectors(argv: list[str]) -> list[str]:
+    """``--force -20,5,0`` -> ``--force=-20,5,0``, so vectors take negative components as typed."""
+    out: list[str] = []
+    for tok in argv:
+        prev = out[-1] if out else ""
+        if _NEGATIVE_VECTOR.match(tok) and prev.startswith("--") and "=" not in prev:
+            out[-1] = f"{prev}={tok}"
+        else:
+            out.append(tok)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse and dispatch."""
-    args = build_parser().parse_args(argv)
+    raw = sys.argv[1:] if argv is None else argv
+    args = build_parser().parse_args(attach_negative_vectors(raw))
     code: int = args._module.run(args)
     return code
 
