@@ -19,6 +19,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TextIO
 
+from shared.parent import PARENT_ENV
+
 #: Where each process's code lives: ``python -m MODULE``. Everything else is ``services.NAME``.
 MODULES: dict[str, str] = {"dashboard": "web", "rerun": "web.rerun_bridge"}
 
@@ -93,7 +95,12 @@ class ProcessGroup:
 
     def __init__(self, out: TextIO | None = sys.stdout, env: dict[str, str] | None = None) -> None:
         self._out = out
-        self._env = {**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})}
+        self._env = {
+            **os.environ,
+            "PYTHONUNBUFFERED": "1",
+            PARENT_ENV: str(os.getpid()),
+            **(env or {}),
+        }
         self._lock = threading.Lock()
         self.children: dict[str, Child] = {}
         self._threads: list[threading.Thread] = []

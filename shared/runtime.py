@@ -24,6 +24,7 @@ from shared.args import add_config_args, load_from_args, setup_logging
 from shared.bus import Bus
 from shared.config import ConfigError, StackConfig
 from shared.messages import Health
+from shared.parent import watch_parent
 from shared.stats import HandlerStats
 from shared.topics import HEALTH
 
@@ -159,6 +160,7 @@ def run_service(name: str, cfg: StackConfig, build: Callable[[ServiceContext], S
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    watch_parent(stop)
     with Bus.open(cfg.zenoh, cfg.robot) as bus:
         ctx = ServiceContext(name=name, cfg=cfg, bus=bus, stop=stop)
         try:

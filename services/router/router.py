@@ -13,6 +13,7 @@ import zenoh
 
 from shared.args import add_config_args, load_from_args, setup_logging
 from shared.config import ConfigError, StackConfig
+from shared.parent import watch_parent
 from shared.topics import liveliness_key
 
 log = logging.getLogger("router")
@@ -41,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    watch_parent(stop)
     session = zenoh.open(router_config(cfg))
     try:
         token = session.liveliness().declare_token(liveliness_key(cfg.robot, "router"))
