@@ -9,7 +9,8 @@ from __future__ import annotations
 import argparse
 import importlib
 
-#: Evaluation name -> (module, help), in DESIGN.md's order; ``all`` runs every one of them.
+#: Evaluation name -> (module, help), in DESIGN.md's order; ``all`` runs the evaluations
+#: (thrustwalk/experiments/suite.py ``SUITE``), never the diagnostics after it.
 EVALS: dict[str, tuple[str, str]] = {
     "offline": ("thrustwalk.cli.eval_offline", "E1: ω̇ RMSE on held-out episodes, nominal vs CRD"),
     "push": (
@@ -27,6 +28,27 @@ EVALS: dict[str, tuple[str, str]] = {
         "E5: hardware stand-in, CRD before/after fine-tuning",
     ),
     "all": ("thrustwalk.cli.eval_all", "every eval; writes OUT/README.md (docs/results)"),
+    # Diagnostics behind docs/decisions.md, run by hand.
+    "sweep-paired": (
+        "thrustwalk.cli.eval_sweep_paired",
+        "diagnostic: two sweeps trial for trial, discordant counts and sign-test p",
+    ),
+    "sweep-subgrids": (
+        "thrustwalk.cli.eval_sweep_subgrids",
+        "diagnostic: the sweep checks on the 5-onset grids inside a many-onset sweep",
+    ),
+    "tumble": (
+        "thrustwalk.cli.eval_tumble",
+        "diagnostic: true prop roll authority against the thrust models in fore-aft tumbles",
+    ),
+    "residual-memory": (
+        "thrustwalk.cli.eval_residual_memory",
+        "diagnostic: the CRD target's autocorrelation and τ on a data directory",
+    ),
+    "feature-range": (
+        "thrustwalk.cli.eval_feature_range",
+        "diagnostic: a checkpoint's training feature z-scores and trust region",
+    ),
 }
 
 
