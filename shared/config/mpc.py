@@ -50,9 +50,8 @@ class MpcModelOptions(Config, frozen=True, kw_only=True):
     # Controllers read no ground-truth field (the robot has no contact sensors). The crd mode
     # must match the checkpoint's crd.data.nominal_contacts (the CRD service warns).
     contacts: ContactSource = "all_down"
-    # Scale on the roll entries of M for props whose leg is out of contact. Measured in the sim
-    # (scripts/thrust_authority.py): such a prop first rolls the body the other way (to ~30 ms),
-    # and by ~100 ms as M says. 1: M as it is. The CRD's target is taken against M at 1.
+    # Scale on the roll entries of M for props whose leg is out of contact (1: M as it is; the
+    # CRD's target is taken against M at 1). docs/decisions.md has the measured authority.
     swing_roll_scale: Annotated[float, msgspec.Meta(ge=-1.0, le=1.0)] = 1.0
 
 
@@ -114,8 +113,7 @@ class MpcCrdConfig(Config, frozen=True, kw_only=True):
         0.0046
     )
     # The rows (axes) of J the MPC uses; the others are zero, so on those axes the residual is a
-    # disturbance independent of the thrust (scripts/thrust_authority.py measures each prop's
-    # true authority in the sim, to compare M and M + J per axis).
+    # disturbance independent of the thrust.
     jacobian_axes: tuple[Literal["roll", "pitch", "yaw"], ...] = ("roll", "pitch", "yaw")
     # Low-pass on J across solves (exponential, this time constant); null: each solve's own J.
     jacobian_time_constant_s: Annotated[float, msgspec.Meta(gt=0.0)] | None = 0.05

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from thrustwalk.experiments.grid import DIRECTIONS
-from thrustwalk.experiments.report import Trial, _outcomes, sign_test_p
+from thrustwalk.experiments.report import Trial, trial_outcomes, sign_test_p
 from thrustwalk.experiments.results import decode
 
 Outcomes = dict[Trial, bool]
@@ -37,7 +37,7 @@ def load_outcomes(path: Path, controller: str) -> Outcomes:
     if controller not in result.controllers:
         known = ", ".join(result.controllers)
         raise ValueError(f"{path} has no controller {controller!r} (it has {known})")
-    return _outcomes(result, controller)
+    return trial_outcomes(result, controller)
 
 
 @dataclass(frozen=True)

@@ -85,7 +85,7 @@ def sign_test_p(n_a: int, n_b: int) -> float:
 Trial = tuple[float, str, int]
 
 
-def _outcomes(r: EvalResult, controller: str) -> dict[Trial, bool]:
+def trial_outcomes(r: EvalResult, controller: str) -> dict[Trial, bool]:
     """recovered per (force, direction, seed) of one controller of a sweep document."""
     episodes = r.controllers[controller].episodes
     return {(e["force_n"], e["direction"], e["seed"]): bool(e["recovered"]) for e in episodes}
@@ -98,7 +98,7 @@ def paired_sweep_section(out: Path) -> list[str]:
     if not all(p.is_file() for p in paths.values()):
         return []
     docs = {name: decode(p.read_bytes()) for name, p in paths.items()}
-    nom, crd = _outcomes(docs["nominal"], "nominal"), _outcomes(docs["crd"], "crd")
+    nom, crd = trial_outcomes(docs["nominal"], "nominal"), trial_outcomes(docs["crd"], "crd")
     common = sorted(set(nom) & set(crd))
     groups: list[tuple[str, list[Trial]]] = [("all", common)]
     groups += [
