@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from thrustwalk.experiments.grid import DIRECTIONS
-from thrustwalk.experiments.report import Trial, trial_outcomes, sign_test_p
+from thrustwalk.experiments.report import Trial, sign_test_p, trial_outcomes
 from thrustwalk.experiments.results import decode
 
 Outcomes = dict[Trial, bool]
