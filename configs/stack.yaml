@@ -18,3 +18,9 @@ crd: crd/default.yaml
 sim: sim/default.yaml
 scenario: scenarios/stand.yaml
 hardware: hardware/default.yaml
+supervisor:              # what `thrustwalk up` does when a process exits
+  restart: true
+  max_restarts: 5        # per process within window_s; then it stays down (health/up: fault)
+  window_s: 60.0         # [s]
+  backoff_initial_s: 0.5 # [s] doubling per restart within the window
+  backoff_max_s: 8.0     # [s]

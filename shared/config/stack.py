@@ -61,6 +61,22 @@ class LockstepConfig(Config, frozen=True, kw_only=True):
     observers: tuple[str, ...] = ()
 
 
+class SupervisorConfig(Config, frozen=True, kw_only=True):
+    """How ``thrustwalk up`` treats a process that exits: restart it, with backoff, up to a limit."""
+
+    restart: bool = True
+    max_restarts: int = 5  # per process within window_s; then it stays down (status: fault)
+    window_s: float = 60.0  # [s] restarts older than this no longer count
+    backoff_initial_s: float = 0.5  # [s] wait before the first restart
+    backoff_max_s: float = 8.0  # [s] the wait doubles per restart within the window, up to this
+
+    def __post_init__(self) -> None:
+        if self.max_restarts < 0 or self.window_s <= 0 or self.backoff_initial_s < 0:
+            raise ValueError("supervisor: max_restarts >= 0, window_s > 0, backoff_initial_s >= 0")
+        if self.backoff_max_s < self.backoff_initial_s:
+            raise ValueError("supervisor: backoff_max_s must be >= backoff_initial_s")
+
+
 class StackConfig(Config, frozen=True, kw_only=True):
     """Everything one stack (one robot name) needs; every process loads the same one."""
 
@@ -69,6 +85,7 @@ class StackConfig(Config, frozen=True, kw_only=True):
     services: tuple[str, ...] = ("gait", "mpc")  # started after the plant, in this order
     rates: RatesConfig = RatesConfig()
     lockstep: LockstepConfig = LockstepConfig()
+    supervisor: SupervisorConfig = SupervisorConfig()
     zenoh: ZenohConfig = ZenohConfig()
     robot_model: str = "robot/husky_beta.yaml"  # relative to configs_dir
     sim: SimConfig = SimConfig()

@@ -4,14 +4,20 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import threading
+import time
 from typing import Any
 
 from shared.args import add_config_args, config_args, load_from_args, setup_logging
 from shared.bus import Bus
 from shared.config import ConfigError, StackConfig
 from shared.launcher import ProcessGroup, wait_for_tcp
+from shared.messages import Health
+from shared.runtime import HEALTH_PERIOD_S
+from shared.topics import HEALTH
+from thrustwalk.supervisor import RestartPolicy
 
 log = logging.getLogger("up")
 
@@ -38,6 +44,53 @@ def start_stack(
         wait_for_tcp(cfg.zenoh.router_endpoint, timeout_s=30.0)
     for name in cfg.processes:
         group.start_service(name, argv)
+
+
+def supervise(
+    group: ProcessGroup, cfg: StackConfig, argv: list[str], bus: Bus, stop: threading.Event
+) -> bool:
+    """Until ``stop``: restart exited processes by the policy, publish ``health/up`` at 2 Hz.
+
+    True when every process is still up (or restarting) at the end.
+    """
+    policy = RestartPolicy(cfg.supervisor)
+    handled: set[int] = set()  # PIDs whose exit was seen
+    health = bus.publisher(HEALTH, service="up")
+    t0 = next_health = time.monotonic()
+    while not stop.wait(0.1):
+        now = time.monotonic()
+        for name, child in list(group.children.items()):
+            code = child.proc.poll()
+            if code is None or child.proc.pid in handled:
+                continue
+            handled.add(child.proc.pid)
+            at = policy.on_exit(name, code, now)
+            if at is None:
+                log.error("%s exited with code %s; not restarting it", name, code)
+            else:
+                log.error("%s exited with code %s; restarting in %.1f s", name, code, at - now)
+        for name in policy.due(now):
+            log.info("restarting %s", name)
+            group.start_service(name, argv)
+        if now >= next_health:
+            next_health = now + HEALTH_PERIOD_S
+            status, detail = policy.health(now)
+            health.put(
+                Health(
+                    service="up",
+                    pid=os.getpid(),
+                    uptime_s=now - t0,
+                    loop_hz=0.0,
+                    handler_us_p50=0.0,
+                    handler_us_p99=0.0,
+                    handled=0,
+                    drops={},
+                    status=status,
+                    detail=detail,
+                    extra={f"restarts.{n}": float(c) for n, c in policy.restarts().items()},
+                )
+            )
+    return policy.health(time.monotonic())[0] != "fault"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -80,15 +133,8 @@ def run(args: argparse.Namespace) -> int:
                 if "rerun" in cfg.processes:
                     d = cfg.dashboard
                     log.info("rerun viewer at http://%s:%d", d.host, d.rerun_web_port)
-            reported: set[str] = set()
-            while not stop.wait(0.2):
-                for name, rc in group.exited():
-                    if name not in reported:
-                        reported.add(name)
-                        log.error("%s exited with code %s", name, rc)
-                        code = 1
-                if "router" in reported:
-                    break
+            if not supervise(group, cfg, config_args(args), bus, stop):
+                code = 1
     except TimeoutError as err:
         log.error("%s", err)
         code = 1

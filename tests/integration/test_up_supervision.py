@@ -1,0 +1,89 @@
+"""``thrustwalk up`` restarts what dies: a killed service and a killed router come back, counted."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from shared.launcher import free_port, wait_until
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+CLI = [sys.executable, "-m", "thrustwalk.cli.main"]
+
+
+def _pids(module: str, endpoint: str) -> list[int]:
+    """PIDs of ``python -m MODULE`` processes of this test's stack (its router port)."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                cmd = (entry / "cmdline").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            if module.encode() in cmd and any(endpoint.encode() in c for c in cmd):
+                out.append(int(entry.name))
+    return out
+
+
+def _status(sets: list[str]) -> dict[str, Any]:
+    proc = subprocess.run(
+        [*CLI, "status", "--json", "--window", "1.5", *sets],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    try:  # nothing to parse while the router is down (the client cannot connect)
+        services: dict[str, Any] = json.loads(proc.stdout)["services"]
+    except (json.JSONDecodeError, KeyError):
+        return {}
+    return services
+
+
+def test_killed_service_and_router_are_restarted_and_counted() -> None:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    sets = ["--set", f"zenoh.router_endpoint={endpoint}", "--set", "services=[gait]"]
+    sets += ["--set", "supervisor.backoff_initial_s=0.2"]
+    up = subprocess.Popen(
+        [*CLI, "up", *sets, "--log-level", "WARNING"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+
+    def all_alive() -> bool:
+        table = _status(sets)
+        return all(table.get(n, {}).get("alive") for n in ("router", "sim", "gait"))
+
+    try:
+        assert wait_until(all_alive, 180.0, period_s=1.0)
+        (gait,) = _pids("services.gait", endpoint)
+        os.kill(gait, signal.SIGKILL)
+        assert wait_until(lambda: _pids("services.gait", endpoint) not in ([], [gait]), 60.0)
+        assert wait_until(all_alive, 120.0, period_s=1.0)
+        table = _status(sets)
+        assert table["up"]["extra"]["restarts.gait"] == 1.0
+        assert table["up"]["status"] == "degraded"
+        assert "gait x1" in table["up"]["detail"]
+
+        (router,) = _pids("services.router", endpoint)
+        os.kill(router, signal.SIGKILL)
+        assert wait_until(lambda: _pids("services.router", endpoint) not in ([], [router]), 60.0)
+        assert wait_until(all_alive, 180.0, period_s=1.0)  # the peers rejoined the new router
+        assert _status(sets)["up"]["extra"]["restarts.router"] == 1.0
+    finally:
+        up.send_signal(signal.SIGINT)
+        try:
+            up.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(up.pid, signal.SIGKILL)
+    assert wait_until(
+        lambda: not any(_pids(m, endpoint) for m in ("services.router", "services.sim")), 30.0
+    )
