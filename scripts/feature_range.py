@@ -4,7 +4,7 @@ For every sample of the checkpoint's TRAINING split (the episode names its metad
 read from ``data_dir``) this computes ``CrdInference.feature_z``, the largest |z-score| over
 the four legs' features, and prints its percentiles, which feature sets the maximum, and the
 trust region of thrustwalk/learn/calibrate.py (``thrustwalk train`` stores the same in the
-checkpoint's ``meta["mpc"]``; this script audits it, or measures a checkpoint made before).
+checkpoint's ``mpc``; this script audits it, or measures a checkpoint made before).
 
     .venv/bin/python scripts/feature_range.py models/crd_default.npz data/crd/train_l
 """
@@ -27,7 +27,9 @@ from thrustwalk.learn.calibrate import Z_PERCENTILES, load_windowed_episodes, tr
 def main(checkpoint: Path, data_dir: Path) -> None:
     """Print the percentiles of the per-sample feature z over the training split."""
     ckpt = load_checkpoint(checkpoint)
-    train = {e["name"] for e in ckpt.meta["data"]["split"]["train"]}
+    if not ckpt.meta.data:
+        raise SystemExit(f"{checkpoint} records no data split")
+    train = {e.name for e in ckpt.meta.data.split.train}
     inf = open_inference(ckpt, dtype=np.float64)
     eps = load_windowed_episodes(data_dir, load_stack())  # the rows calibrate_split reads
     used = [e for e in eps if e.name in train]

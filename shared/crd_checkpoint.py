@@ -2,20 +2,21 @@
 
 Why not ``torch.save``: the crd service must not need torch (startup time, 300 MB per process)
 and must not unpickle; ``np.load(allow_pickle=False)`` reads only arrays. The metadata is a
-UTF-8 JSON document stored as a uint8 array under ``__meta__``.
+UTF-8 JSON document stored as a uint8 array under ``__meta__``, typed by shared/crd_meta.py.
 
 Arrays (S = subnets, see shared/crd_layout.py): ``trunk.{k}.weight`` (S, in, out),
 ``trunk.{k}.bias`` (S, 1, out), ``force_head.*`` (out 3), ``contact_head.*`` (out 1),
 ``feat_mean`` / ``feat_std`` (S, N_FEATURES), ``force_scale`` ().
 
-Metadata keys that loading checks: ``format``, ``format_version``, ``feature_layout_version``,
-``net`` (``hidden``, ``sharing``). The rest (model_id, training config, data hash and split,
-target scale, metrics, commands) is the model's provenance.
+Loading checks ``format``, ``format_version`` and ``feature_layout_version`` first, then
+decodes the whole document (an error names the bad field by its JSON path), then checks every
+array against ``net`` (``hidden``, ``sharing``). The rest is the model's provenance.
 
-An ensemble (services/crd/model.py) is one file too: its metadata has ``ensemble`` (the
-list of its members' metadata documents) instead of ``net``, and member k's arrays are stored
-under ``m{k}/`` + the names above. Loading returns it as a :class:`Checkpoint` with no arrays of
-its own and ``members`` set.
+An ensemble (services/crd/model.py) is one file too: its metadata (an
+:class:`~shared.crd_meta.EnsembleMeta`) has ``ensemble`` (the list of its members' metadata
+documents) instead of ``net``, and member k's arrays are stored under ``m{k}/`` + the names
+above. Loading returns it as a :class:`Checkpoint` with no arrays of its own and ``members``
+set.
 """
 
 from __future__ import annotations
@@ -24,19 +25,29 @@ import hashlib
 import itertools
 import json
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
+import msgspec
 import numpy as np
 import numpy.typing as npt
+from msgspec import UNSET, UnsetType
 
+from shared.config.crd import Sharing
 from shared.crd_layout import sharing_layout
+from shared.crd_meta import (
+    FORMAT,
+    FORMAT_VERSION,
+    CheckpointMeta,
+    EnsembleMeta,
+    NetSpec,
+    NetworkMeta,
+)
 from shared.features import FEATURE_LAYOUT_VERSION, N_FEATURES
 
-FORMAT = "thrustwalk-crd"
-FORMAT_VERSION = 1
 META_KEY = "__meta__"
+_T = TypeVar("_T")
 
 
 class CheckpointError(RuntimeError):
@@ -45,26 +56,33 @@ class CheckpointError(RuntimeError):
 
 @dataclass
 class Checkpoint:
-    """Arrays by name and the metadata document."""
+    """Arrays by name and the metadata document (an ensemble's: with its members')."""
 
     arrays: dict[str, npt.NDArray[np.float32]]
-    meta: dict[str, Any] = field(default_factory=dict)
+    meta: CheckpointMeta  # EnsembleMeta exactly when ``members`` is set
     members: tuple[Checkpoint, ...] = ()  # an ensemble's networks (then ``arrays`` is empty)
 
     @property
     def model_id(self) -> str:
         """A short name for logs and CrdPrediction.model_id."""
-        return str(self.meta.get("model_id", "unnamed"))
+        return "unnamed" if isinstance(self.meta.model_id, UnsetType) else self.meta.model_id
+
+    @property
+    def net(self) -> NetSpec:
+        """The network's architecture; an ensemble has none of its own (read its members)."""
+        if not isinstance(self.meta, NetworkMeta):
+            raise CheckpointError(f"{self.model_id} is an ensemble: its members have a net each")
+        return self.meta.net
 
     @property
     def hidden(self) -> tuple[int, ...]:
         """Hidden layer widths."""
-        return tuple(int(h) for h in self.meta["net"]["hidden"])
+        return tuple(int(h) for h in self.net.hidden)
 
     @property
-    def sharing(self) -> Any:
-        """The sharing mode string."""
-        return self.meta["net"]["sharing"]
+    def sharing(self) -> Sharing:
+        """The sharing mode."""
+        return self.net.sharing
 
 
 def weights_digest(arrays: dict[str, npt.NDArray[np.float32]]) -> str:
@@ -77,45 +95,96 @@ def weights_digest(arrays: dict[str, npt.NDArray[np.float32]]) -> str:
     return h.hexdigest()
 
 
+def encode_meta(ckpt: Checkpoint) -> bytes:
+    """The metadata document of ``ckpt`` as stored: sorted keys, one space indent, UNSET
+    fields left out (``json.dumps``, as ever: it also writes a NaN loss as ``NaN``)."""
+    _check_kind(ckpt, "checkpoint")
+    doc: dict[str, Any] = msgspec.to_builtins(ckpt.meta)
+    if ckpt.members:
+        doc["ensemble"] = [msgspec.to_builtins(m.meta) for m in ckpt.members]
+    return json.dumps(doc, indent=1, sort_keys=True).encode()
+
+
 def save_checkpoint(path: Path, ckpt: Checkpoint) -> None:
     """Write ``ckpt`` to ``path`` (compressed npz); creates the parent directory."""
-    meta = _with_format(ckpt.meta)
+    blob = np.frombuffer(encode_meta(ckpt), dtype=np.uint8)
     arrays: dict[str, Any] = dict(ckpt.arrays)
-    if ckpt.members:
-        meta["ensemble"] = [_with_format(m.meta) for m in ckpt.members]
-        for k, member in enumerate(ckpt.members):
-            arrays.update({f"m{k}/{name}": a for name, a in member.arrays.items()})
-    blob = np.frombuffer(json.dumps(meta, indent=1, sort_keys=True).encode(), dtype=np.uint8)
+    for k, member in enumerate(ckpt.members):
+        arrays.update({f"m{k}/{name}": a for name, a in member.arrays.items()})
     path.parent.mkdir(parents=True, exist_ok=True)
     arrays[META_KEY] = blob
     with path.open("wb") as f:
         np.savez_compressed(f, **arrays)
 
 
-def _with_format(meta: dict[str, Any]) -> dict[str, Any]:
-    out = dict(meta)
-    out.setdefault("format", FORMAT)
-    out.setdefault("format_version", FORMAT_VERSION)
-    out.setdefault("feature_layout_version", FEATURE_LAYOUT_VERSION)
-    return out
+class _Header(msgspec.Struct, frozen=True, kw_only=True):
+    """The keys read before anything else, as whatever they hold (checked by value)."""
+
+    format: object = None
+    format_version: object = None
+    feature_layout_version: object = None
+    ensemble: tuple[_Header, ...] | UnsetType = UNSET
+
+
+class _EnsembleFile(EnsembleMeta, frozen=True, kw_only=True):
+    """An ensemble's stored document: its metadata and its members'."""
+
+    ensemble: tuple[NetworkMeta, ...]
+
+
+def _convert(doc: object, type_: type[_T], where: str) -> _T:
+    try:
+        return msgspec.convert(doc, type_)
+    except msgspec.ValidationError as err:
+        raise CheckpointError(f"{where}: bad metadata: {err}") from err
+
+
+def decode_meta(
+    text: bytes | str, where: str = "checkpoint"
+) -> tuple[CheckpointMeta, tuple[NetworkMeta, ...]]:
+    """A stored metadata document as its struct, and an ensemble's members' (else ``()``).
+
+    The format is checked before the rest is read, so a file of another format or feature
+    layout says so rather than which of its fields do not fit. ``json.loads`` parses (it
+    reads the ``NaN`` and ``Infinity`` that ``json.dumps`` writes), ``msgspec.convert``
+    types; an error names the field by its path (``$.ensemble[1].net.hidden[0]``).
+    """
+    try:
+        doc = json.loads(text)
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise CheckpointError(f"{where}: corrupt metadata ({err})") from err
+    if not isinstance(doc, dict):
+        raise CheckpointError(f"{where}: metadata is not a JSON object")
+    header = _convert(doc, _Header, where)
+    _check_format(header.format, header.format_version, header.feature_layout_version, where)
+    if isinstance(header.ensemble, UnsetType):
+        return _convert(doc, NetworkMeta, where), ()
+    if not header.ensemble:
+        raise CheckpointError(f"{where}: 'ensemble' must be a non-empty list of member metadata")
+    for k, m in enumerate(header.ensemble):
+        _check_format(m.format, m.format_version, m.feature_layout_version, f"{where} member {k}")
+    stored = _convert(doc, _EnsembleFile, where)
+    meta = EnsembleMeta(**{f: getattr(stored, f) for f in EnsembleMeta.__struct_fields__})
+    return meta, stored.ensemble
 
 
 def _split_members(
-    arrays: dict[str, npt.NDArray[np.float32]], meta: dict[str, Any], where: str
+    arrays: dict[str, npt.NDArray[np.float32]],
+    meta: CheckpointMeta,
+    member_metas: tuple[NetworkMeta, ...],
+    where: str,
 ) -> Checkpoint:
     """An ensemble file's arrays and metadata as a Checkpoint with ``members``."""
-    metas = meta["ensemble"]
-    if not isinstance(metas, list) or not metas or not all(isinstance(m, dict) for m in metas):
-        raise CheckpointError(f"{where}: 'ensemble' must be a non-empty list of member metadata")
     members = []
-    for k, member_meta in enumerate(metas):
+    for k, member_meta in enumerate(member_metas):
         prefix = f"m{k}/"
         mine = {n[len(prefix) :]: a for n, a in arrays.items() if n.startswith(prefix)}
         members.append(Checkpoint(mine, member_meta))
-    stray = [n for n in arrays if not n.startswith(tuple(f"m{k}/" for k in range(len(metas))))]
+    prefixes = tuple(f"m{k}/" for k in range(len(member_metas)))
+    stray = [n for n in arrays if not n.startswith(prefixes)]
     if stray:
         raise CheckpointError(f"{where}: arrays {sorted(stray)} belong to no ensemble member")
-    return Checkpoint({}, {k: v for k, v in meta.items() if k != "ensemble"}, tuple(members))
+    return Checkpoint({}, meta, tuple(members))
 
 
 def load_checkpoint(path: Path) -> Checkpoint:
@@ -133,15 +202,12 @@ def load_checkpoint(path: Path) -> Checkpoint:
         raise CheckpointError(f"CRD checkpoint {path} is not readable ({err}); {hint}") from err
     if META_KEY not in data:
         raise CheckpointError(f"{path}: no metadata: not a thrustwalk CRD checkpoint; {hint}")
-    try:
-        meta = json.loads(data.pop(META_KEY).tobytes().decode())
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise CheckpointError(f"{path}: corrupt metadata ({err})") from err
-    if not isinstance(meta, dict):
-        raise CheckpointError(f"{path}: metadata is not a JSON object")
+    meta, member_metas = decode_meta(data.pop(META_KEY).tobytes(), str(path))
     arrays = {k: v.astype(np.float32) for k, v in data.items()}
     ckpt = (
-        _split_members(arrays, meta, str(path)) if "ensemble" in meta else Checkpoint(arrays, meta)
+        _split_members(arrays, meta, member_metas, str(path))
+        if member_metas
+        else Checkpoint(arrays, meta)
     )
     validate(ckpt, str(path))
     return ckpt
@@ -150,7 +216,9 @@ def load_checkpoint(path: Path) -> Checkpoint:
 def validate(ckpt: Checkpoint, where: str = "checkpoint") -> None:
     """Check format, feature layout version and every array shape against the metadata (for
     an ensemble: its own format, then each member's)."""
-    _check_format(ckpt.meta, where)
+    meta = ckpt.meta
+    _check_format(meta.format, meta.format_version, meta.feature_layout_version, where)
+    _check_kind(ckpt, where)
     if not ckpt.members:
         _validate_network(ckpt, where)
         return
@@ -160,16 +228,23 @@ def validate(ckpt: Checkpoint, where: str = "checkpoint") -> None:
         validate(member, f"{where} member {k}")
 
 
-def _check_format(meta: dict[str, Any], where: str) -> None:
-    if meta.get("format") != FORMAT or meta.get("format_version") != FORMAT_VERSION:
+def _check_kind(ckpt: Checkpoint, where: str) -> None:
+    """An ensemble's metadata is an EnsembleMeta and its members are single networks."""
+    if bool(ckpt.members) != isinstance(ckpt.meta, EnsembleMeta):
+        kind = "an ensemble" if ckpt.members else "a single network"
+        raise CheckpointError(f"{where}: {kind} with {type(ckpt.meta).__name__} metadata")
+    if any(m.members for m in ckpt.members):
+        raise CheckpointError(f"{where}: an ensemble member must be a single network")
+
+
+def _check_format(fmt: object, fmt_version: object, layout_version: object, where: str) -> None:
+    if fmt != FORMAT or fmt_version != FORMAT_VERSION:
         raise CheckpointError(
-            f"{where}: format {meta.get('format')!r} v{meta.get('format_version')}, "
-            f"this code reads {FORMAT!r} v{FORMAT_VERSION}"
+            f"{where}: format {fmt!r} v{fmt_version}, this code reads {FORMAT!r} v{FORMAT_VERSION}"
         )
-    version = meta.get("feature_layout_version")
-    if version != FEATURE_LAYOUT_VERSION:
+    if layout_version != FEATURE_LAYOUT_VERSION:
         raise CheckpointError(
-            f"{where}: trained with feature layout v{version}, this code builds "
+            f"{where}: trained with feature layout v{layout_version}, this code builds "
             f"v{FEATURE_LAYOUT_VERSION} (shared/features.py); retrain with `thrustwalk train`"
         )
 
@@ -219,8 +294,9 @@ def random_checkpoint(
     hidden: tuple[int, ...] = (64, 128, 512, 64), sharing: str = "shared", seed: int = 0
 ) -> Checkpoint:
     """An untrained checkpoint (nn.Linear-style uniform init) for benches and tests, no torch."""
+    mode: Sharing = msgspec.convert(sharing, Sharing)  # a ValidationError names the modes
     rng = np.random.default_rng(seed)
-    s = sharing_layout(sharing).n_subnets  # type: ignore[arg-type]
+    s = sharing_layout(mode).n_subnets
     dims = (N_FEATURES, *hidden)
 
     def layer(n_in: int, n_out: int) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
@@ -236,11 +312,7 @@ def random_checkpoint(
     arrays["feat_mean"] = np.zeros((s, N_FEATURES), dtype=np.float32)
     arrays["feat_std"] = np.ones((s, N_FEATURES), dtype=np.float32)
     arrays["force_scale"] = np.asarray(16.0, dtype=np.float32)
-    meta = {
-        "format": FORMAT,
-        "format_version": FORMAT_VERSION,
-        "feature_layout_version": FEATURE_LAYOUT_VERSION,
-        "model_id": f"random-{sharing}-s{seed}",
-        "net": {"hidden": list(hidden), "sharing": sharing},
-    }
+    meta = NetworkMeta(
+        model_id=f"random-{mode}-s{seed}", net=NetSpec(hidden=tuple(hidden), sharing=mode)
+    )
     return Checkpoint(arrays, meta)

@@ -34,7 +34,7 @@ class CrdService(ServiceBase):
         ckpt = load_checkpoint(path)
         model, params = load_robot(cfg)
         self._core = CrdPredictor(model, params, open_inference(ckpt))
-        drag = ckpt.meta.get("nominal", {}).get("rotor_drag")
+        drag = ckpt.meta.nominal.rotor_drag if ckpt.meta.nominal else None
         mpc_drag = getattr(getattr(cfg.mpc, "model", None), "rotor_drag", None)
         if drag is not None and mpc_drag is not None and drag != mpc_drag:
             log.warning(
@@ -43,8 +43,8 @@ class CrdService(ServiceBase):
                 drag,
                 mpc_drag,
             )
-        data_cfg = ckpt.meta.get("config", {}).get("data", {})  # the crd section it trained with
-        trained_ref = data_cfg.get("moment_reference", "com")  # older checkpoints: the CoM
+        data_cfg = ckpt.meta.config.data if ckpt.meta.config else None  # crd.data it trained with
+        trained_ref = data_cfg.moment_reference if data_cfg else "com"  # untrained: the CoM
         if trained_ref != cfg.mpc.crd.moment_reference:
             log.warning(
                 "checkpoint residual is relative to the %r nominal thrust model, the MPC's crd "
@@ -52,7 +52,7 @@ class CrdService(ServiceBase):
                 trained_ref,
                 cfg.mpc.crd.moment_reference,
             )
-        trained_contacts = data_cfg.get("nominal_contacts", "ground_truth")  # older: the sim's
+        trained_contacts = (data_cfg and data_cfg.nominal_contacts) or "ground_truth"  # older
         predicted = cfg.mpc.crd.contacts == "predicted"  # the head stands in for ground truth
         mpc_contacts = "ground_truth" if predicted else cfg.mpc.model.contacts
         if trained_contacts != mpc_contacts:

@@ -48,19 +48,17 @@ def resolve_from_checkpoint(cfg: StackConfig) -> StackConfig:
     if not crd.from_checkpoint:
         return cfg
     path = resolve_checkpoint_path(cfg.crd.checkpoint, Path(cfg.configs_dir))
-    stored = load_checkpoint(path).meta.get("mpc")
-    if not isinstance(stored, dict):
+    stored = load_checkpoint(path).meta.mpc
+    if not stored:
         raise CheckpointError(
             f"{path} has no MPC calibration (made before it was stored): add it with "
             f"`scripts/calibrate_checkpoint.py {path} DATA_DIR`, or give mpc.crd.trust_z and "
             "mpc.crd.residual_time_constant_s as numbers"
         )
-    fields = msgspec.to_builtins(crd)
+    fields, calibration = msgspec.to_builtins(crd), msgspec.to_builtins(stored)
     for name in ("trust_z", "residual_time_constant_s"):
         if fields[name] == "checkpoint":
-            if name not in stored:
-                raise CheckpointError(f"{path}: its MPC calibration has no {name}")
-            fields[name] = stored[name]
+            fields[name] = calibration[name]  # loading has checked that both are there
     try:
         resolved = msgspec.convert(fields, type(crd))
     except msgspec.ValidationError as err:

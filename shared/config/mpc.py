@@ -15,7 +15,7 @@ import msgspec
 from shared.config.base import Config, ContactSource
 
 NonNeg = Annotated[float, msgspec.Meta(ge=0.0)]
-#: A model-specific MPC setting taken from the CRD checkpoint's ``meta["mpc"]``.
+#: A model-specific MPC setting taken from the CRD checkpoint (its ``mpc``, shared.crd_meta).
 FromCheckpoint = Literal["checkpoint"]
 FROM_CHECKPOINT: FromCheckpoint = "checkpoint"
 Axis3 = tuple[NonNeg, NonNeg, NonNeg]

@@ -17,6 +17,7 @@ import threading
 import time
 from pathlib import Path
 
+import msgspec
 import numpy as np
 import pytest
 
@@ -24,6 +25,7 @@ from shared.bus import Bus
 from shared.config import load_stack
 from shared.config.zenoh import ZenohConfig
 from shared.crd_checkpoint import random_checkpoint, save_checkpoint
+from shared.crd_meta import MpcCalibration
 from shared.launcher import ProcessGroup, wait_until
 from shared.messages import ArmRequest, Health, RobotState
 from shared.robot import load_robot
@@ -48,7 +50,9 @@ def test_gait_crd_mpc_drive_the_emulated_robot_and_the_recording_trains(
     checkpoint = tmp_path / "init.npz"
     untrained = random_checkpoint(seed=2)
     # what `thrustwalk train` stores and the mpc reads (mpc.crd.trust_z: checkpoint)
-    untrained.meta["mpc"] = {"trust_z": [7.5, 15.0], "residual_time_constant_s": 0.005}
+    untrained.meta = msgspec.structs.replace(
+        untrained.meta, mpc=MpcCalibration(trust_z=(7.5, 15.0), residual_time_constant_s=0.005)
+    )
     save_checkpoint(checkpoint, untrained)
     record = tmp_path / "data" / "hw.mcap"
     record.parent.mkdir()

@@ -17,6 +17,7 @@ from pathlib import Path
 from shared.args import add_config_args, load_from_args, setup_logging
 from shared.config import ConfigError
 from shared.crd_checkpoint import CheckpointError
+from shared.crd_meta import as_document
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,13 +41,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"ensemble: {err}", file=sys.stderr)
         return 1
     save_checkpoint(args.out, ens)
-    test = ens.meta["test_metrics"]
-    mpc = ens.meta["mpc"]
+    doc = as_document(ens.meta)  # every part is there: build_ensemble measured it
+    test, mpc = doc["test_metrics"], doc["mpc"]
     print(
         json.dumps(
             {
                 "model_id": ens.model_id,
-                "members": ens.meta["member_ids"],
+                "members": doc["member_ids"],
                 "test": {k: test[k] for k in ("rmse_crd_rad_s2", "reduction_pct") if k in test},
                 "mpc": {k: mpc[k] for k in ("trust_z", "residual_time_constant_s")},
                 "out": str(args.out),

@@ -21,6 +21,7 @@ from tqdm import tqdm
 from shared.args import add_config_args, load_from_args, setup_logging
 from shared.config import ConfigError
 from shared.crd_checkpoint import CheckpointError
+from shared.crd_meta import CheckpointMeta, as_document
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -38,14 +39,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_config_args(parser)
 
 
-def _summary(meta: dict[str, Any]) -> dict[str, Any]:
-    test = meta["test_metrics"]
+def _summary(meta: CheckpointMeta) -> dict[str, Any]:
+    """What ``train`` prints of the checkpoint it wrote (every part is there: it trained)."""
+    doc = as_document(meta)
+    test = doc["test_metrics"]
     keys = ("rmse_nominal_rad_s2", "rmse_crd_rad_s2", "reduction_pct", "contact_accuracy")
     return {
-        "model_id": meta["model_id"],
-        "data_hash": meta["data"]["hash"],
-        "n_samples": meta["data"]["n_samples"],
-        **meta["result"],
+        "model_id": doc["model_id"],
+        "data_hash": doc["data"]["hash"],
+        "n_samples": doc["data"]["n_samples"],
+        **doc["result"],
         "test": {k: test[k] for k in keys if k in test},
     }
 

@@ -11,15 +11,14 @@ The CRD MPC needs two settings that belong to the model, not to the controller:
   steps (least squares over j = 1..H). The target is a mean over one MPC step; how long it
   stays predictable is a property of the data and the nominal model it is taken against.
 
-``thrustwalk train`` computes both and stores them in the checkpoint (``meta["mpc"]``), so
-``mpc.crd.trust_z: checkpoint`` and ``residual_time_constant_s: checkpoint`` use the numbers
-of the model that runs. Both come from training data only, never from an evaluation.
+``thrustwalk train`` computes both and stores them in the checkpoint (its metadata's ``mpc``,
+:class:`shared.crd_meta.MpcCalibration`), so ``mpc.crd.trust_z: checkpoint`` and
+``residual_time_constant_s: checkpoint`` use the numbers of the model that runs. Both come from training data only, never from an evaluation.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,26 +26,16 @@ import numpy.typing as npt
 
 from services.crd.model import CrdModel
 from shared.config.stack import StackConfig
+from shared.crd_meta import MpcCalibration
 from shared.robot import load_robot
 from thrustwalk.learn.dataset import target_window_ticks
 from thrustwalk.learn.episodes import Episode, load_episodes
 
 FloatArray = npt.NDArray[np.float64]
-#: Percentiles of the per-sample max |z| that ``meta["mpc"]`` records (the trust region reads p99).
+#: Percentiles of the per-sample max |z| that the calibration records (the trust region reads p99).
 Z_PERCENTILES = (50.0, 90.0, 99.0, 99.9, 99.99, 100.0)
 #: The candidate time constants [s] the fit searches (log-spaced).
 _TAUS_S = np.geomspace(0.002, 1.0, 400)
-
-
-@dataclass(frozen=True, slots=True)
-class MpcCalibration:
-    """What the MPC needs from a model, and the measurements behind it; ``dataclasses.asdict``
-    of it is the checkpoint's ``meta["mpc"]``."""
-
-    trust_z: tuple[float, float]
-    residual_time_constant_s: float
-    feature_z_percentiles: dict[str, float]
-    residual_autocorrelation: list[list[float]]  # (H + 1, 3): lag j MPC steps, roll pitch yaw
 
 
 def load_windowed_episodes(data_dir: Path, cfg: StackConfig) -> list[Episode]:
@@ -116,5 +105,5 @@ def calibrate_split(
         trust_z=trust_region(z),
         residual_time_constant_s=fit_time_constant(corr[:, 0], cfg.mpc.dt_s),
         feature_z_percentiles={f"p{q:g}": float(np.percentile(z, q)) for q in Z_PERCENTILES},
-        residual_autocorrelation=corr.tolist(),
+        residual_autocorrelation=tuple((r, p, y) for r, p, y in corr.tolist()),
     )

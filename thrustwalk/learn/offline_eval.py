@@ -23,6 +23,7 @@ from services.crd.model import CrdModel, open_inference
 from shared.args import load_from_args
 from shared.config import ConfigError
 from shared.crd_checkpoint import CheckpointError, load_checkpoint, resolve_checkpoint_path
+from shared.crd_meta import CheckpointMeta, SplitRecord
 from shared.robot import load_robot
 from thrustwalk.learn.dataset import Samples
 from thrustwalk.learn.episodes import Episode, discover, load_episodes
@@ -50,10 +51,11 @@ def has_episodes(data: Path) -> bool:
     return data.is_dir() and bool(discover(data))
 
 
-def held_out(episodes: list[Episode], meta: dict[str, Any]) -> list[Episode]:
-    """The episodes whose content hash is in neither the train nor the validation split."""
-    split = meta.get("data", {}).get("split", {})
-    trained = {e["sha256"] for role in ("train", "val") for e in split.get(role, [])}
+def held_out(episodes: list[Episode], meta: CheckpointMeta) -> list[Episode]:
+    """The episodes whose content hash is in neither the train nor the validation split (a
+    checkpoint that records no split: every episode)."""
+    split = meta.data.split if meta.data else SplitRecord(train=(), val=(), test=())
+    trained = {e.sha256 for role in (split.train, split.val) for e in role}
     return [e for e in episodes if e.sha256 not in trained]
 
 
@@ -91,7 +93,7 @@ def run_offline(args: argparse.Namespace, data: Path) -> int:
         path = args.model or resolve_checkpoint_path(cfg.crd.checkpoint, Path(cfg.configs_dir))
         ckpt = load_checkpoint(path)
         model, params = load_robot(cfg)
-        window = int(ckpt.meta.get("target_window_ticks", 1))
+        window = ckpt.meta.target_window_ticks or 1  # untrained: the per-tick ω̇
         dt = cfg.rates.control_dt_s
         episodes = load_episodes(data, model, params, cfg.crd.data, dt, window_ticks=window)
         per_tick = {e.name: e for e in load_episodes(data, model, params, cfg.crd.data, dt)}

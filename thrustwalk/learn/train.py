@@ -4,7 +4,7 @@ The checkpoint's metadata records everything needed to reproduce and audit the m
 config (net, train, data), the feature layout version, the data directory and hash, every
 episode's content hash per split role, the normalisation, the result of early stopping, the
 held-out test metrics, the command line, and the MPC's two model-specific numbers measured on
-the training split (``meta["mpc"]``, thrustwalk/learn/calibrate.py).
+the training split (``mpc``, thrustwalk/learn/calibrate.py); shared/crd_meta.py types it all.
 """
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import msgspec
 import numpy as np
+import numpy.typing as npt
 import torch
 
 from shared.config.stack import StackConfig
@@ -27,7 +27,23 @@ from shared.crd_checkpoint import (
     save_checkpoint,
     weights_digest,
 )
-from shared.features import FEATURE_LAYOUT_VERSION, FEATURE_NAMES
+from shared.crd_meta import (
+    Axes3,
+    CheckpointMeta,
+    DataBlock,
+    EnsembleResult,
+    EpisodeRecord,
+    InitFrom,
+    NetSpec,
+    NetworkMeta,
+    Nominal,
+    SampleCounts,
+    SplitRecord,
+    TrainResult,
+    Versions,
+    trained_config,
+)
+from shared.features import FEATURE_NAMES
 from shared.robot import load_robot
 from thrustwalk.learn.dataset import target_window_ticks
 from thrustwalk.learn.ensemble import ensemble_checkpoint, finish_checkpoint
@@ -50,18 +66,23 @@ class FitResult:
     """What ``train`` prints."""
 
     checkpoint: Path
-    meta: dict[str, Any]
+    meta: CheckpointMeta
 
 
-def _split_meta(episodes: list[Episode], split: Split) -> dict[str, list[dict[str, Any]]]:
+def _split_record(episodes: list[Episode], split: Split) -> SplitRecord:
     by_name = {e.name: e for e in episodes}
-    return {
-        role: [
-            {"name": n, "sha256": by_name[n].sha256, "gait": by_name[n].gait}
-            for n in getattr(split, role)
-        ]
-        for role in ("train", "val", "test")
-    }
+
+    def role(names: tuple[str, ...]) -> tuple[EpisodeRecord, ...]:
+        return tuple(
+            EpisodeRecord(name=n, sha256=by_name[n].sha256, gait=by_name[n].gait) for n in names
+        )
+
+    return SplitRecord(train=role(split.train), val=role(split.val), test=role(split.test))
+
+
+def _axes3(values: npt.NDArray[np.float64]) -> Axes3:
+    roll, pitch, yaw = (float(v) for v in values)
+    return roll, pitch, yaw
 
 
 def fit(
@@ -109,7 +130,11 @@ def fit(
     ckpt = trained[0]
     if init_ckpt is not None and init_ckpt.members:
         ckpt = ensemble_checkpoint(trained)
-        ckpt.meta["result"] = {"members": [m.meta["result"] for m in trained]}
+        results = tuple(
+            m.meta.result for m in trained if isinstance(m.meta, NetworkMeta) and m.meta.result
+        )
+        assert len(results) == len(trained), "every trained network records its result"
+        ckpt.meta = msgspec.structs.replace(ckpt.meta, result=EnsembleResult(members=results))
     finish_checkpoint(ckpt, episodes, split, cfg)
     save_checkpoint(out, ckpt)
     return FitResult(out, ckpt.meta)
@@ -143,49 +168,40 @@ def _fit_network(
     )
     net = result.net
     dhash = data_hash(episodes)
-    meta: dict[str, Any] = {
-        "feature_layout_version": FEATURE_LAYOUT_VERSION,
-        "feature_names": list(FEATURE_NAMES),
-        "net": {"hidden": list(net.hidden), "sharing": net.sharing},
-        "force_scale_n": float(net.force_scale),
-        "target_scale_rad_s2": [float(v) for v in scale],
-        "nominal": {"rotor_drag": crd.data.nominal_rotor_drag},
-        "target_window_ticks": target_window_ticks(cfg),
-        "control_dt_s": cfg.rates.control_dt_s,
-        "config": {
-            "net": msgspec.to_builtins(crd.net),
-            "train": msgspec.to_builtins(crd.train),
-            "data": msgspec.to_builtins(crd.data),
-        },
-        "data": {
-            "dir": str(data_dir),
-            "hash": dhash,
-            "n_episodes": len(episodes),
-            "n_samples": {
-                "train": len(train_s),
-                "val": len(val_s),
-                "test": len(select(episodes, split.test)),
-            },
-            "split": _split_meta(episodes, split),
-        },
-        "init": None
-        if init_ckpt is None
-        else {"path": str(init_path), "model_id": init_ckpt.model_id},
-        "freeze_contact": freeze_contact,
-        "result": {
-            "best_epoch": result.best_epoch,
-            "best_val_loss": result.best_val,
-            "epochs_run": len(result.history),
-            "stopped_early": result.stopped_early,
-        },
-        "history": result.history,
-        "versions": {
-            "python": platform.python_version(),
-            "torch": torch.__version__,
-            "numpy": np.__version__,
-        },
-        "command": ["thrustwalk", *sys.argv[1:]],
-    }
     arrays = network_arrays(net)
-    meta["model_id"] = f"crd-{dhash[:8]}-s{crd.train.seed}-{weights_digest(arrays)[:6]}"
+    meta = NetworkMeta(
+        model_id=f"crd-{dhash[:8]}-s{crd.train.seed}-{weights_digest(arrays)[:6]}",
+        net=NetSpec(hidden=tuple(net.hidden), sharing=net.sharing),
+        feature_names=tuple(FEATURE_NAMES),
+        force_scale_n=float(net.force_scale),
+        target_scale_rad_s2=_axes3(scale),
+        nominal=Nominal(rotor_drag=crd.data.nominal_rotor_drag),
+        target_window_ticks=target_window_ticks(cfg),
+        control_dt_s=cfg.rates.control_dt_s,
+        config=trained_config(crd),
+        data=DataBlock(
+            dir=str(data_dir),
+            hash=dhash,
+            n_episodes=len(episodes),
+            n_samples=SampleCounts(
+                train=len(train_s), val=len(val_s), test=len(select(episodes, split.test))
+            ),
+            split=_split_record(episodes, split),
+        ),
+        init=None
+        if init_ckpt is None
+        else InitFrom(path=str(init_path), model_id=init_ckpt.model_id),
+        freeze_contact=freeze_contact,
+        result=TrainResult(
+            best_epoch=result.best_epoch,
+            best_val_loss=result.best_val,
+            epochs_run=len(result.history),
+            stopped_early=result.stopped_early,
+        ),
+        history=tuple(result.history),
+        versions=Versions(
+            python=platform.python_version(), torch=str(torch.__version__), numpy=np.__version__
+        ),
+        command=("thrustwalk", *sys.argv[1:]),
+    )
     return Checkpoint(arrays, meta)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -73,11 +74,15 @@ def test_max_feature_z_is_feature_z_per_sample() -> None:
 
 
 def _stored(tmp_path: Path, mpc: object | None) -> Path:
-    ckpt = random_checkpoint()
-    if mpc is not None:
-        ckpt.meta["mpc"] = mpc
+    """An untrained checkpoint whose stored metadata has ``mpc`` as given (JSON), unless None."""
     path = tmp_path / "m.npz"
-    save_checkpoint(path, ckpt)
+    save_checkpoint(path, random_checkpoint())
+    if mpc is not None:
+        with np.load(path) as z:
+            arrays = {k: z[k] for k in z.files}
+        doc = json.loads(arrays["__meta__"].tobytes()) | {"mpc": mpc}
+        arrays["__meta__"] = np.frombuffer(json.dumps(doc).encode(), dtype=np.uint8)
+        np.savez(path, **arrays)
     return path
 
 
@@ -111,7 +116,7 @@ def test_the_mpc_takes_trust_region_and_memory_from_the_checkpoint(tmp_path: Pat
         (None, "no MPC calibration"),
         ({"trust_z": [6.0, 3.0], "residual_time_constant_s": 0.007}, "bad MPC calibration"),
         ({"trust_z": [3.0, 6.0], "residual_time_constant_s": -1.0}, "bad MPC calibration"),
-        ({"residual_time_constant_s": 0.007}, "has no trust_z"),
+        ({"residual_time_constant_s": 0.007}, r"missing required field `trust_z` - at `\$\.mpc`"),
     ],
 )
 def test_a_checkpoint_without_a_valid_calibration_is_a_clear_error(

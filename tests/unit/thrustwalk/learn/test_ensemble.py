@@ -7,6 +7,7 @@ from pathlib import Path
 import msgspec
 import numpy as np
 import pytest
+from msgspec import UNSET
 
 from services.crd.core import CrdPredictor
 from services.crd.infer import CrdInference
@@ -19,23 +20,56 @@ from shared.crd_checkpoint import (
     random_checkpoint,
     save_checkpoint,
 )
+from shared.crd_meta import (
+    DataBlock,
+    EnsembleMeta,
+    EpisodeRecord,
+    MpcCalibration,
+    NetworkMeta,
+    Nominal,
+    SampleCounts,
+    SplitRecord,
+    trained_config,
+)
 from shared.features import N_FEATURES
 from tests.unit.crd_helpers import random_state, robot, stack
 from thrustwalk.learn.ensemble import build_ensemble, ensemble_checkpoint
 
+ROLES = ("train", "val", "test")
+
 
 def _member(seed: int, data_hash: str = "ab" * 32) -> Checkpoint:
-    """A random network whose normalisation is not the identity, with a data block."""
+    """A random network whose normalisation is not the identity, with the provenance an
+    ensemble reads: a data block and the target definition of the default config."""
     ckpt = random_checkpoint(seed=seed)
     rng = np.random.default_rng(seed)
     ckpt.arrays["feat_mean"] = rng.normal(0, 0.3, (1, N_FEATURES)).astype(np.float32)
     ckpt.arrays["feat_std"] = rng.uniform(0.5, 2.0, (1, N_FEATURES)).astype(np.float32)
-    split = {r: [{"name": f"{r}.mcap", "sha256": "0" * 64}] for r in ("train", "val", "test")}
-    ckpt.meta["data"] = {"hash": data_hash, "split": split}
-    ckpt.meta["config"] = {"data": {"moment_reference": "support"}, "train": {"seed": seed}}
-    ckpt.meta["nominal"] = {"rotor_drag": True}
-    ckpt.meta["target_window_ticks"] = 5
+    split = SplitRecord(
+        **{r: (EpisodeRecord(name=f"{r}.mcap", sha256="0" * 64, gait="trot"),) for r in ROLES}
+    )
+    counts = SampleCounts(train=10, val=10, test=10)
+    config = trained_config(stack().crd)
+    ckpt.meta = msgspec.structs.replace(
+        ckpt.meta,
+        data=DataBlock(dir="data", hash=data_hash, n_episodes=3, n_samples=counts, split=split),
+        config=msgspec.structs.replace(
+            config, train=msgspec.structs.replace(config.train, seed=seed)
+        ),
+        nominal=Nominal(rotor_drag=True),
+        target_window_ticks=5,
+    )
     return ckpt
+
+
+def _without_fallen(ckpt: Checkpoint) -> None:
+    """``ckpt`` as trained before crd.data.fallen existed."""
+    meta = ckpt.meta
+    assert isinstance(meta, NetworkMeta) and meta.config
+    data = msgspec.structs.replace(meta.config.data, fallen=UNSET)
+    ckpt.meta = msgspec.structs.replace(
+        meta, config=msgspec.structs.replace(meta.config, data=data)
+    )
 
 
 def _inputs(seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -121,13 +155,14 @@ def test_the_crd_core_runs_an_ensemble() -> None:
 
 def test_ensemble_file_round_trip(tmp_path: Path) -> None:
     ckpt = ensemble_checkpoint([_member(3), _member(4)])
-    ckpt.meta["mpc"] = {"trust_z": [1.0, 2.0], "residual_time_constant_s": 0.01}
+    mpc = MpcCalibration(trust_z=(1.0, 2.0), residual_time_constant_s=0.01)
+    ckpt.meta = msgspec.structs.replace(ckpt.meta, mpc=mpc)
     save_checkpoint(tmp_path / "e.npz", ckpt)
     back = load_checkpoint(tmp_path / "e.npz")
     assert back.model_id == ckpt.model_id and not back.arrays and len(back.members) == 2
-    assert back.meta["mpc"] == ckpt.meta["mpc"] and "ensemble" not in back.meta
+    assert back.meta.mpc == mpc and back.meta == ckpt.meta and type(back.meta) is EnsembleMeta
     for a, b in zip(ckpt.members, back.members, strict=True):
-        assert a.model_id == b.model_id
+        assert a.model_id == b.model_id and a.meta == b.meta
         assert sorted(a.arrays) == sorted(b.arrays)
         for name, arr in a.arrays.items():
             np.testing.assert_array_equal(arr, b.arrays[name])
@@ -139,10 +174,11 @@ def test_ensemble_file_round_trip(tmp_path: Path) -> None:
 def test_a_broken_member_or_a_stray_array_is_refused(tmp_path: Path) -> None:
     bad = _member(4)
     bad.arrays["trunk.0.weight"] = bad.arrays["trunk.0.weight"][:, :-1]
-    save_checkpoint(tmp_path / "bad.npz", Checkpoint({}, {"model_id": "e"}, (_member(3), bad)))
+    save_checkpoint(tmp_path / "bad.npz", ensemble_checkpoint([_member(3), bad]))
     with pytest.raises(CheckpointError, match=r"member 1: trunk\.0\.weight has shape"):
         load_checkpoint(tmp_path / "bad.npz")
-    stray = Checkpoint({"x": np.zeros(1, np.float32)}, {"model_id": "e"}, (_member(3),))
+    one = ensemble_checkpoint([_member(3)])
+    stray = Checkpoint({"x": np.zeros(1, np.float32)}, one.meta, one.members)
     save_checkpoint(tmp_path / "stray.npz", stray)
     with pytest.raises(CheckpointError, match=r"\['x'\] belong to no ensemble member"):
         load_checkpoint(tmp_path / "stray.npz")
@@ -152,13 +188,13 @@ def test_members_of_different_data_or_nested_ensembles_are_refused() -> None:
     with pytest.raises(CheckpointError, match=r"\(their data.hash differ"):
         ensemble_checkpoint([_member(3), _member(4, data_hash="cd" * 32)])
     other_target = _member(4)
-    other_target.meta["target_window_ticks"] = 1
+    other_target.meta = msgspec.structs.replace(other_target.meta, target_window_ticks=1)
     with pytest.raises(CheckpointError, match=r"\(their target_window_ticks differ"):
         ensemble_checkpoint([_member(3), other_target])
     ens = ensemble_checkpoint([_member(3), _member(4)])
-    assert ens.meta["target_window_ticks"] == 5 and ens.meta["config"]["data"] == {
-        "moment_reference": "support"
-    }
+    assert isinstance(ens.meta, EnsembleMeta) and ens.meta.target_window_ticks == 5
+    assert ens.meta.config.data == trained_config(stack().crd).data
+    assert ens.meta.member_ids == ("random-shared-s3", "random-shared-s4")
     with pytest.raises(CheckpointError, match="single network"):
         ensemble_checkpoint([ensemble_checkpoint([_member(3)])])
     with pytest.raises(CheckpointError, match="at least one member"):
@@ -170,10 +206,8 @@ def test_an_ensemble_is_not_measured_against_another_target(tmp_path: Path) -> N
     and calibration would be of another target); refused before any data is read."""
     paths = []
     for seed in (3, 4):
-        member = _member(seed)
-        member.meta["config"]["data"] = msgspec.to_builtins(stack().crd.data)
         paths.append(tmp_path / f"m{seed}.npz")
-        save_checkpoint(paths[-1], member)
+        save_checkpoint(paths[-1], _member(seed))
     other = load_stack(["crd.data.moment_reference=com"])
     with pytest.raises(CheckpointError, match=r"other crd.data settings \(moment_reference\)"):
         build_ensemble(paths, tmp_path / "no-data", other)
@@ -188,8 +222,7 @@ def test_members_trained_before_crd_data_fallen_existed_ran_truncate(tmp_path: P
     paths = []
     for seed in (3, 4):
         member = _member(seed)
-        member.meta["config"]["data"] = msgspec.to_builtins(stack().crd.data)
-        del member.meta["config"]["data"]["fallen"]
+        _without_fallen(member)
         paths.append(tmp_path / f"m{seed}.npz")
         save_checkpoint(paths[-1], member)
     with pytest.raises(FileNotFoundError):  # past the target check, at reading the data

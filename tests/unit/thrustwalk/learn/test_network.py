@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import msgspec
 import numpy as np
 import pytest
 import torch
@@ -19,7 +20,8 @@ from shared.crd_checkpoint import (
     save_checkpoint,
 )
 from shared.crd_layout import sharing_layout
-from shared.features import FEATURE_LAYOUT_VERSION, FORCE_MIRROR_SIGNS, MIRROR_SIGNS, N_FEATURES
+from shared.crd_meta import NetSpec, NetworkMeta
+from shared.features import FORCE_MIRROR_SIGNS, MIRROR_SIGNS, N_FEATURES
 from thrustwalk.learn.network import (
     CrdNetwork,
     CrdOutput,
@@ -43,13 +45,7 @@ def _net(sharing: Sharing, seed: int = 1) -> CrdNetwork:
 
 
 def _ckpt(net: CrdNetwork) -> Checkpoint:
-    meta = {
-        "format": "thrustwalk-crd",
-        "format_version": 1,
-        "feature_layout_version": FEATURE_LAYOUT_VERSION,
-        "model_id": "test",
-        "net": {"hidden": list(net.hidden), "sharing": net.sharing},
-    }
+    meta = NetworkMeta(model_id="test", net=NetSpec(hidden=net.hidden, sharing=net.sharing))
     return Checkpoint(network_arrays(net), meta)
 
 
@@ -135,7 +131,7 @@ def test_missing_checkpoint_says_how_to_make_one(tmp_path: Path) -> None:
 def test_incompatible_checkpoints_are_refused(tmp_path: Path) -> None:
     path = tmp_path / "m.npz"
     ckpt = random_checkpoint()
-    ckpt.meta["feature_layout_version"] = 99
+    ckpt.meta = msgspec.structs.replace(ckpt.meta, feature_layout_version=99)
     save_checkpoint(path, ckpt)
     with pytest.raises(CheckpointError, match="feature layout v99"):
         load_checkpoint(path)

@@ -13,7 +13,8 @@ import torch
 
 from services.crd.infer import CrdInference
 from shared.crd_checkpoint import Checkpoint
-from shared.features import FEATURE_LAYOUT_VERSION, N_FEATURES
+from shared.crd_meta import NetSpec, NetworkMeta
+from shared.features import N_FEATURES
 from thrustwalk.learn.dataset import Samples
 from thrustwalk.learn.epochs import _raised_thrust
 from thrustwalk.learn.loss import swing_jacobian_loss
@@ -32,13 +33,7 @@ def _model() -> tuple[CrdNetwork, CrdInference]:
         feat_std=rng.uniform(0.5, 2.0, (1, N_FEATURES)),
         seed=3,
     ).double()
-    meta = {
-        "format": "thrustwalk-crd",
-        "format_version": 1,
-        "feature_layout_version": FEATURE_LAYOUT_VERSION,
-        "model_id": "test",
-        "net": {"hidden": [16, 16], "sharing": "shared"},
-    }
+    meta = NetworkMeta(model_id="test", net=NetSpec(hidden=(16, 16), sharing="shared"))
     ckpt = Checkpoint(network_arrays(net), meta)
     ckpt.arrays = {k: v.astype(np.float64) for k, v in ckpt.arrays.items()}
     return net, CrdInference(ckpt, dtype=np.float64)
