@@ -75,10 +75,9 @@ def feature_range(
 def measure(checkpoint: Path, data_dir: Path, cfg: StackConfig) -> FeatureRange:
     """:func:`feature_range` of ``checkpoint`` on its training episodes in ``data_dir``."""
     ckpt = load_checkpoint(checkpoint)
-    try:
-        train = {e["name"] for e in ckpt.meta["data"]["split"]["train"]}
-    except (KeyError, TypeError) as err:
-        raise ValueError(f"{checkpoint} records no training split (meta data.split)") from err
+    if not ckpt.meta.data:
+        raise ValueError(f"{checkpoint} records no training split (meta data.split)")
+    train = {e.name for e in ckpt.meta.data.split.train}
     inference = open_inference(ckpt, dtype=np.float64)
     episodes = load_windowed_episodes(data_dir, cfg)  # the rows calibrate_split reads
     return feature_range(inference, episodes, train, ckpt.model_id)
