@@ -74,7 +74,7 @@ def test_the_shipped_metadata_encodes_back_key_for_key() -> None:
 
 def test_a_document_from_before_the_later_fields_stays_without_them() -> None:
     """A model trained before a field existed decodes with it UNSET and is written back
-    without it: a loaded file is saved as it was (scripts/calibrate_checkpoint.py does)."""
+    without it: a loaded file is saved as it was."""
     doc = json.loads(_stored_text(SHIPPED))
     member = doc["ensemble"][0]
     for name in LATER_DATA:
