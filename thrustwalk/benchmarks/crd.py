@@ -78,3 +78,14 @@ def bench_crd(args: argparse.Namespace) -> dict[str, Any]:
         out["crd_member_infer_us"] = member
         out["crd_ensemble_infer_ratio_p50"] = out["crd_infer_us"]["p50"] / member["p50"]
     return out
+
+
+def bench_crd_predict(args: argparse.Namespace) -> dict[str, Any]:
+    """``crd_predict_us`` of ``bench_crd``: the model the service loads (the shipped ensemble),
+    with the thrust Jacobian the MPC linearises with, from a RobotState to a CrdPrediction."""
+    out = bench_crd(args)
+    return {
+        "crd_predict_us": {**out["crd_predict_us"], "n": max(int(args.n), 100)},
+        "crd_model": out["crd_model"],
+        "crd_ensemble_members": out.get("crd_ensemble_members", 1),
+    }

@@ -74,3 +74,12 @@ def bench_gait(args: argparse.Namespace) -> dict[str, Any]:
         "gait_tick_cpu_us": percentiles_us(cpu_s),
         "gait_ik_us": percentiles_us(ik_s),
     }
+
+
+def bench_gait_tick(args: argparse.Namespace) -> dict[str, Any]:
+    """``gait_tick_us`` (and its CPU time) of ``bench_gait``, with the number of ticks."""
+    out = bench_gait(args)
+    return {
+        "gait_tick_us": {**out["gait_tick_us"], "n": int(args.n)},
+        "gait_tick_cpu_us": out["gait_tick_cpu_us"],
+    }

@@ -272,3 +272,18 @@ def _scaled_blocks(blocks: tuple[int, ...] | None, h_cfg: int, h: int) -> tuple[
     if sum(out) < h:
         out.append(h - sum(out))
     return tuple(out) if h != h_cfg else blocks
+
+
+def bench_mpc_step_h20(args: argparse.Namespace) -> dict[str, Any]:
+    """``mpc_step_us_h20`` alone: the H=20 case of ``bench_mpc`` with the configured backend
+    and blocks (the whole MPC step: q, P and the solve), checked against the exact solve."""
+    base = resolve_from_checkpoint(load_stack()).mpc
+    steps = max(200, min(int(args.n), 3000))
+    blocks = _scaled_blocks(base.input_blocks, base.horizon_steps, 20)
+    cfg = msgspec.structs.replace(base, horizon_steps=20, input_blocks=blocks)
+    res = measure(cfg, steps)
+    return {
+        "mpc_step_us_h20": {**res.pop("step_us"), "n": steps},
+        "mpc_solve_us_h20": res.pop("solve_us"),
+        "mpc_h20": {"backend": cfg.solver.backend, "blocks": list(blocks or []), **res},
+    }

@@ -93,3 +93,16 @@ def bench_sim(args: argparse.Namespace) -> dict[str, Any]:
         "sim_tick_us": percentiles_us(_step_times([], args.n)),
         "lockstep_rtf": lockstep_rtf(),
     }
+
+
+def bench_sim_tick(args: argparse.Namespace) -> dict[str, Any]:
+    """``sim_tick_us`` alone: one control tick at the configured rates (its physics steps and
+    the readout), as the sim process runs it."""
+    cfg = load_stack()
+    return {
+        "sim_tick_us": {
+            **percentiles_us(_step_times([], args.n)),
+            "n": int(args.n),
+            "physics_steps": cfg.rates.physics_per_control,
+        }
+    }

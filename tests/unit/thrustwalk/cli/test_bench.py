@@ -17,3 +17,10 @@ def test_only_names_run_in_registry_order_and_unknown_names_are_refused() -> Non
     assert selected(["dashboard_rtf", "gait"]) == ["gait", "dashboard_rtf"]
     with pytest.raises(ValueError, match="unknown bench"):
         selected(["gait", "nope"])
+
+
+def test_the_stack_and_its_single_figures_are_opt_in() -> None:
+    for name in ("stack", "stack_realtime", "stack_realtime_page", "sim_tick_us", "inproc_rtf"):
+        assert name in BENCHES and name in OPT_IN
+    assert "state_codec_us" in selected(None)
+    assert selected(["stack"]) == ["stack"]
