@@ -26,6 +26,10 @@ EVALS: dict[str, tuple[str, str]] = {
         "thrustwalk.cli.eval_transfer",
         "E5: hardware stand-in, CRD before/after fine-tuning",
     ),
+    "live-push": (
+        "thrustwalk.cli.eval_live_push",
+        "the realtime stack pushed like the sweep: live success rate beside the lockstep one",
+    ),
     "all": ("thrustwalk.cli.eval_all", "every eval; writes OUT/README.md (docs/results)"),
 }
 
