@@ -274,16 +274,23 @@ def _scaled_blocks(blocks: tuple[int, ...] | None, h_cfg: int, h: int) -> tuple[
     return tuple(out) if h != h_cfg else blocks
 
 
+#: Steps of ``closed_loop`` while the robot is upright: its free-body sideways velocity has no
+#: damping, and at H=20 with the configured settings the roll stays near zero for 500 steps
+#: (-0.05 rad) but has run away by 1000 (-68 rad; every solve on a bound from then on).
+UPRIGHT_STEPS = 500
+
+
 def bench_mpc_step_h20(args: argparse.Namespace) -> dict[str, Any]:
     """``mpc_step_us_h20`` alone: the H=20 case of ``bench_mpc`` with the configured backend
-    and blocks (the whole MPC step: q, P and the solve), checked against the exact solve."""
+    and blocks (the whole MPC step: q, P and the solve), checked against the exact solve, over
+    the upright part of the loop (``UPRIGHT_STEPS``; ``final_roll_rad`` says it stayed so)."""
     base = resolve_from_checkpoint(load_stack()).mpc
-    steps = max(200, min(int(args.n), 3000))
+    steps = max(200, min(int(args.n), UPRIGHT_STEPS))
     blocks = _scaled_blocks(base.input_blocks, base.horizon_steps, 20)
     cfg = msgspec.structs.replace(base, horizon_steps=20, input_blocks=blocks)
     res = measure(cfg, steps)
     return {
-        "mpc_step_us_h20": {**res.pop("step_us"), "n": steps},
+        "mpc_step_us_h20": {**res.pop("step_us"), "n": steps - WARMUP},
         "mpc_solve_us_h20": res.pop("solve_us"),
         "mpc_h20": {"backend": cfg.solver.backend, "blocks": list(blocks or []), **res},
     }
