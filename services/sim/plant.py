@@ -17,6 +17,11 @@ Joint torques, thrust and push are those of the period's LAST physics step.
 
 Same config + seed + command sequence => bit-identical states: the world is rebuilt on reset and
 nothing here reads a clock or an unseeded random source.
+
+Cost: everything around ``stepSimulation`` runs on PyBullet's tuples and Python floats (one
+batched getter per quantity, no arrays per physics step); numpy is used once per tick for the
+two frame rotations of the readout. ``tests/unit/services/sim/test_reference_states.py`` holds
+the states bit-identical to reference episodes.
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ import pybullet as p
 
 from services.sim.domain import DomainSample, sample_domain
 from services.sim.pushes import PushSchedule
-from services.sim.readout import ContactReader, base_state, joint_state, link_positions, link_y_axes
+from services.sim.readout import ContactReader, base_state, y_axis
 from services.sim.servo import DelayLine, ServoBank
 from services.sim.thruster import ThrusterBank
 from services.sim.world import World, build_world
@@ -41,11 +46,8 @@ from shared.robot import PROP_AXIS_LOCAL
 from shared.rotations import rpy_zyx
 
 FloatArray = npt.NDArray[np.float64]
-assert PROP_AXIS_LOCAL == 1, "readout.link_y_axes assumes the prop axis is local +y"
-
-
-def _t(a: FloatArray) -> tuple[float, ...]:
-    return tuple(a.ravel().tolist())
+assert PROP_AXIS_LOCAL == 1, "Plant._apply_thrust assumes the prop axis is local +y"
+_ZERO3 = (0.0, 0.0, 0.0)
 
 
 class Plant:
@@ -96,16 +98,21 @@ class Plant:
         self._thrust_delay = DelayLine(dom.latency_ticks, np.zeros(N_PROPS))
         self.pushes.clear()
         self.pushes.schedule_scenario(self.cfg.scenario.pushes)
-        self._tau_nm: FloatArray = np.zeros(len(self.stand_rad))
-        self._push_n: FloatArray = np.zeros(3)
-        self._omega_body: FloatArray = base_state(self.world)[4]
+        self._tau_nm: list[float] = [0.0] * len(self.stand_rad)
+        self._push_n: tuple[float, float, float] = _ZERO3
+        self._omega_body = base_state(self.world).ang_vel_body
         self.step_index = 0  # physics steps since tick 0 (push times are in these)
+        w = self.world
+        self._joint_ids = list(w.joint_ids)
+        self._prop_links = list(w.prop_links)
+        self._foot_links = list(w.foot_links)
         settle_ticks = round(self.cfg.sim.settle_s * self.control_hz)
         zeros = np.zeros(N_PROPS)
-        forces, touch = np.zeros((N_LEGS, 3)), np.zeros(N_LEGS, dtype=bool)
+        forces: list[float] = [0.0] * (3 * N_LEGS)
+        touch: list[bool] = [False] * N_LEGS
         omega_start = self._omega_body
         for _ in range(settle_ticks):
-            omega_start = base_state(self.world)[4]
+            omega_start = base_state(self.world).ang_vel_body
             forces, touch = self._advance(self.stand_rad, zeros, pushes=False)
         self.tick = 0
         self._state = self._read(forces, touch, omega_start, ages=(-1, -1), estop=False)
@@ -146,7 +153,7 @@ class Plant:
         ``ages`` are the joint/thrust command ages [ticks] the service applied; they are
         published in the resulting state (-1: none applied).
         """
-        omega_start = self._omega_body.copy()
+        omega_start = self._omega_body
         forces, touch = self._advance(joint_target_rad, prop_speed_cmd_rad_s, estop=estop)
         self.tick += 1
         self._state = self._read(forces, touch, omega_start, ages=ages, estop=estop)
@@ -160,87 +167,105 @@ class Plant:
         *,
         estop: bool = False,
         pushes: bool = True,
-    ) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
-        """Run one control period of physics; returns the mean foot forces and contact flags."""
+    ) -> tuple[list[float], list[bool]]:
+        """Run one control period of physics; returns the mean foot forces (12, leg-major)
+        and the contact flags."""
         w, cid = self.world, self.client
-        target = self._joint_delay.push(target_rad)
+        robot, joint_ids = w.robot, self._joint_ids
+        target = self._joint_delay.push(target_rad).tolist()
         speed = self._thrust_delay.push(speed_cmd_rad_s)
-        self.thrusters.command(np.zeros(N_PROPS) if estop else speed)
-        force_sum = np.zeros((N_LEGS, 3))
-        touch_any = np.zeros(N_LEGS, dtype=bool)
-        self.other_contacts = 0
+        thrusters, servos, contacts = self.thrusters, self.servos, self._contacts
+        thrusters.command(np.zeros(N_PROPS) if estop else speed)
+        force_sum = [0.0] * (3 * N_LEGS)
+        touch_any = [False] * N_LEGS
+        other_max = 0
         for _ in range(self.physics_per_control):
-            q, qd = joint_state(w)
-            self._tau_nm = self.servos.torque_nm(target, q, qd)
+            states = p.getJointStates(robot, joint_ids, physicsClientId=cid)
+            tau = servos.torques(target, [s[0] for s in states], [s[1] for s in states])
             p.setJointMotorControlArray(
-                w.robot, w.joint_ids, p.TORQUE_CONTROL, forces=self._tau_nm, physicsClientId=cid
+                robot, joint_ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=cid
             )
-            self.thrusters.step()
-            if self.thrusters.any_active():
+            self._tau_nm = tau
+            thrusters.step()
+            if thrusters.active:
                 self._apply_thrust()
-            self._push_n = self.pushes.force_at(self.step_index) if pushes else np.zeros(3)
-            if self._push_n.any():
-                pos, _ = p.getBasePositionAndOrientation(w.robot, physicsClientId=cid)
-                p.applyExternalForce(w.robot, -1, self._push_n, pos, p.WORLD_FRAME, cid)
+            push = self.pushes.active_force(self.step_index) if pushes else None
+            if push is None:
+                self._push_n = _ZERO3
+            else:
+                self._push_n = push
+                if push[0] or push[1] or push[2]:
+                    pos, _ = p.getBasePositionAndOrientation(robot, physicsClientId=cid)
+                    p.applyExternalForce(robot, -1, push, pos, p.WORLD_FRAME, cid)
             p.stepSimulation(physicsClientId=cid)
-            forces, touch, other = self._contacts.read()
-            force_sum += forces
-            touch_any |= touch
-            self.other_contacts = max(self.other_contacts, other)
+            other = contacts.accumulate(force_sum, touch_any)
+            other_max = max(other_max, other)
             if pushes:
                 self.step_index += 1
-        return force_sum / self.physics_per_control, touch_any
+        self.other_contacts = other_max
+        n = self.physics_per_control
+        return [f / n for f in force_sum], touch_any
 
     def _apply_thrust(self) -> None:
         """Thrust along each hub's current axis, and the rotor drag torque, in the world frame."""
         w, cid = self.world, self.client
-        pos, axes = link_y_axes(w, w.prop_links)  # the prop axis is local +y (shared.robot)
-        thrust = self.thrusters.thrust_n()
-        drag = self.thrusters.drag_torque_nm(axes, thrust)
-        for i, link in enumerate(w.prop_links):
-            if thrust[i] > 0.0:
-                p.applyExternalForce(w.robot, link, thrust[i] * axes[i], pos[i], p.WORLD_FRAME, cid)
-                p.applyExternalTorque(w.robot, link, drag[i], p.WORLD_FRAME, cid)
+        robot, th = w.robot, self.thrusters
+        links = p.getLinkStates(
+            robot, self._prop_links, computeForwardKinematics=1, physicsClientId=cid
+        )
+        for link, f, drag_per_n, ls in zip(
+            self._prop_links, th.thrust, th.drag_nm_per_n, links, strict=True
+        ):
+            if f > 0.0:
+                ex, ey, ez = y_axis(ls[5])  # the prop axis is local +y (shared.robot)
+                p.applyExternalForce(
+                    robot, link, (f * ex, f * ey, f * ez), ls[4], p.WORLD_FRAME, cid
+                )
+                d = drag_per_n * f
+                p.applyExternalTorque(robot, link, (d * ex, d * ey, d * ez), p.WORLD_FRAME, cid)
 
     def _read(
         self,
-        foot_force_n: FloatArray,
-        touch: npt.NDArray[np.bool_],
-        omega_start: FloatArray,
+        foot_force_n: list[float],
+        touch: list[bool],
+        omega_start: tuple[float, float, float],
         *,
         ages: tuple[int, int],
         estop: bool,
     ) -> RobotState:
         """Assemble the RobotState at the current tick from PyBullet and the period's sums."""
-        w = self.world
+        w, cid = self.world, self.client
         pos, quat, rot, lin, omega = base_state(w)
         self._omega_body = omega
-        q, qd = joint_state(w)
-        feet_w = link_positions(w, w.foot_links)
-        feet_b = (feet_w - pos) @ rot  # rows: R^T (p - p_base)
-        ang_acc = (omega - omega_start) * self.control_hz
+        states = p.getJointStates(w.robot, self._joint_ids, physicsClientId=cid)
+        feet = p.getLinkStates(
+            w.robot, self._foot_links, computeForwardKinematics=1, physicsClientId=cid
+        )
+        feet_w = np.array([s[4] for s in feet], dtype=np.float64)
+        feet_b = (feet_w - np.asarray(pos, dtype=np.float64)) @ rot  # rows: R^T (p - p_base)
+        hz = self.control_hz
         return RobotState(
             tick=self.tick,
-            t_s=self.tick / self.control_hz,
-            base_pos_m=(float(pos[0]), float(pos[1]), float(pos[2])),
-            base_quat_xyzw=(float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3])),
+            t_s=self.tick / hz,
+            base_pos_m=pos,
+            base_quat_xyzw=quat,
             base_rpy_rad=rpy_zyx(quat),
-            base_lin_vel_m_s=(float(lin[0]), float(lin[1]), float(lin[2])),
-            base_ang_vel_rad_s=(float(omega[0]), float(omega[1]), float(omega[2])),
-            joint_pos_rad=_t(q),
-            joint_vel_rad_s=_t(qd),
-            joint_torque_nm=_t(self._tau_nm),
-            foot_pos_body_m=_t(feet_b),
-            thrust_n=_t(self.thrusters.thrust_n()),
-            prop_speed_rad_s=_t(self.thrusters.speed_rad_s),
-            push_force_world_n=(
-                float(self._push_n[0]),
-                float(self._push_n[1]),
-                float(self._push_n[2]),
+            base_lin_vel_m_s=lin,
+            base_ang_vel_rad_s=omega,
+            joint_pos_rad=tuple([s[0] for s in states]),
+            joint_vel_rad_s=tuple([s[1] for s in states]),
+            joint_torque_nm=tuple(self._tau_nm),
+            foot_pos_body_m=tuple(feet_b.ravel().tolist()),
+            thrust_n=tuple(self.thrusters.thrust),
+            prop_speed_rad_s=tuple(self.thrusters.speed),
+            push_force_world_n=self._push_n,
+            foot_contact=tuple(touch),
+            foot_force_world_n=tuple(foot_force_n),
+            base_ang_acc_rad_s2=(
+                (omega[0] - omega_start[0]) * hz,
+                (omega[1] - omega_start[1]) * hz,
+                (omega[2] - omega_start[2]) * hz,
             ),
-            foot_contact=tuple(bool(t) for t in touch),
-            foot_force_world_n=_t(foot_force_n),
-            base_ang_acc_rad_s2=(float(ang_acc[0]), float(ang_acc[1]), float(ang_acc[2])),
             joint_cmd_age_ticks=ages[0],
             thrust_cmd_age_ticks=ages[1],
             estop=estop,

@@ -41,10 +41,13 @@ class PushSchedule:
         self.physics_hz = physics_hz
         self.pushes: list[ScheduledPush] = []
         self._counter = 0
+        # active_force's last answer and the steps [lo, hi) over which it holds
+        self._span: tuple[int, int, tuple[float, float, float] | None] = (0, 0, None)
 
     def clear(self) -> None:
         """Forget every push (episode reset)."""
         self.pushes.clear()
+        self._span = (0, 0, None)
 
     def request(self, push: Push, now_step: int) -> PushAck:
         """Validate ``push`` at physics step ``now_step``; schedule it or say why not."""
@@ -64,7 +67,13 @@ class PushSchedule:
                 reason = f"overlaps accepted push {clash.push_id!r}; pushes do not stack"
         if reason:
             return PushAck(push_id=push_id, accepted=False, reason=reason, start_s=start_s)
-        self.pushes.append(ScheduledPush(push_id, push.force_world_n, start_step, end_step))
+        force = (
+            float(push.force_world_n[0]),
+            float(push.force_world_n[1]),
+            float(push.force_world_n[2]),
+        )
+        self.pushes.append(ScheduledPush(push_id, force, start_step, end_step))
+        self._span = (0, 0, None)
         return PushAck(push_id=push_id, accepted=True, start_s=start_step / self.physics_hz)
 
     def _refusal(self, push: Push, start_s: float, now_s: float) -> str:
@@ -96,13 +105,33 @@ class PushSchedule:
             if not ack.accepted:
                 raise ValueError(f"scenario.pushes[{i}] refused: {ack.reason}")
 
-    def force_at(self, step: int) -> FloatArray:
-        """(3,) world-frame push force acting during physics step ``step`` (zero when none)."""
+    def active_force(self, step: int) -> tuple[float, float, float] | None:
+        """World-frame push force acting during physics step ``step``; None when none acts.
+
+        The plant asks every physics step; the answer is kept with the steps over which it
+        holds, so the pushes are scanned only when one starts or ends.
+        """
+        lo, hi, force = self._span
+        if lo <= step < hi:
+            return force
+        force, lo, hi = None, -(2**62), 2**62
         for p in self.pushes:
             if p.start_step <= step < p.end_step:
-                return np.array(p.force_world_n, dtype=np.float64)
-        return np.zeros(3)
+                force, lo, hi = p.force_world_n, p.start_step, p.end_step
+                break
+            if p.end_step <= step:
+                lo = max(lo, p.end_step)
+            elif p.start_step > step:
+                hi = min(hi, p.start_step)
+        self._span = (lo, hi, force)
+        return force
+
+    def force_at(self, step: int) -> FloatArray:
+        """(3,) world-frame push force acting during physics step ``step`` (zero when none)."""
+        force = self.active_force(step)
+        return np.zeros(3) if force is None else np.array(force, dtype=np.float64)
 
     def drop_finished(self, step: int) -> None:
         """Forget pushes that ended before ``step`` (keeps the lookups short)."""
-        self.pushes = [p for p in self.pushes if p.end_step > step]
+        if any(p.end_step <= step for p in self.pushes):
+            self.pushes = [p for p in self.pushes if p.end_step > step]

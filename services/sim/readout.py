@@ -13,12 +13,13 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import numpy.typing as npt
 import pybullet as p
 
 from services.sim.world import World
-from shared.layout import N_LEGS
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -29,53 +30,76 @@ def rotation_matrix(quat_xyzw: tuple[float, ...]) -> FloatArray:
 
 
 class ContactReader:
-    """Per-foot ground contact of one world: which feet touch, and the force on each."""
+    """Per-foot ground contact of one world: which feet touch, and the force on each.
+
+    ``accumulate`` runs after every physics step and adds that step's per-foot force (the sum
+    over its contact points) to running per-tick sums: PyBullet's tuples are read in Python,
+    with no array per step.
+    """
 
     def __init__(self, world: World) -> None:
         """Map the world's foot link indices to legs."""
         self._world = world
         self._leg_of_link = {link: leg for leg, link in enumerate(world.foot_links)}
 
-    def read(self) -> tuple[FloatArray, npt.NDArray[np.bool_], int]:
-        """(4, 3) world force on each foot [N], (4,) contact flags, and the count of contact
-        points on links that are not feet (shanks, base: a fall or a collision)."""
+    def accumulate(self, force_sum: list[float], touch: list[bool]) -> int:
+        """Add this step's world force on each foot [N] to ``force_sum`` (12, leg-major) and
+        set ``touch[leg]`` for each foot in contact; return the count of contact points on
+        links that are not feet (shanks, base: a fall or a collision)."""
         w = self._world
-        acc = [[0.0, 0.0, 0.0] for _ in range(N_LEGS)]
-        touch = np.zeros(N_LEGS, dtype=bool)
-        other = 0
         points = p.getContactPoints(bodyA=w.robot, bodyB=w.ground, physicsClientId=w.client)
+        if not points:
+            return 0
+        acc: dict[int, list[float]] = {}
+        other = 0
         for pt in points:
             leg = self._leg_of_link.get(pt[3])
             if leg is None:
                 other += 1
                 continue
-            touch[leg] = True
+            a = acc.get(leg)
+            if a is None:
+                a = acc[leg] = [0.0, 0.0, 0.0]
             fn, n, f1, d1, f2, d2 = pt[9], pt[7], pt[10], pt[11], pt[12], pt[13]
-            a = acc[leg]
             for k in range(3):
                 a[k] += fn * n[k] + f1 * d1[k] + f2 * d2[k]
-        return np.array(acc, dtype=np.float64), touch, other
+        for leg, a in acc.items():
+            touch[leg] = True
+            i = 3 * leg
+            force_sum[i] += a[0]
+            force_sum[i + 1] += a[1]
+            force_sum[i + 2] += a[2]
+        return other
 
 
-def base_state(
-    world: World,
-) -> tuple[FloatArray, tuple[float, ...], FloatArray, FloatArray, FloatArray]:
+class BaseState(NamedTuple):
+    """The base LINK frame's pose and velocity (Python floats, but ``rot``)."""
+
+    pos: tuple[float, float, float]  # W
+    quat: tuple[float, float, float, float]  # (x, y, z, w), B -> W
+    rot: FloatArray  # 3x3, B -> W
+    lin_vel: tuple[float, float, float]  # of the origin, W
+    ang_vel_body: tuple[float, float, float]  # B
+
+
+def base_state(world: World) -> BaseState:
     """Base LINK frame: position (W), quaternion (x, y, z, w), rotation matrix (B -> W),
     linear velocity of its origin (W) and angular velocity (B)."""
     cid, robot = world.client, world.robot
     com_pos, com_quat = p.getBasePositionAndOrientation(robot, physicsClientId=cid)
     lin, ang = p.getBaseVelocity(robot, physicsClientId=cid)
     rel_pos, rel_quat = world.base_link_in_inertial
-    pos_t, quat_t = p.multiplyTransforms(com_pos, com_quat, rel_pos, rel_quat)
-    pos = np.asarray(pos_t, dtype=np.float64)
-    rot = rotation_matrix(quat_t)
-    omega_w = np.asarray(ang, dtype=np.float64)
+    pos, quat = p.multiplyTransforms(com_pos, com_quat, rel_pos, rel_quat)
+    rot = rotation_matrix(quat)
     wx, wy, wz = ang
-    rx, ry, rz = (pos_t[0] - com_pos[0], pos_t[1] - com_pos[1], pos_t[2] - com_pos[2])
-    vel = np.array(  # v_origin = v_com + omega x (p_origin - p_com)
-        (lin[0] + wy * rz - wz * ry, lin[1] + wz * rx - wx * rz, lin[2] + wx * ry - wy * rx)
+    rx, ry, rz = (pos[0] - com_pos[0], pos[1] - com_pos[1], pos[2] - com_pos[2])
+    vel = (  # v_origin = v_com + omega x (p_origin - p_com)
+        lin[0] + wy * rz - wz * ry,
+        lin[1] + wz * rx - wx * rz,
+        lin[2] + wx * ry - wy * rx,
     )
-    return pos, tuple(quat_t), rot, vel, rot.T @ omega_w
+    ox, oy, oz = (rot.T @ np.asarray(ang, dtype=np.float64)).tolist()
+    return BaseState(pos, quat, rot, vel, (ox, oy, oz))
 
 
 def joint_state(world: World) -> tuple[FloatArray, FloatArray]:
@@ -86,29 +110,10 @@ def joint_state(world: World) -> tuple[FloatArray, FloatArray]:
     return q, qd
 
 
-def link_positions(world: World, links: tuple[int, ...]) -> FloatArray:
-    """(n, 3) world positions of the link FRAMES (not their CoMs)."""
-    states = p.getLinkStates(
-        world.robot, list(links), computeForwardKinematics=1, physicsClientId=world.client
-    )
-    return np.array([s[4] for s in states], dtype=np.float64)
+def y_axis(quat_xyzw: tuple[float, ...]) -> tuple[float, float, float]:
+    """The local +y axis of a frame with orientation ``quat_xyzw``, in its parent's axes.
 
-
-def link_y_axes(world: World, links: tuple[int, ...]) -> tuple[FloatArray, FloatArray]:
-    """(n, 3) world positions of the link frames and (n, 3) their local +y axes in W.
-
-    The +y column of the rotation of (x, y, z, w) is (2(xy - wz), 1 - 2(x² + z²), 2(yz + wx)),
-    written out because this runs every physics step while a prop turns.
+    The +y column of the rotation of (x, y, z, w) is (2(xy - wz), 1 - 2(x² + z²), 2(yz + wx)).
     """
-    states = p.getLinkStates(
-        world.robot, list(links), computeForwardKinematics=1, physicsClientId=world.client
-    )
-    pos = np.array([s[4] for s in states], dtype=np.float64)
-    axes = np.array(
-        [
-            (2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x))
-            for x, y, z, w in (s[5] for s in states)
-        ],
-        dtype=np.float64,
-    )
-    return pos, axes
+    x, y, z, w = quat_xyzw
+    return (2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x))

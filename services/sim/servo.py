@@ -14,10 +14,12 @@ it needs a no-load speed the robot params do not give, and at 3 rad/s it would l
 Coulomb joint friction is NOT here: PyBullet's implicit velocity motor models it (see
 ``services.sim.world``), which stays stable at stick.
 
-Pure numpy; no PyBullet.
+No PyBullet here.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -30,7 +32,12 @@ SPEED_RAMP = 0.1
 
 
 class ServoBank:
-    """The 12 servos: gains, torque limits and the speed envelope, in layout joint order."""
+    """The 12 servos: gains, torque limits and the speed envelope, in layout joint order.
+
+    The law runs on Python floats (``torques``): the plant evaluates it every physics step on
+    PyBullet's tuples, where twelve scalar updates cost less than the numpy calls (and their
+    array conversions) would. ``torque_nm`` and ``limit`` are the same law on arrays.
+    """
 
     def __init__(self, params: ServoParams, kp_scale: float = 1.0) -> None:
         """Gains and limits from ``params``; ``kp_scale`` is the domain's servo_kp_scale."""
@@ -39,30 +46,81 @@ class ServoBank:
         self.torque_limit_nm = np.asarray(params.torque_limits_nm(), dtype=np.float64)
         self.speed_limit_rad_s = float(params.speed_limit_rad_s)
         self._full_torque_speed = (1.0 - SPEED_RAMP) * self.speed_limit_rad_s
+        self._kp: list[float] = self.kp_nm_per_rad.tolist()
+        self._kd: list[float] = self.kd_nm_s_per_rad.tolist()
+        self._lim: list[float] = self.torque_limit_nm.tolist()
+        self._neg_lim = [-x for x in self._lim]
+
+    def torques(
+        self, target_rad: Sequence[float], pos_rad: Sequence[float], vel_rad_s: Sequence[float]
+    ) -> list[float]:
+        """The torque each servo applies now [N·m], after the torque-speed envelope."""
+        full = self._full_torque_speed
+        if max(vel_rad_s) <= full and min(vel_rad_s) >= -full:  # the common case: one pass
+            return [
+                lo if (x := kp * (t - q) - kd * v) < lo else (hi if x > hi else x)
+                for kp, kd, lo, hi, t, q, v in zip(
+                    self._kp,
+                    self._kd,
+                    self._neg_lim,
+                    self._lim,
+                    target_rad,
+                    pos_rad,
+                    vel_rad_s,
+                    strict=True,
+                )
+            ]
+        tau = [
+            kp * (t - q) - kd * v
+            for kp, kd, t, q, v in zip(
+                self._kp, self._kd, target_rad, pos_rad, vel_rad_s, strict=True
+            )
+        ]
+        return self._envelope(tau, vel_rad_s)
+
+    def limit_list(self, tau_nm: Sequence[float], vel_rad_s: Sequence[float]) -> list[float]:
+        """Clip ``tau_nm`` to the envelope at joint speeds ``vel_rad_s``."""
+        full = self._full_torque_speed
+        if max(vel_rad_s) <= full and min(vel_rad_s) >= -full:  # the common case
+            return [
+                lo if x < lo else (hi if x > hi else x)
+                for x, lo, hi in zip(tau_nm, self._neg_lim, self._lim, strict=True)
+            ]
+        return self._envelope(tau_nm, vel_rad_s)
+
+    def _envelope(self, tau_nm: Sequence[float], vel_rad_s: Sequence[float]) -> list[float]:
+        """The speed envelope, for every joint (some joint is above the full-torque speed)."""
+        out = []
+        v_max = self.speed_limit_rad_s
+        for x, v, lim in zip(tau_nm, vel_rad_s, self._lim, strict=True):
+            margin = (1.0 - abs(v) / v_max) / SPEED_RAMP
+            if margin >= 1.0:  # the full limit both ways
+                out.append(-lim if x < -lim else (lim if x > lim else x))
+                continue
+            available = lim * (0.0 if margin < 0.0 else margin)
+            if v >= 0.0:
+                out.append(-lim if x < -lim else (available if x > available else x))
+            else:
+                out.append(-available if x < -available else (lim if x > lim else x))
+        return out
 
     def torque_nm(
         self, target_rad: FloatArray, pos_rad: FloatArray, vel_rad_s: FloatArray
     ) -> FloatArray:
-        """The torque each servo applies now, after the torque-speed envelope."""
-        tau = self.kp_nm_per_rad * (target_rad - pos_rad) - self.kd_nm_s_per_rad * vel_rad_s
-        return self.limit(tau, vel_rad_s)
+        """``torques`` on arrays."""
+        return np.array(
+            self.torques(_floats(target_rad), _floats(pos_rad), _floats(vel_rad_s)),
+            dtype=np.float64,
+        )
 
     def limit(self, tau_nm: FloatArray, vel_rad_s: FloatArray) -> FloatArray:
-        """Clip ``tau_nm`` to the envelope at joint speeds ``vel_rad_s``.
+        """``limit_list`` on arrays."""
+        return np.array(self.limit_list(_floats(tau_nm), _floats(vel_rad_s)), dtype=np.float64)
 
-        Written with ufuncs (not ``np.clip``, whose wrapper costs more than the math here):
-        this runs every physics step.
-        """
-        lim = self.torque_limit_nm
-        speed = np.abs(vel_rad_s)
-        if speed.max() <= self._full_torque_speed:  # the common case: only the torque limit
-            return np.minimum(np.maximum(tau_nm, -lim), lim)
-        margin = (1.0 - speed / self.speed_limit_rad_s) / SPEED_RAMP
-        available = lim * np.minimum(np.maximum(margin, 0.0), 1.0)
-        moving_up = vel_rad_s >= 0.0
-        upper = np.where(moving_up, available, lim)
-        lower = np.where(moving_up, -lim, -available)
-        return np.minimum(np.maximum(tau_nm, lower), upper)
+
+def _floats(a: npt.ArrayLike) -> list[float]:
+    out: list[float] = np.asarray(a, dtype=np.float64).ravel().tolist()
+    return out
 
 
 class DelayLine:

@@ -5,17 +5,19 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 import pytest
 
 from services.sim.domain import sample_domain
 from services.sim.pushes import PushSchedule
-from services.sim.servo import DelayLine, ServoBank
+from services.sim.servo import SPEED_RAMP, DelayLine, ServoBank
 from services.sim.thruster import ThrusterBank
 from shared.config import ConfigError, load_stack
 from shared.config.robot import RobotParams, load_robot_params
 from shared.config.sim import DomainConfig, PushLimits
 from shared.messages import Push
 
+FloatArray = npt.NDArray[np.float64]
 PARAMS = Path(__file__).resolve().parents[4] / "configs" / "robot" / "husky_beta.yaml"
 
 
@@ -151,3 +153,38 @@ def test_push_schedule_refuses_with_reasons(push: Push, reason: str) -> None:
     ack = sched.request(push, 100)
     assert not ack.accepted and reason in ack.reason
     assert len(sched.pushes) == 1
+
+
+def _envelope_on_arrays(bank: ServoBank, tau: FloatArray, vel: FloatArray) -> FloatArray:
+    """The envelope written with numpy ufuncs over all joints at once (the same law)."""
+    lim = bank.torque_limit_nm
+    speed = np.abs(vel)
+    if speed.max() <= (1.0 - SPEED_RAMP) * bank.speed_limit_rad_s:
+        out: FloatArray = np.minimum(np.maximum(tau, -lim), lim)
+        return out
+    margin = (1.0 - speed / bank.speed_limit_rad_s) / SPEED_RAMP
+    available = lim * np.minimum(np.maximum(margin, 0.0), 1.0)
+    moving_up = vel >= 0.0
+    upper = np.where(moving_up, available, lim)
+    lower = np.where(moving_up, -lim, -available)
+    clipped: FloatArray = np.minimum(np.maximum(tau, lower), upper)
+    return clipped
+
+
+def test_servo_law_on_floats_is_bit_identical_to_the_array_formula(params: RobotParams) -> None:
+    bank = ServoBank(params.servo, kp_scale=1.07)
+    rng = np.random.default_rng(0)
+    v_max = bank.speed_limit_rad_s
+    edges = np.array([0.0, -0.0, 0.9 * v_max, -0.9 * v_max, v_max, -v_max, 1.5 * v_max])
+    for trial in range(3000):
+        target = rng.uniform(-2.0, 2.0, 12)
+        pos = target + rng.normal(0.0, 0.3 if trial % 2 else 0.03, 12)
+        vel = rng.uniform(-1.2, 1.2, 12) * (v_max if trial % 3 else 0.85 * v_max)
+        if trial % 5 == 0:
+            vel[rng.integers(0, 12, 3)] = rng.choice(edges, 3)
+        tau = bank.kp_nm_per_rad * (target - pos) - bank.kd_nm_s_per_rad * vel
+        expect = _envelope_on_arrays(bank, tau, vel)
+        got = np.array(bank.torques(target.tolist(), pos.tolist(), vel.tolist()))
+        assert got.tobytes() == expect.tobytes(), trial
+        assert bank.torque_nm(target, pos, vel).tobytes() == expect.tobytes()
+        assert bank.limit(tau, vel).tobytes() == expect.tobytes()
