@@ -1,7 +1,7 @@
 """A spawn process pool whose workers stop when their parent is gone.
 
-``collect`` and the eval runner run one episode per worker, and an episode starts its own
-service processes. When the parent is killed (SIGKILL, a closed terminal, a CI timeout) the
+``collect`` and the eval runner run one episode per worker (here, or on a Dask cluster's
+workers: thrustwalk/cluster.py), and an episode starts its own service processes. When the parent is killed (SIGKILL, a closed terminal, a CI timeout) the
 pool's workers are orphaned and would keep running episodes, and their stacks, to the end.
 Each worker here watches its parent; once the parent is gone it raises ``SystemExit`` in its
 main thread, so the episode's ``finally`` stops its services, and then the worker exits

@@ -1,7 +1,8 @@
 """Arguments and output every ``thrustwalk eval`` experiment (push, sweep, cat, trot, transfer,
-all) shares: ``--json``, ``--out DIR``, ``--jobs``, ``--backend``, ``--controllers``,
-``--set`` (stack overrides for every episode) and ``--protocol-set`` (experiment overrides,
-e.g. ``--protocol-set sweep.seeds=[0]``)."""
+all) shares: ``--json``, ``--out DIR``, ``--jobs``, ``--scheduler`` (run the episodes on a Dask
+cluster, thrustwalk/cluster.py), ``--backend``, ``--controllers``, ``--set`` (stack overrides
+for every episode) and ``--protocol-set`` (experiment overrides, e.g.
+``--protocol-set sweep.seeds=[0]``)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from shared.config import CONFIGS_DIR
+from thrustwalk.cluster import add_scheduler_argument, scheduler_address
 
 if TYPE_CHECKING:
     from thrustwalk.experiments.common import RunOptions
@@ -26,6 +28,7 @@ def add_common(parser: argparse.ArgumentParser, *, backend: str = "stack") -> No
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="directory for JSON + plots")
     parser.add_argument("--jobs", type=int, default=2, help="episodes run at the same time")
+    add_scheduler_argument(parser)
     parser.add_argument(
         "--backend",
         choices=("stack", "inproc"),
@@ -63,9 +66,10 @@ def options(args: argparse.Namespace) -> RunOptions:
     return RunOptions(
         backend=args.backend,
         n_jobs=max(1, args.jobs),
+        scheduler=scheduler_address(args.scheduler),
         overrides=tuple(args.overrides),
         out_dir=args.out,
-        configs_dir=args.configs,
+        configs_dir=args.configs.resolve(),  # a cluster's workers start elsewhere
         progress=not args.no_progress,
     )
 

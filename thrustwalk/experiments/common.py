@@ -25,10 +25,12 @@ from thrustwalk.experiments.runner import Backend, JobResult
 
 @dataclass(frozen=True)
 class RunOptions:
-    """How to run an eval: backend, parallelism, extra ``--set`` overrides, output directory."""
+    """How to run an eval: backend, parallelism (local worker processes, or the workers of a
+    Dask ``scheduler``), extra ``--set`` overrides, output directory."""
 
     backend: Backend = "stack"
     n_jobs: int = 2
+    scheduler: str | None = None
     overrides: tuple[str, ...] = ()
     out_dir: Path = Path("artifacts/eval")
     configs_dir: Path = CONFIGS_DIR

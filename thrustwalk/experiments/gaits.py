@@ -113,6 +113,7 @@ def run_gait(
                 jobs,
                 backend=opts.backend,
                 n_jobs=opts.n_jobs,
+                scheduler=opts.scheduler,
                 desc=f"eval {name}",
                 progress=opts.progress,
             ),

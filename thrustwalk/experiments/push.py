@@ -121,15 +121,24 @@ def _run(
 def _execute(
     trials: list[PushTrial], protocol: PushProtocol, opts: RunOptions, desc: str, trace: bool
 ) -> list[JobResult]:
-    """inproc: shared prefixes, forked at each onset (forked.py); stack: one run_episode each."""
+    """inproc: shared prefixes, forked at each onset (forked.py); stack: one run_episode each.
+
+    On a cluster (``opts.scheduler``) every trial is its own task, an inproc one a fresh
+    ``run_inproc`` (equal to its forked run, metric for metric: test_forked.py).
+    """
     extra = opts.overrides
-    if opts.backend == "stack":
+    if opts.backend == "stack" or opts.scheduler is not None:
         jobs = [
             Job(t.key, t.spec(protocol.scenario, extra, opts.configs_dir), t.onset_s, trace)
             for t in trials
         ]
         return run_jobs(
-            jobs, backend="stack", n_jobs=opts.n_jobs, desc=desc, progress=opts.progress
+            jobs,
+            backend=opts.backend,
+            n_jobs=opts.n_jobs,
+            scheduler=opts.scheduler,
+            desc=desc,
+            progress=opts.progress,
         )
     import tqdm  # noqa: PLC0415
 

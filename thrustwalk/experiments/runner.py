@@ -1,4 +1,9 @@
-"""Run many episodes in parallel worker processes, with a progress bar, on one of two backends.
+"""Run many episodes in parallel, with a progress bar, on one of two backends.
+
+Episodes run one per task on local spawned worker processes or on the workers of a Dask
+cluster (``--scheduler``, thrustwalk/cluster.py): the same loop (:func:`run_on`) over either
+executor. An episode is a pure function of its ``Job`` (same spec, same seed: same states), so
+where it ran does not change its result.
 
 * ``stack``: ``thrustwalk.episode.run_episode``, the real distributed stack (router + one process
   per service, lockstep); the default of every single-episode-per-controller eval.
@@ -15,18 +20,19 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Sequence
-from concurrent import futures
+from collections import Counter
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 
+from shared.config import CONFIGS_DIR
+from thrustwalk.cluster import Workers, as_done, episode_workers
 from thrustwalk.episode import EpisodeError, EpisodeResult, EpisodeSpec, run_episode
 from thrustwalk.experiments.criteria import PushOutcome, judge_push
 from thrustwalk.experiments.results import config_hash
 from thrustwalk.metrics import Trace
-from thrustwalk.worker_pool import spawn_pool
 
 Backend = Literal["stack", "inproc"]
 BACKENDS: tuple[Backend, ...] = ("stack", "inproc")
@@ -75,7 +81,7 @@ def _episode(job: Job, backend: Backend) -> EpisodeResult:
 
 
 def run_job(job: Job, backend: Backend) -> JobResult:
-    """Run one job (in a worker process or inline); never raises for an episode failure."""
+    """Run one job (on a local or cluster worker); never raises for an episode failure."""
     error = ""
     for attempt in range(1, _ATTEMPTS + 1):
         try:
@@ -104,36 +110,60 @@ def run_jobs(
     *,
     backend: Backend,
     n_jobs: int = 2,
+    scheduler: str | None = None,
     desc: str = "eval",
     progress: bool = True,
 ) -> list[JobResult]:
-    """Run every job, ``n_jobs`` at a time in spawned worker processes; results in job order."""
+    """Run every job, one episode per task: ``n_jobs`` at a time in spawned worker processes,
+    or on the workers of the Dask ``scheduler`` (``thrustwalk.cluster``); results in job order."""
     from tqdm import tqdm  # noqa: PLC0415
 
-    out: dict[str, JobResult] = {}
+    configs_dir = jobs[0].spec.configs_dir if jobs else CONFIGS_DIR
     bar = tqdm(total=len(jobs), desc=desc, unit="ep", file=sys.stderr, disable=not progress)
     t0 = time.monotonic()
     try:
-        if n_jobs <= 1:
-            for job in jobs:
-                out[job.key] = _note(run_job(job, backend), bar)
-        else:
-            with spawn_pool(n_jobs) as pool:
-                pending = {pool.submit(run_job, job, backend): job for job in jobs}
-                try:
-                    for fut in futures.as_completed(pending):
-                        out[pending[fut].key] = _note(fut.result(), bar)
-                except BaseException:
-                    pool.shutdown(wait=True, cancel_futures=True)
-                    raise
+        with episode_workers(n_jobs, scheduler, configs_dir) as workers:
+            out = run_on(workers, jobs, backend, on_done=lambda r: _note(r, bar))
     finally:
         bar.close()
-    failed = sum(r.error is not None for r in out.values())
+    failed = sum(r.error is not None for r in out)
     print(
         f"{desc}: {len(jobs)} episodes ({failed} failed) in {time.monotonic() - t0:.0f} s "
-        f"with {n_jobs} job(s), backend {backend}",
+        f"on {workers.description}, backend {backend}",
         file=sys.stderr,
     )
+    return out
+
+
+def run_on(
+    workers: Workers,
+    jobs: Sequence[Job],
+    backend: Backend,
+    on_done: Callable[[JobResult], object] = lambda _r: None,
+) -> list[JobResult]:
+    """Run every job as one task of ``workers``; ``on_done`` once per job as it finishes.
+
+    Results are keyed by ``Job.key`` (keys must be unique): each job gives exactly one result,
+    whichever worker ran it and however often its task was rerun. A task the executor lost
+    (``workers.lost``, e.g. Dask's ``KilledWorker`` after repeated worker deaths) is reported as
+    that job's failure; any other executor error (a broken local pool) propagates.
+    """
+    by_key = {job.key: job for job in jobs}
+    if len(by_key) != len(jobs):
+        dups = sorted(k for k, n in Counter(j.key for j in jobs).items() if n > 1)
+        raise ValueError(f"job keys must be unique: {dups}")
+    out: dict[str, JobResult] = {}
+    calls = {job.key: (job, backend) for job in jobs}
+    with as_done(workers.executor, run_job, calls) as done:
+        for key, fut in done:
+            try:
+                result = fut.result()
+            except workers.lost as err:
+                error = f"task lost: {type(err).__name__}: {err}"
+                chash = config_hash(by_key[key].spec.load())
+                result = JobResult(key, {}, None, None, chash, error=error)
+            out[key] = result
+            on_done(result)
     return [out[job.key] for job in jobs]
 
 

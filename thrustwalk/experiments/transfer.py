@@ -127,6 +127,8 @@ def run_transfer(
     tuned_tag = tag + _overrides_suffix(protocol.train_overrides)
     nolabel_dir, tuned = work / "standin_train_nolabels", work / f"crd_standin_{tuned_tag}.npz"
     jobs = ["--jobs", str(opts.n_jobs)]
+    if opts.scheduler is not None:
+        jobs += ["--scheduler", opts.scheduler]
     for d, n, seed in (
         (train_dir, protocol.train_episodes, protocol.train_seed),
         (held_dir, protocol.heldout_episodes, protocol.heldout_seed),
