@@ -6,7 +6,13 @@ mpc and recorder as processes on a private router, each stack under its own robo
 ``thrustwalk.learn.collect_plan.plan_episode(crd.collect, seed, i)``. Each episode is recorded to
 ``DIR/episode_<i>.mcap`` with a ``DIR/episode_<i>.json`` sidecar (plan, overrides, metrics,
 ``thrustwalk.provenance.code_version``); ``DIR/manifest.json`` records the command. Up to J
-episodes run at once, each in its own worker process. Episodes whose sidecar already matches
+episodes run at once, each in its own worker process, or, with ``--scheduler`` (or
+``$THRUSTWALK_SCHEDULER``), one per task on the workers of a Dask cluster (thrustwalk/cluster.py).
+Either way an episode records into its worker's own temporary directory and returns the
+recording's bytes with its sidecar; this process writes both into DIR, each atomically (a
+temporary name, then a rename; the recording before its sidecar), so workers need no shared
+disk, and an episode rerun after its worker died leaves neither a half file nor a second copy.
+Episodes whose sidecar already matches
 the plan and the settings a collection can depend on (``collection_hash``: the resolved stack
 config without the CRD's own settings, :func:`collection_hash`) are skipped (resume); the same
 seed gives the same plans, and the lockstep stack the same states. An episode recorded under
@@ -19,8 +25,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
-from concurrent import futures
+import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,11 +39,17 @@ from shared.args import add_config_args, load_from_args
 from shared.config import ConfigError
 from shared.config.stack import StackConfig
 from shared.mcap_io import is_complete
+from thrustwalk.cluster import (
+    ClusterError,
+    add_scheduler_argument,
+    as_done,
+    episode_workers,
+    scheduler_address,
+)
 from thrustwalk.episode import EpisodeError, EpisodeSpec, run_episode
 from thrustwalk.experiments.results import builtins_hash, config_hash
 from thrustwalk.learn.collect_plan import plan_episode
 from thrustwalk.provenance import code_version
-from thrustwalk.worker_pool import spawn_pool
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -44,6 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output directory")
     parser.add_argument("--seed", type=int, default=0, help="collection seed (plans all episodes)")
     parser.add_argument("--jobs", type=int, default=1, help="episodes run at the same time")
+    add_scheduler_argument(parser)
     parser.add_argument("--first", type=int, default=0, help="index of the first episode")
     parser.add_argument("--force", action="store_true", help="re-run episodes already present")
     parser.add_argument(
@@ -52,27 +67,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_config_args(parser)
 
 
-def run_one(plan: dict[str, Any], out_dir: str, settings: dict[str, Any]) -> dict[str, Any]:
-    """Run one planned episode (in a worker process); return its sidecar document."""
+@dataclass(frozen=True)
+class Recorded:
+    """One collected episode as its worker returns it: the sidecar and the recording's bytes."""
+
+    sidecar: dict[str, Any]
+    mcap: bytes
+
+
+def run_one(plan: dict[str, Any], settings: dict[str, Any]) -> Recorded:
+    """Run one planned episode (on a worker), recorded in the worker's own temporary directory;
+    return the sidecar document and the recording's bytes (nothing stays on the worker)."""
     overrides = [*settings["plan_overrides"], *settings["extra"]]
-    record = Path(out_dir) / f"{plan['name']}.mcap"
-    spec = EpisodeSpec(
-        scenario=plan["gait"],
-        controller=settings["controller"],
-        seed=plan["sim_seed"],
-        duration_s=plan["duration_s"],
-        overrides=tuple(overrides),
-        record=record.resolve(),
-        configs_dir=Path(settings["configs_dir"]),
-    )
-    for attempt in range(settings["retries"] + 1):
-        try:
-            result = run_episode(spec)
-            break
-        except EpisodeError:  # e.g. a service slow to start on a loaded machine
-            if attempt == settings["retries"]:
-                raise
-    return {
+    with tempfile.TemporaryDirectory(prefix="tw_collect_") as tmp:
+        record = Path(tmp) / f"{plan['name']}.mcap"
+        spec = EpisodeSpec(
+            scenario=plan["gait"],
+            controller=settings["controller"],
+            seed=plan["sim_seed"],
+            duration_s=plan["duration_s"],
+            overrides=tuple(overrides),
+            record=record,
+            configs_dir=Path(settings["configs_dir"]),
+        )
+        for attempt in range(settings["retries"] + 1):
+            try:
+                result = run_episode(spec)
+                break
+            except EpisodeError:  # e.g. a service slow to start on a loaded machine
+                if attempt == settings["retries"]:
+                    raise
+        data = record.read_bytes()
+    sidecar = {
         "gait": plan["gait"],
         "seed": plan["sim_seed"],
         "plan": plan,
@@ -84,6 +110,28 @@ def run_one(plan: dict[str, Any], out_dir: str, settings: dict[str, Any]) -> dic
         "collection_hash": settings["collection_hash"],
         "metrics": result.metrics,
     }
+    return Recorded(sidecar, data)
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` so that ``path`` is either absent or whole: a temporary file
+    beside it, flushed to disk, then renamed over it (a rename within a directory is atomic)."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_episode(out: Path, name: str, episode: Recorded) -> None:
+    """``out/<name>.mcap``, then ``out/<name>.json``: a sidecar names a finished recording."""
+    write_atomic(out / f"{name}.mcap", episode.mcap)
+    write_atomic(out / f"{name}.json", json.dumps(episode.sidecar, indent=1).encode())
 
 
 def collection_hash(cfg: StackConfig) -> str:
@@ -152,7 +200,7 @@ def run(args: argparse.Namespace) -> int:
                 "plan_overrides": p.overrides(),
                 "extra": [*col.extra_overrides, *args.overrides],
                 "controller": col.controller,
-                "configs_dir": str(args.configs),
+                "configs_dir": str(Path(args.configs).resolve()),  # workers' cwd differs
                 "excitation": col.excitation_std_n > 0,
                 "retries": max(args.retries, 0),
                 "code_version": code,
@@ -173,18 +221,25 @@ def run(args: argparse.Namespace) -> int:
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
     failed: list[str] = []
     bar = tqdm(total=len(plans), initial=len(plans) - len(jobs), desc="collect", unit="ep")
-    with spawn_pool(args.jobs) as pool:
-        pending = {pool.submit(run_one, doc, str(out), s): doc for doc, s in jobs}
-        for fut in futures.as_completed(pending):
-            doc = pending[fut]
-            try:
-                sidecar = fut.result()
-            except Exception as err:
-                failed.append(doc["name"])
-                tqdm.write(f"collect: {doc['name']} failed: {err}", file=sys.stderr)
-            else:
-                (out / f"{doc['name']}.json").write_text(json.dumps(sidecar, indent=1))
-            bar.update(1)
-    bar.close()
+    # `eval offline` runs this with its own arguments, which may lack --scheduler.
+    scheduler = scheduler_address(getattr(args, "scheduler", None))
+    calls = {doc["name"]: (doc, s) for doc, s in jobs}
+    try:
+        with (
+            episode_workers(args.jobs, scheduler, Path(args.configs)) as workers,
+            as_done(workers.executor, run_one, calls) as done,
+        ):
+            for name, fut in done:
+                try:
+                    save_episode(out, name, fut.result())
+                except Exception as err:
+                    failed.append(name)
+                    tqdm.write(f"collect: {name} failed: {err}", file=sys.stderr)
+                bar.update(1)
+    except ClusterError as err:
+        print(f"collect: {err}", file=sys.stderr)
+        return 1
+    finally:
+        bar.close()
     print(f"collect: {len(plans) - len(failed)}/{len(plans)} episodes in {out}")
     return 1 if failed else 0
