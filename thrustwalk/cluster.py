@@ -67,8 +67,8 @@ def add_scheduler_argument(parser: argparse.ArgumentParser) -> None:
         "--scheduler",
         default=None,
         metavar="tcp://HOST:8786",
-        help="run each episode as a task on this Dask scheduler's workers instead of in local "
-        f"worker processes (default: ${SCHEDULER_ENV}; unset: local; --jobs is then unused)",
+        help="run each episode as a task on this Dask scheduler's workers instead of in --jobs "
+        f"local worker processes (default: ${SCHEDULER_ENV}; neither: local)",
     )
 
 
