@@ -4,7 +4,7 @@
 
 urdf: robot/husky_beta.urdf  # relative to configs/, like includes
 
-# Sum of the URDF's link masses [kg], a check value (tests/unit/test_robot_model.py)
+# Sum of the URDF's link masses [kg], a check value (tests/unit/shared/test_robot.py)
 total_mass_kg: 6.6825
 
 stand:

@@ -84,7 +84,7 @@ def mpc_bus(router_endpoint: str, request: pytest.FixtureRequest) -> Iterator[Bu
             ["--set", f"zenoh.router_endpoint={router_endpoint}", "--set", f"robot={robot}",
              "--set", "mpc.mode=crd",
              # far above any scheduling delay: the test is about waiting, expiry is unit-tested
-             # (tests/unit/test_mpc_loop.py); at 2 s a loaded machine expired state(0) twice
+             # (tests/unit/services/mpc/test_loop.py); at 2 s a loaded machine expired state(0) twice
              "--set", "mpc.crd.lockstep_wait_s=60.0"],
         )  # fmt: skip
         try:
