@@ -18,12 +18,18 @@ removed) and the step is recomputed, so the iteration is a projected Gauss-Newto
 unreachable target it settles at the closest pose it can reach within the limits (a local
 minimum of |e|) and reports ``reachable = False``. Steps are capped, the result is clamped to the
 limits, and the output is always finite.
+
+Each solve starts where the last one ended (the gait warm-starts at the previous tick's answer),
+so the foot positions and Jacobians of the last Pinocchio pass are kept and reused when the
+next pass is at bitwise the same joint angles: a tick then costs one pass fewer.
 """
 
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -38,6 +44,7 @@ BoolArray = npt.NDArray[np.bool_]
 _NJ = len(JOINTS_PER_LEG)
 _LWA = pin.LOCAL_WORLD_ALIGNED
 _ALL_FREE = (True,) * _NJ
+_PACK_Q = struct.Struct(f"{N_LEGS * _NJ}d").pack  # joint angles -> their exact bytes
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,10 +69,9 @@ class IkResult:
 LegJacobians = list[list[list[float]]]  # per leg, the 3x3 foot Jacobian's rows [m/rad]
 
 
-@dataclass(frozen=True, slots=True)
-class IkSolution:
+class IkSolution(NamedTuple):
     """:class:`IkResult` as Python lists (the gait tick's form): q (12), per-leg flags, errors
-    and Jacobians."""
+    and Jacobians (shared with the solver's cache: read-only)."""
 
     q_rad: list[float]
     reachable: list[bool]
@@ -91,6 +97,12 @@ class LegIK:
         ]
         assert np.array_equal(np.r_[tuple(self._leg_cols)], self._iv), "leg joints not contiguous"
         self._q_full = np.array(pin.neutral(self._model), dtype=np.float64)
+        # where the 12 joints sit in Pinocchio's q and v: slices when contiguous (cheaper)
+        self._q_at = _as_slice(self._iq)
+        self._v_at = _as_slice(self._iv)
+        self._frame_cols = list(zip(self._feet, self._leg_cols, strict=True))
+        self._memo_key = b""  # the exact joint angles of the last pass, and its results
+        self._memo: tuple[list[list[float]], LegJacobians] = ([], [])
         self.lower = robot.joint_lower_rad.reshape(N_LEGS, _NJ)
         self.upper = robot.joint_upper_rad.reshape(N_LEGS, _NJ)
         self._lower_list: list[float] = robot.joint_lower_rad.tolist()
@@ -114,9 +126,14 @@ class LegIK:
 
     def leg_gravity(self, q_rad: FloatArray | list[float]) -> FloatArray:
         """(12,) joint torques holding the legs up against gravity along -z of B [N·m]."""
-        self._q_full[self._iq] = q_rad
+        return np.array(self.leg_gravity_list(q_rad))
+
+    def leg_gravity_list(self, q_rad: FloatArray | list[float]) -> list[float]:
+        """:meth:`leg_gravity` as a list of 12 floats."""
+        self._q_full[self._q_at] = q_rad
         g = pin.computeGeneralizedGravity(self._model, self._data, self._q_full)
-        return np.asarray(np.asarray(g)[self._iv], dtype=np.float64)
+        gravity: list[float] = g[self._v_at].tolist()
+        return gravity
 
     def _pass(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Foot positions (4, 3) and leg Jacobians (4, 3, 3) at ``q`` (4, 3), one Pinocchio pass."""
@@ -124,15 +141,23 @@ class LegIK:
         return np.array(pos), np.array(jac)
 
     def _pass_lists(self, q: list[float]) -> tuple[list[list[float]], LegJacobians]:
-        """:meth:`_pass` as nested Python lists, for the scalar solver below."""
+        """:meth:`_pass` as nested Python lists, for the scalar solver below.
+
+        At the joint angles of the previous pass (bitwise) it returns that pass's lists again:
+        they are shared, not to be modified.
+        """
+        key = _PACK_Q(*q)
+        if key == self._memo_key:
+            return self._memo
         model, data = self._model, self._data
-        self._q_full[self._iq] = q
+        self._q_full[self._q_at] = q
         pin.computeJointJacobians(model, data, self._q_full)
         pos = []
         jac = []
-        for fid, cols in zip(self._feet, self._leg_cols, strict=True):
+        for fid, cols in self._frame_cols:
             pos.append(pin.updateFramePlacement(model, data, fid).translation.tolist())
             jac.append(pin.getFrameJacobian(model, data, fid, _LWA)[:3, cols].tolist())
+        self._memo_key, self._memo = key, (pos, jac)
         return pos, jac
 
     def solve(self, targets_m: FloatArray, q0_rad: FloatArray) -> IkResult:
@@ -158,8 +183,13 @@ class LegIK:
         """
         cfg = self._cfg
         lower, upper = self._lower_list, self._upper_list
-        q = [min(max(v, lo), hi) for v, lo, hi in zip(q0, lower, upper, strict=True)]
-        finite = [all(math.isfinite(v) for v in t) for t in target]
+        # min(max(v, lo), hi) throughout, with the in-range case (which it returns as is) first
+        q = [
+            v if lo <= v <= hi else min(max(v, lo), hi)
+            for v, lo, hi in zip(q0, lower, upper, strict=True)
+        ]
+        isfinite = math.isfinite
+        finite = [isfinite(t[0]) and isfinite(t[1]) and isfinite(t[2]) for t in target]
         tol_sq, damping_sq, max_step = cfg.tol_m**2, cfg.damping_m**2, cfg.max_step_rad
         iterations = 0
         while True:
@@ -173,7 +203,7 @@ class LegIK:
             if iterations > cfg.max_iters or max(err_sq) < tol_sq:
                 break
             q_new: list[float] = []
-            moved = 0.0
+            moved = False  # some joint moved by 1e-9 rad or more
             for leg, ((l0, l1, l2), (u0, u1, u2)) in enumerate(self._leg_limits):
                 v0, v1, v2 = q[_NJ * leg : _NJ * leg + _NJ]
                 lam_sq = damping_sq + err_sq[leg]
@@ -190,17 +220,31 @@ class LegIK:
                 if step > max_step:
                     scale = max_step / step
                     d0, d1, d2 = d0 * scale, d1 * scale, d2 * scale
-                n0 = min(max(v0 + d0, l0), u0)
-                n1 = min(max(v1 + d1, l1), u1)
-                n2 = min(max(v2 + d2, l2), u2)
-                moved = max(moved, abs(n0 - v0), abs(n1 - v1), abs(n2 - v2))
+                n0, n1, n2 = v0 + d0, v1 + d1, v2 + d2
+                if not l0 <= n0 <= u0:
+                    n0 = min(max(n0, l0), u0)
+                if not l1 <= n1 <= u1:
+                    n1 = min(max(n1, l1), u1)
+                if not l2 <= n2 <= u2:
+                    n2 = min(max(n2, l2), u2)
+                moved = (
+                    moved or abs(n0 - v0) >= 1e-9 or abs(n1 - v1) >= 1e-9 or abs(n2 - v2) >= 1e-9
+                )
                 q_new += (n0, n1, n2)
-            if moved < 1e-9:
+            if not moved:
                 break
             q = q_new
         norm = [math.sqrt(v) if ok else math.inf for v, ok in zip(err_sq, finite, strict=True)]
         reachable = [ok and n < cfg.reach_tol_m for n, ok in zip(norm, finite, strict=True)]
         return IkSolution(q, reachable, norm, iterations, jac)
+
+
+def _as_slice(index: npt.NDArray[np.intp]) -> slice | npt.NDArray[np.intp]:
+    """``index`` as a slice where it is a contiguous ascending run, else as it is."""
+    start = int(index[0])
+    if np.array_equal(index, np.arange(start, start + len(index))):
+        return slice(start, start + len(index))
+    return index
 
 
 def _dls_step(

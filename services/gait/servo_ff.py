@@ -54,10 +54,14 @@ class LoadRamp:
     def update(self, target: Sequence[float], ramp_s: float, dt_s: float) -> list[float]:
         """Move toward ``target`` (4) by at most ``dt_s / ramp_s``; return the weights."""
         step = dt_s / ramp_s if ramp_s > 0.0 else 1.0
-        self.value = [
-            v + min(max(t - v, -step), step) for v, t in zip(self.value, target, strict=True)
-        ]
-        return self.value
+        lo = -step
+        # v + min(max(t - v, lo), step), with the in-range case (which it returns as is) first
+        value = []
+        for v, t in zip(self.value, target, strict=True):
+            d = t - v
+            value.append(v + (d if lo <= d <= step else min(max(d, lo), step)))
+        self.value = value
+        return value
 
 
 def vertical_loads(
@@ -163,7 +167,7 @@ class ServoFeedforward:
             jacobians = self._ik.jacobians(np.asarray(q_des, dtype=np.float64)).tolist()
         scale = min(1.0, sum(weights) / 2.0)
         loads = vertical_loads(feet_xy, weights, self._com_x_m, self._weight_n)
-        gravity: list[float] = self._ik.leg_gravity(q_des).tolist()
+        gravity = self._ik.leg_gravity_list(q_des)
         cap = self._max_offset
         # per joint, J^T F for the vertical load F of its leg (row z of the leg's Jacobian)
         load_torque = [
@@ -181,6 +185,10 @@ class ServoFeedforward:
             self._upper,
             strict=True,
         ):
-            offset = min(max((g - lt + kd * qd) / kp, -cap), cap)
-            out.append(min(max(q + offset, lo), hi))
+            # min(max(x, lo), hi), with the in-range case (which it returns as is) first
+            offset = (g - lt + kd * qd) / kp
+            if not -cap <= offset <= cap:
+                offset = min(max(offset, -cap), cap)
+            target = q + offset
+            out.append(target if lo <= target <= hi else min(max(target, lo), hi))
         return out

@@ -146,3 +146,20 @@ def test_warm_start_outside_the_limits_is_clamped(ik: LegIK) -> None:
     res = ik.solve(ik.forward(STAND), q0)
     assert _within_limits(ik, res.q_rad)
     assert np.all(res.reachable)
+
+
+def test_reusing_the_last_pass_changes_no_result(robot: RobotModel) -> None:
+    """A warm start at the previous answer reuses that answer's Pinocchio pass; a fresh solver
+    (nothing to reuse) must give the same bits, Jacobians included."""
+    warm, cfg = LegIK(robot, IkConfig()), IkConfig()
+    feet0 = warm.forward(STAND)
+    q = STAND.copy()
+    for k in range(50):
+        target = feet0 + 0.002 * k * np.array([1.0, 0.5, -0.5])
+        res = warm.solve(target, q)
+        fresh = LegIK(robot, cfg).solve(target, q)
+        for field in ("q_rad", "reachable", "error_m", "iterations", "jacobians"):
+            a, b = getattr(res, field), getattr(fresh, field)
+            assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), field
+        q = res.q_rad
+    assert warm.jacobians(q).tobytes() == LegIK(robot, cfg).jacobians(q).tobytes()
