@@ -51,11 +51,12 @@ class VelocityRamp:
 
     def update(self, target: Vel3, dt_s: float) -> Vel3:
         """Move toward ``target`` by at most rate * ``dt_s``; return the new value."""
-        x, y, w = (
-            v + min(max(t - v, -r * dt_s), r * dt_s)
-            for v, t, r in zip(self.value, target, self._rate, strict=True)
+        (vx, vy, vw), (tx, ty, tw), (rx, ry, rw) = self.value, target, self._rate
+        self.value = (
+            vx + min(max(tx - vx, -rx * dt_s), rx * dt_s),
+            vy + min(max(ty - vy, -ry * dt_s), ry * dt_s),
+            vw + min(max(tw - vw, -rw * dt_s), rw * dt_s),
         )
-        self.value = (x, y, w)
         return self.value
 
     @property

@@ -23,21 +23,22 @@ or velocity switch cannot make the joint targets jump. Joint targets are the IK 
 the servo feedforward (:mod:`.servo_ff`), whose load weights ramp (:class:`.servo_ff.LoadRamp`).
 
 Inside the tick, per-leg state is Python lists (feet: 4 x [x, y, z]) and the arithmetic is on
-floats: at four legs a numpy call costs more than the math it does. Outputs are numpy arrays.
+floats: at four legs a numpy call costs more than the math it does. Outputs are tuples, the form
+the messages carry; :class:`GaitOutput` gives numpy copies on request.
 """
 
 from __future__ import annotations
 
-import dataclasses
+import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from services.gait.command import Command, HeadingHold, Vel3, VelocityFilter, VelocityRamp
 from services.gait.ik import LegIK
-from services.gait.placement import hip_velocity, posture_dz, raibert_placement
+from services.gait.placement import hip_velocity, posture_targets, raibert_placement
 from services.gait.schedule import leg_phases, stance_flags, swing_progress
 from services.gait.sequencer import Sequencer
 from services.gait.servo_ff import LoadRamp, ServoFeedforward
@@ -54,9 +55,12 @@ Feet = list[list[float]]  # 4 x [x, y, z] [m]
 GRAVITY_M_S2 = 9.81
 
 
-@dataclass(frozen=True, slots=True)
-class Observation:
-    """What the gait reads from a RobotState: sim time and the base's attitude and velocity."""
+class Observation(NamedTuple):
+    """What the gait reads from a RobotState: sim time and the base's attitude and velocity.
+
+    Per-tick records here are named tuples: as immutable as a frozen dataclass, and several
+    times cheaper to build.
+    """
 
     t_s: float
     rpy_rad: Sequence[float] | FloatArray  # (3,) roll, pitch, yaw, Z-Y-X
@@ -64,18 +68,56 @@ class Observation:
     ang_vel_body_rad_s: Sequence[float] | FloatArray  # (3,) base angular velocity in B
 
 
-@dataclass(frozen=True, slots=True)
-class GaitOutput:
-    """One tick's answer: joint targets (12,), schedule and foot targets (4, 3, B)."""
+class GaitOutput(NamedTuple):
+    """One tick's answer: joint targets, schedule and foot targets, as the messages carry them.
 
-    q_rad: FloatArray  # servo targets: q_ik plus the servo feedforward offset
-    q_ik_rad: FloatArray  # the IK solution for foot_targets_m
+    Fields are tuples of Python floats and bools (flat 12-vectors in ``shared.layout`` order);
+    the properties below are numpy copies of them.
+    """
+
+    joint_pos_rad: tuple[float, ...]  # (12) servo targets: the IK solution plus the feedforward
+    ik_joint_pos_rad: tuple[float, ...]  # (12) the IK solution for the foot targets
     gait: str
-    phase: FloatArray  # (4,) per-leg phase in [0, 1); 0 while standing
-    stance: BoolArray  # (4,)
-    foot_targets_m: FloatArray  # (4, 3) B, posture correction included
-    reachable: BoolArray  # (4,) IK reached the target within reach_tol_m
-    cmd_vel: FloatArray  # (3,) the (ramped) velocity in use: vx, vy [m/s], yaw rate [rad/s]
+    leg_phase: tuple[float, ...]  # (4) per-leg phase in [0, 1); 0 while standing
+    leg_stance: tuple[bool, ...]  # (4)
+    foot_target_body_m: tuple[float, ...]  # (12) B, posture correction included, leg-major
+    ik_ok: tuple[bool, ...]  # (4) IK reached the target within reach_tol_m
+    velocity: Vel3  # the (ramped) velocity in use: vx, vy [m/s], yaw rate [rad/s]
+
+    @property
+    def q_rad(self) -> FloatArray:
+        """(12,) servo targets [rad]."""
+        return np.array(self.joint_pos_rad)
+
+    @property
+    def q_ik_rad(self) -> FloatArray:
+        """(12,) the IK solution for :attr:`foot_targets_m` [rad]."""
+        return np.array(self.ik_joint_pos_rad)
+
+    @property
+    def phase(self) -> FloatArray:
+        """(4,) per-leg phase in [0, 1)."""
+        return np.array(self.leg_phase)
+
+    @property
+    def stance(self) -> BoolArray:
+        """(4,) stance flags."""
+        return np.array(self.leg_stance, dtype=np.bool_)
+
+    @property
+    def foot_targets_m(self) -> FloatArray:
+        """(4, 3) foot targets in B [m]."""
+        return np.array(self.foot_target_body_m).reshape(N_LEGS, 3)
+
+    @property
+    def reachable(self) -> BoolArray:
+        """(4,) IK reached the target within ``reach_tol_m``."""
+        return np.array(self.ik_ok, dtype=np.bool_)
+
+    @property
+    def cmd_vel(self) -> FloatArray:
+        """(3,) the velocity in use: vx, vy [m/s], yaw rate [rad/s]."""
+        return np.array(self.velocity)
 
 
 class GaitController:
@@ -159,9 +201,9 @@ class GaitController:
         if not self._cfg.servo_feedforward:
             return last
         q_cmd = self._ff.static_command(
-            last.q_ik_rad.tolist(), last.foot_targets_m.tolist(), self._load.value
+            list(last.ik_joint_pos_rad), last.foot_targets_m.tolist(), self._load.value
         )
-        return dataclasses.replace(last, q_rad=np.array(q_cmd))
+        return last._replace(joint_pos_rad=tuple(q_cmd))
 
     # ------------------------------------------------------------------ the tick
 
@@ -169,7 +211,8 @@ class GaitController:
         """Advance to ``obs.t_s`` and return this tick's targets."""
         dt = max(obs.t_s - self._t_prev, 0.0)
         self._t_prev = obs.t_s
-        roll, pitch, yaw = (float(a) for a in obs.rpy_rad)
+        rpy = obs.rpy_rad
+        roll, pitch, yaw = float(rpy[0]), float(rpy[1]), float(rpy[2])
         lin = obs.lin_vel_world_m_s
         v_meas = self._vfilt.update(float(lin[0]), float(lin[1]), yaw, dt)
         seq = self._seq
@@ -205,30 +248,23 @@ class GaitController:
         self._stance = stance
 
         k_pitch, k_roll = self._posture_gains()
-        max_dz = self._cfg.max_dz_m
-        targets = [
-            [
-                x,
-                y,
-                z
-                + posture_dz((x, y), pitch, roll, k_pitch=k_pitch, k_roll=k_roll, max_dz_m=max_dz),
-            ]
-            for x, y, z in self._feet
-        ]
+        targets = posture_targets(
+            self._feet, pitch, roll, k_pitch=k_pitch, k_roll=k_roll, max_dz_m=self._cfg.max_dz_m
+        )
         ik = self._ik.solve_lists(targets, self._q)
         self._q = ik.q_rad
         q_cmd = ik.q_rad
         if self._cfg.servo_feedforward:
             q_cmd = self._ff.command(ik.q_rad, targets, weights, dt, ik.jacobians)
         self._last = GaitOutput(
-            q_rad=np.array(q_cmd),
-            q_ik_rad=np.array(ik.q_rad),
-            gait=self.gait_name,
-            phase=np.array(phases),
-            stance=np.array(stance, dtype=np.bool_),
-            foot_targets_m=np.array(targets),
-            reachable=np.array(ik.reachable, dtype=np.bool_),
-            cmd_vel=np.array(v_des),
+            joint_pos_rad=tuple(q_cmd),
+            ik_joint_pos_rad=tuple(ik.q_rad),
+            gait=self._seq.gait_name,
+            leg_phase=tuple(phases),
+            leg_stance=tuple(stance),
+            foot_target_body_m=tuple(itertools.chain.from_iterable(targets)),
+            ik_ok=tuple(ik.reachable),
+            velocity=v_des,
         )
         return self._last
 
@@ -240,14 +276,14 @@ class GaitController:
         if self._cfg.servo_feedforward:
             q_cmd = self._ff.static_command(self._q, self._feet, self._load.value)
         return GaitOutput(
-            q_rad=np.array(q_cmd),
-            q_ik_rad=np.array(self._q),
+            joint_pos_rad=tuple(q_cmd),
+            ik_joint_pos_rad=tuple(self._q),
             gait=STAND,
-            phase=np.zeros(N_LEGS),
-            stance=np.ones(N_LEGS, dtype=np.bool_),
-            foot_targets_m=np.array(self._feet),
-            reachable=np.ones(N_LEGS, dtype=np.bool_),
-            cmd_vel=np.zeros(3),
+            leg_phase=(0.0,) * N_LEGS,
+            leg_stance=(True,) * N_LEGS,
+            foot_target_body_m=tuple(itertools.chain.from_iterable(self._feet)),
+            ik_ok=(True,) * N_LEGS,
+            velocity=(0.0, 0.0, 0.0),
         )
 
     def _move_stance_feet(self, stance: list[bool], v_des: Vel3, dt: float) -> None:

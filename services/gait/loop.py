@@ -14,7 +14,7 @@ means for it:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from services.gait.command import Command
 from services.gait.controller import GaitController, GaitOutput, Observation
@@ -22,8 +22,7 @@ from shared.config.gait import STAND
 from shared.messages import GaitCommand, GaitPhase, JointCommand, RobotState
 
 
-@dataclass(frozen=True, slots=True)
-class Reply:
+class Reply(NamedTuple):
     """What one state is answered with."""
 
     joints: JointCommand
@@ -92,7 +91,7 @@ class GaitLoop:
                 self.controller.restart(state.t_s, self._held.q_ik_rad)
                 self._held = None
             out = self.controller.step(obs)
-        if not out.reachable.all():
+        if not all(out.ik_ok):
             self.unreachable_ticks += 1
         self._last_reply = self._reply(state.tick, out)
         return self._last_reply
@@ -104,16 +103,15 @@ class GaitLoop:
         return self._held
 
     def _reply(self, tick: int, out: GaitOutput) -> Reply:
-        # ndarray.tolist() gives Python floats and bools, what the messages hold
-        joints = JointCommand(tick=tick, joint_pos_rad=tuple(out.q_rad.tolist()))
-        vx, vy, wz = out.cmd_vel.tolist()
+        # the output's tuples hold Python floats and bools, what the messages hold
+        joints = JointCommand(tick=tick, joint_pos_rad=out.joint_pos_rad)
         phase = GaitPhase(
             tick=tick,
             gait=out.gait,
-            phase=tuple(out.phase.tolist()),
-            stance=tuple(out.stance.tolist()),
-            foot_target_body_m=tuple(out.foot_targets_m.reshape(-1).tolist()),
-            cmd_vel=(vx, vy, wz),
-            ik_ok=tuple(out.reachable.tolist()),
+            phase=out.leg_phase,
+            stance=out.leg_stance,
+            foot_target_body_m=out.foot_target_body_m,
+            cmd_vel=out.velocity,
+            ik_ok=out.ik_ok,
         )
         return Reply(joints, phase)

@@ -76,3 +76,22 @@ def posture_dz(
     """
     dz = p_xy[0] * (-k_pitch * pitch_rad) + p_xy[1] * (k_roll * roll_rad)
     return min(max(dz, -max_dz_m), max_dz_m)
+
+
+def posture_targets(
+    feet: list[list[float]],
+    pitch_rad: float,
+    roll_rad: float,
+    *,
+    k_pitch: float,
+    k_roll: float,
+    max_dz_m: float,
+) -> list[list[float]]:
+    """The feet (4 x [x, y, z], B) with :func:`posture_dz` added to each z, as new lists."""
+    kp, kr, lo = -k_pitch * pitch_rad, k_roll * roll_rad, -max_dz_m
+    out = []
+    for x, y, z in feet:
+        dz = x * kp + y * kr
+        # min(max(dz, lo), max_dz_m), with the in-range case (which it returns as is) first
+        out.append([x, y, z + (dz if lo <= dz <= max_dz_m else min(max(dz, lo), max_dz_m))])
+    return out

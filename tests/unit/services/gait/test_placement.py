@@ -7,7 +7,7 @@ import numpy.typing as npt
 import pinocchio as pin
 import pytest
 
-from services.gait.placement import hip_velocity, posture_dz, raibert_placement
+from services.gait.placement import hip_velocity, posture_dz, posture_targets, raibert_placement
 from services.gait.swing import blend, bump, swing_position
 from shared.rotations import tilt_matrix, to_body, to_level
 
@@ -80,6 +80,17 @@ def test_posture_correction_levels_the_body(roll: float, pitch: float) -> None:
     # Unit gain = the tilt mirrored, to first order.
     assert implied_roll == pytest.approx(-roll, abs=2e-3)
     assert implied_pitch == pytest.approx(-pitch, abs=2e-3)
+
+
+def test_posture_targets_add_posture_dz_to_every_foot() -> None:
+    rng = np.random.default_rng(4)
+    kw = {"k_pitch": 1.3, "k_roll": 0.7, "max_dz_m": 0.03}
+    for _ in range(200):
+        feet = rng.uniform(-0.3, 0.3, (4, 3)).tolist()
+        pitch, roll = rng.uniform(-0.3, 0.3, 2).tolist()
+        got = posture_targets(feet, pitch, roll, **kw)
+        want = [[x, y, z + posture_dz((x, y), pitch, roll, **kw)] for x, y, z in feet]
+        assert got == want
 
 
 def test_left_up_roll_raises_left_feet_nose_down_lowers_front_feet() -> None:
