@@ -10,16 +10,37 @@ means for it:
   pose (:meth:`GaitController.hold_output`) and the schedule is frozen; on release the gait
   restarts standing on the held pose.
 * ``control/gait``: a new gait / velocity request, applied at the next cycle boundary.
+
+The replies are built from the controller's tuples (Python floats and bools, what the messages
+hold) on copies of two valid messages. That skips the messages' ``__post_init__``, whose
+field-by-field loop costs more than the rest of building them; its one check, that every float
+is finite, is made here on all of a reply's floats at once, raising the same ValueError.
 """
 
 from __future__ import annotations
 
+import copy
+import math
 from typing import NamedTuple
+
+import msgspec
 
 from services.gait.command import Command
 from services.gait.controller import GaitController, GaitOutput, Observation
 from shared.config.gait import STAND
+from shared.layout import N_JOINTS, N_LEGS
 from shared.messages import GaitCommand, GaitPhase, JointCommand, RobotState
+
+_set = msgspec.structs.force_setattr
+_JOINTS = JointCommand(tick=0, joint_pos_rad=(0.0,) * N_JOINTS)
+_PHASE = GaitPhase(
+    tick=0,
+    gait=STAND,
+    phase=(0.0,) * N_LEGS,
+    stance=(True,) * N_LEGS,
+    foot_target_body_m=(0.0,) * (3 * N_LEGS),
+    cmd_vel=(0.0, 0.0, 0.0),
+)
 
 
 class Reply(NamedTuple):
@@ -103,15 +124,21 @@ class GaitLoop:
         return self._held
 
     def _reply(self, tick: int, out: GaitOutput) -> Reply:
-        # the output's tuples hold Python floats and bools, what the messages hold
-        joints = JointCommand(tick=tick, joint_pos_rad=out.joint_pos_rad)
-        phase = GaitPhase(
-            tick=tick,
-            gait=out.gait,
-            phase=out.leg_phase,
-            stance=out.leg_stance,
-            foot_target_body_m=out.foot_target_body_m,
-            cmd_vel=out.velocity,
-            ik_ok=out.ik_ok,
-        )
+        """The messages for ``out`` (see the module docstring)."""
+        q, feet = out.joint_pos_rad, out.foot_target_body_m
+        phases, vel = out.leg_phase, out.velocity
+        # a sum is NaN or infinite if any term is (the bounded values here cannot overflow)
+        if not math.isfinite(sum(q) + sum(feet) + sum(phases) + sum(vel)):
+            raise ValueError(f"gait output at tick {tick} must be finite")
+        joints = copy.copy(_JOINTS)
+        _set(joints, "tick", tick)
+        _set(joints, "joint_pos_rad", q)
+        phase = copy.copy(_PHASE)
+        _set(phase, "tick", tick)
+        _set(phase, "gait", out.gait)
+        _set(phase, "phase", phases)
+        _set(phase, "stance", out.leg_stance)
+        _set(phase, "foot_target_body_m", feet)
+        _set(phase, "cmd_vel", vel)
+        _set(phase, "ik_ok", out.ik_ok)
         return Reply(joints, phase)

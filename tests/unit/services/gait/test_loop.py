@@ -42,6 +42,27 @@ def test_replies_carry_the_tick_and_valid_messages(robot: RobotModel) -> None:
         assert msgspec.json.decode(msgspec.json.encode(msg), type=cls) == msg
 
 
+def test_replies_equal_messages_built_and_checked_by_their_constructors(robot: RobotModel) -> None:
+    loop = make(robot)
+    for tick in range(400):
+        reply = loop.on_state(state(tick))
+        for msg in (reply.joints, reply.phase):
+            fields = msgspec.structs.asdict(msg)
+            assert type(msg)(**fields) == msg  # the constructor's __post_init__ accepts them
+            assert msgspec.json.encode(type(msg)(**fields)) == msgspec.json.encode(msg)
+
+
+def test_a_non_finite_answer_is_refused_like_a_message_constructor_would(
+    robot: RobotModel,
+) -> None:
+    loop = make(robot)
+    loop.on_state(state(0))
+    bad = state(1)
+    msgspec.structs.force_setattr(bad, "base_rpy_rad", (float("nan"), 0.0, 0.0))
+    with pytest.raises(ValueError, match="finite"):
+        loop.on_state(bad)
+
+
 def test_a_repeated_tick_is_answered_again_without_stepping(robot: RobotModel) -> None:
     loop = make(robot)
     first = loop.on_state(state(5))
