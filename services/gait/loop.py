@@ -10,20 +10,40 @@ means for it:
   pose (:meth:`GaitController.hold_output`) and the schedule is frozen; on release the gait
   restarts standing on the held pose.
 * ``control/gait``: a new gait / velocity request, applied at the next cycle boundary.
+
+The replies are built from the controller's tuples (Python floats and bools, what the messages
+hold) on copies of two valid messages. That skips the messages' ``__post_init__``, whose
+field-by-field loop costs more than the rest of building them; its one check, that every float
+is finite, is made here on all of a reply's floats at once, raising the same ValueError.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import copy
+import math
+from typing import NamedTuple
+
+import msgspec
 
 from services.gait.command import Command
 from services.gait.controller import GaitController, GaitOutput, Observation
 from shared.config.gait import STAND
+from shared.layout import N_JOINTS, N_LEGS
 from shared.messages import GaitCommand, GaitPhase, JointCommand, RobotState
 
+_set = msgspec.structs.force_setattr
+_JOINTS = JointCommand(tick=0, joint_pos_rad=(0.0,) * N_JOINTS)
+_PHASE = GaitPhase(
+    tick=0,
+    gait=STAND,
+    phase=(0.0,) * N_LEGS,
+    stance=(True,) * N_LEGS,
+    foot_target_body_m=(0.0,) * (3 * N_LEGS),
+    cmd_vel=(0.0, 0.0, 0.0),
+)
 
-@dataclass(frozen=True, slots=True)
-class Reply:
+
+class Reply(NamedTuple):
     """What one state is answered with."""
 
     joints: JointCommand
@@ -92,7 +112,7 @@ class GaitLoop:
                 self.controller.restart(state.t_s, self._held.q_ik_rad)
                 self._held = None
             out = self.controller.step(obs)
-        if not out.reachable.all():
+        if not all(out.ik_ok):
             self.unreachable_ticks += 1
         self._last_reply = self._reply(state.tick, out)
         return self._last_reply
@@ -104,16 +124,21 @@ class GaitLoop:
         return self._held
 
     def _reply(self, tick: int, out: GaitOutput) -> Reply:
-        # ndarray.tolist() gives Python floats and bools, what the messages hold
-        joints = JointCommand(tick=tick, joint_pos_rad=tuple(out.q_rad.tolist()))
-        vx, vy, wz = out.cmd_vel.tolist()
-        phase = GaitPhase(
-            tick=tick,
-            gait=out.gait,
-            phase=tuple(out.phase.tolist()),
-            stance=tuple(out.stance.tolist()),
-            foot_target_body_m=tuple(out.foot_targets_m.reshape(-1).tolist()),
-            cmd_vel=(vx, vy, wz),
-            ik_ok=tuple(out.reachable.tolist()),
-        )
+        """The messages for ``out`` (see the module docstring)."""
+        q, feet = out.joint_pos_rad, out.foot_target_body_m
+        phases, vel = out.leg_phase, out.velocity
+        # a sum is NaN or infinite if any term is (the bounded values here cannot overflow)
+        if not math.isfinite(sum(q) + sum(feet) + sum(phases) + sum(vel)):
+            raise ValueError(f"gait output at tick {tick} must be finite")
+        joints = copy.copy(_JOINTS)
+        _set(joints, "tick", tick)
+        _set(joints, "joint_pos_rad", q)
+        phase = copy.copy(_PHASE)
+        _set(phase, "tick", tick)
+        _set(phase, "gait", out.gait)
+        _set(phase, "phase", phases)
+        _set(phase, "stance", out.leg_stance)
+        _set(phase, "foot_target_body_m", feet)
+        _set(phase, "cmd_vel", vel)
+        _set(phase, "ik_ok", out.ik_ok)
         return Reply(joints, phase)
