@@ -10,17 +10,33 @@ drop counters (so Health shows them) under ``cmd/joints`` / ``cmd/thrust``:
 * ``future_tick``: a tick the plant has not published yet (e.g. a reply from before a reset);
 * ``stale``: older than the command already held (or, in lockstep, than the current tick);
 * ``not_due``: lockstep, a scheduled command for a tick the schedule does not wait for (it would
-  race the plant and break determinism).
+  race the plant and break determinism);
+* ``estop``: a joint or thrust command while the e-stop owns the targets, or one answering a
+  state that still reported the e-stop (``RobotState.estop``) after the release.
 
 A refused command still ANSWERS its tick (the sender did reply, so lockstep goes on), but the
 plant keeps what it had. ``select`` gives the targets for one tick with the fallbacks: no joint
-command yet ⇒ the stand pose; none within ``joint_cmd_timeout_s`` ⇒ the last target is held;
-no thrust command within ``thrust_cmd_timeout_s`` (or never) ⇒ speed 0; e-stop ⇒ the pose at
-engagement and thrust 0. Pure Python/numpy: ticks only, no clocks.
+command yet ⇒ the initial pose (the stand pose in the sim); none within ``joint_cmd_timeout_s``
+⇒ the last target is held; no thrust command within ``thrust_cmd_timeout_s`` (or never) ⇒
+speed 0.
+
+The e-stop is a controlled stop (``sim.safety``, :class:`EStopPhase`): on engagement thrust is
+0 at once and every command held is forgotten; the joint targets ramp from the targets at
+engagement to the e-stop pose (:func:`estop_pose`, every foot down) along a smoothstep
+``s = 3x² - 2x³`` over ``estop_ramp_s`` (stretched so that no target moves faster than
+``estop_max_joint_speed_rad_s``; a smoothstep's peak speed is 1.5x its mean) and hold it. A
+release is explicit and returns through the stand pose: from another e-stop pose the targets
+first ramp to the stand pose the same way; then ``Selection.estop`` goes false, the inbox
+holds the stand pose until the controllers' commands answer a state that reported the
+release, and ramps from the stand pose to those commands over ``estop_resume_s``. A plant that
+has taken no joint command since its reset holds its pose instead of ramping (nothing moved
+it; on hardware that is the pose the legs woke up in). Ramps count ticks (``select`` calls),
+so lockstep stays deterministic. Pure Python/numpy: ticks only, no clocks.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
@@ -42,6 +58,8 @@ if TYPE_CHECKING:
 FloatArray = npt.NDArray[np.float64]
 _LIMIT_TOL = 1e-9
 _SOLVER_TOL = 1e-3  # a QP solution may overshoot f_max by its tolerance: taken, then clamped
+_POSE_ITERS = 30
+_POSE_TOL_M = 1e-9
 
 
 class Verdict(Enum):
@@ -50,6 +68,56 @@ class Verdict(Enum):
     ACCEPTED = "accepted"  # held; answers its tick
     REFUSED = "refused"  # answers its tick, content refused (counted)
     IGNORED = "ignored"  # stale or from the future: not an answer (counted)
+
+
+class EStopPhase(Enum):
+    """Where the e-stop is; the value is how the plant's health says it."""
+
+    OFF = "off"  # released and done: the controllers' commands are applied
+    RAMPING = "ramping to the e-stop pose"  # engaged
+    HOLDING = "holding the e-stop pose"  # engaged
+    RETURNING = "returning to the stand pose"  # released, from a pose other than the stand
+    WAITING = "holding the stand pose until the controllers' commands resume"  # released
+    RESUMING = "ramping to the controllers' commands"  # released
+
+
+#: The phases in the order of the ``estop_phase`` health gauge.
+ESTOP_PHASES = tuple(EStopPhase)
+#: Phases in which the e-stop owns the joint targets (``Selection.estop``, thrust 0).
+STOPPED_PHASES = frozenset({EStopPhase.RAMPING, EStopPhase.HOLDING, EStopPhase.RETURNING})
+
+
+def smoothstep(x: float) -> float:
+    """``3x² - 2x³`` on [0, 1]: 0 and 1 with zero slope at both ends, peak slope 1.5."""
+    return x * x * (3.0 - 2.0 * x)
+
+
+def ramp_ticks(start: FloatArray, end: FloatArray, min_ticks: int, max_step_rad: float) -> int:
+    """Ticks of a smoothstep from ``start`` to ``end``: at least ``min_ticks``, and enough that
+    no joint moves more than ``max_step_rad`` in one tick (peak step 1.5 x distance / ticks)."""
+    distance = float(np.max(np.abs(end - start))) if len(start) else 0.0
+    return max(min_ticks, 1, math.ceil(1.5 * distance / max_step_rad))
+
+
+@dataclass
+class _Ramp:
+    """Joint targets from ``start`` to ``end`` along a smoothstep of ``ticks`` ticks (``end``
+    None: to the commands of each tick). Its first target is the one of the first ``select``."""
+
+    start: FloatArray
+    end: FloatArray | None
+    ticks: int
+    first_tick: int | None = None
+
+    def at(self, tick: int, commanded: FloatArray) -> tuple[FloatArray, bool]:
+        """The target for ``tick`` (``commanded``: where a ramp to the commands heads); done."""
+        if self.first_tick is None:
+            self.first_tick = tick
+        end = commanded if self.end is None else self.end
+        i = tick - self.first_tick + 1
+        if i >= self.ticks:
+            return (end if self.end is None else end.copy()), True
+        return self.start + smoothstep(i / self.ticks) * (end - self.start), False
 
 
 @dataclass(frozen=True)
@@ -80,14 +148,23 @@ class CommandInbox:
         drops: DropCounter,
         lockstep: bool,
         every_ticks: dict[str, int] | None = None,
+        initial_rad: FloatArray | None = None,
+        estop_rad: FloatArray | None = None,
     ) -> None:
-        """Limits from the URDF and thruster params; timeouts converted to ticks.
+        """Limits from the URDF and thruster params; timeouts and ramps converted to ticks.
 
         ``every_ticks`` (lockstep): topic name -> period of the scheduled commands on it; a
         command for a tick that is not due is ignored, since it would race the plant.
+        ``initial_rad``: the target before any joint command (default ``stand_rad``);
+        ``estop_rad``: the e-stop pose (default ``stand_rad``; see :func:`estop_pose`).
         """
         self._lower, self._upper = joint_lower_rad, joint_upper_rad
         self._stand = np.array(stand_rad, dtype=np.float64)
+        self._initial = self._stand if initial_rad is None else np.array(initial_rad, np.float64)
+        self._estop_pose = self._stand if estop_rad is None else np.array(estop_rad, np.float64)
+        self._estop_ticks = max(1, round(safety.estop_ramp_s * control_hz))
+        self._estop_step = safety.estop_max_joint_speed_rad_s / control_hz
+        self._resume_ticks = max(1, round(safety.estop_resume_s * control_hz))
         self._thr = thruster
         self._joint_timeout = max(1, round(safety.joint_cmd_timeout_s * control_hz))
         self._thrust_timeout = max(1, round(safety.thrust_cmd_timeout_s * control_hz))
@@ -95,21 +172,58 @@ class CommandInbox:
         self._lockstep = lockstep
         self._every = dict(every_ticks or {}) if lockstep else {}
         self.estop_reason = ""
+        self.estop = False  # the operator's e-stop is engaged
+        self.estop_phase = EStopPhase.OFF
+        self._ramp: _Ramp | None = None
+        # released: commands for earlier ticks answered an e-stop state (None: all of them, until
+        # the first step after the release says which tick is the first to report it)
+        self._resume_tick: int | None = 0
         self.reset()
 
     def reset(self) -> None:
         """Forget every command (plant reset; the e-stop state survives a reset)."""
         self._joints: JointCommand | None = None
-        self._joint_target = self._stand.copy()
+        self._joint_target = self._initial.copy()
         self._thrust: ThrustCommand | None = None
         self._speed = np.zeros(4)
-        self._hold: FloatArray | None = None
-        self._last_target = self._stand.copy()
+        self._last_target = self._initial.copy()
+        self._commanded = False  # a joint command was taken since the reset
+        self._ramp = None
+        self._resume_tick = 0
+        if self.estop:  # the plant is back in its initial pose: hold it
+            self.estop_phase = EStopPhase.HOLDING
+        elif self.estop_phase is not EStopPhase.OFF:
+            self.estop_phase = EStopPhase.WAITING
 
     @property
-    def estop(self) -> bool:
-        """Whether the e-stop is engaged."""
-        return self._hold is not None
+    def estop_rad(self) -> FloatArray:
+        """The e-stop pose (12,) [rad] (a copy)."""
+        return self._estop_pose.copy()
+
+    @property
+    def stand_rad(self) -> FloatArray:
+        """The stand pose (12,) [rad] (a copy): where a release returns."""
+        return self._stand.copy()
+
+    def estop_gauges(self) -> dict[str, float]:
+        """Health gauges: ``estop_engaged`` (0/1), ``estop_phase`` (index in :class:`EStopPhase`)."""
+        return {
+            "estop_engaged": float(self.estop),
+            "estop_phase": float(ESTOP_PHASES.index(self.estop_phase)),
+        }
+
+    def estop_detail(self) -> str:
+        """What the e-stop is doing while it owns the joint targets, for the plant's health.
+
+        "" otherwise: once back at the stand pose after a release, the plant holds it as it
+        does before any command, until the controllers' commands come (``estop_gauges``
+        still tells the phase).
+        """
+        if self.estop:
+            return f"e-stop engaged ({self.estop_reason}): {self.estop_phase.value}"
+        if self.estop_phase in STOPPED_PHASES:
+            return f"e-stop released: {self.estop_phase.value}"
+        return ""
 
     def _sequence(self, topic: str, tick: int, held: int, now: int) -> bool:
         if tick > now:
@@ -129,12 +243,15 @@ class CommandInbox:
         held = self._joints.tick if self._joints is not None else -1
         if not self._sequence(CMD_JOINTS.name, cmd.tick, held, now_tick):
             return Verdict.IGNORED
+        if self.estop_phase is not EStopPhase.OFF and self._refuse(CMD_JOINTS.name, cmd.tick):
+            return Verdict.REFUSED
         q = np.asarray(cmd.joint_pos_rad, dtype=np.float64)
         bad = (q < self._lower - _LIMIT_TOL) | (q > self._upper + _LIMIT_TOL)
         if bad.any():
             self._drops.count(CMD_JOINTS.name, "out_of_range", f"joints {np.flatnonzero(bad)}")
             return Verdict.REFUSED
         self._joints, self._joint_target = cmd, q
+        self._commanded = True
         return Verdict.ACCEPTED
 
     def on_thrust(self, cmd: ThrustCommand, now_tick: int) -> Verdict:
@@ -142,6 +259,8 @@ class CommandInbox:
         held = self._thrust.tick if self._thrust is not None else -1
         if not self._sequence(CMD_THRUST.name, cmd.tick, held, now_tick):
             return Verdict.IGNORED
+        if self.estop_phase is not EStopPhase.OFF and self._refuse(CMD_THRUST.name, cmd.tick):
+            return Verdict.REFUSED
         thr = self._thr
         f = np.asarray(cmd.thrust_n, dtype=np.float64)
         v = np.asarray(cmd.prop_speed_rad_s, dtype=np.float64)
@@ -157,14 +276,68 @@ class CommandInbox:
         self._thrust, self._speed = cmd, np.minimum(v, thr.v_max_rad_s)
         return Verdict.ACCEPTED
 
+    def _refuse(self, topic: str, tick: int) -> bool:
+        """While the e-stop is not off: refuse (and count) a command it does not take."""
+        if self.estop_phase in STOPPED_PHASES:
+            self._drops.count(topic, "estop", f"tick {tick}: {self.estop_phase.value}")
+            return True
+        if self._resume_tick is None or tick < self._resume_tick:
+            self._drops.count(topic, "estop", f"tick {tick} answers an e-stop state")
+            return True
+        return False
+
     def on_estop(self, msg: EStop) -> None:
-        """Engage (hold the current target, thrust 0) or release the e-stop."""
+        """Engage (thrust 0, ramp to the e-stop pose) or release (back through the stand pose)."""
         if msg.engaged:
-            if self._hold is None:
-                self._hold = self._last_target.copy()
             self.estop_reason = msg.reason or "engaged"
+            if self.estop:
+                return
+            self.estop = True
+            self._joints, self._thrust, self._speed = None, None, np.zeros(4)
+            moves = self._commanded and not np.array_equal(self._last_target, self._estop_pose)
+            self._ramp = self._ramp_to(self._estop_pose) if moves else None
+            self.estop_phase = EStopPhase.RAMPING if self._ramp else EStopPhase.HOLDING
+            return
+        if not self.estop:
+            return
+        self.estop, self.estop_reason, self._resume_tick = False, "", None
+        ramp = self._ramp
+        heading_home = (
+            ramp is not None and ramp.end is not None and np.array_equal(ramp.end, self._stand)
+        )
+        if (
+            self._commanded
+            and not heading_home
+            and not np.array_equal(self._last_target, self._stand)
+        ):
+            self._ramp = self._ramp_to(self._stand)
+        if self._ramp is not None:
+            self.estop_phase = EStopPhase.RETURNING
         else:
-            self._hold, self.estop_reason = None, ""
+            self.estop_phase = EStopPhase.WAITING
+
+    def _ramp_to(self, end: FloatArray) -> _Ramp:
+        start = self._last_target.copy()
+        return _Ramp(start, end, ramp_ticks(start, end, self._estop_ticks, self._estop_step))
+
+    def _estop_target(self, tick: int) -> FloatArray:
+        """The joint target of ``tick`` while the e-stop phase is not OFF (advances it)."""
+        phase = self.estop_phase
+        if phase is EStopPhase.WAITING and self._joints is not None:
+            self._ramp = _Ramp(self._last_target.copy(), None, self._resume_ticks)
+            phase = self.estop_phase = EStopPhase.RESUMING
+        if self._ramp is None:
+            return self._last_target
+        target, done = self._ramp.at(tick, self._joint_target)
+        if done:
+            self._ramp = None
+            if phase is EStopPhase.RAMPING:
+                self.estop_phase = EStopPhase.HOLDING
+            elif phase is EStopPhase.RETURNING:
+                self.estop_phase = EStopPhase.WAITING
+            elif phase is EStopPhase.RESUMING:
+                self.estop_phase = EStopPhase.OFF
+        return target
 
     def select(self, tick: int) -> Selection:
         """The joint targets and prop speeds to apply for the step after state ``tick``."""
@@ -172,20 +345,63 @@ class CommandInbox:
         t_age = tick - self._thrust.tick if self._thrust is not None else -1
         joint_out = j_age > self._joint_timeout
         thrust_out = t_age > self._thrust_timeout
-        if self._hold is not None:
-            target, speed, t_age = self._hold, np.zeros(4), -1
-        else:
-            target = self._joint_target
-            speed = self._speed if t_age >= 0 and not thrust_out else np.zeros(4)
-            t_age = -1 if thrust_out else t_age
+        if self.estop_phase is not EStopPhase.OFF:
+            return self._select_estop(tick, j_age, t_age, joint_out, thrust_out)
+        target = self._joint_target
+        speed = self._speed if t_age >= 0 and not thrust_out else np.zeros(4)
+        t_age = -1 if thrust_out else t_age
         self._last_target = target
-        return Selection(target, speed, j_age, t_age, self.estop, joint_out, thrust_out)
+        return Selection(target, speed, j_age, t_age, False, joint_out, thrust_out)
+
+    def _select_estop(
+        self, tick: int, j_age: int, t_age: int, joint_out: bool, thrust_out: bool
+    ) -> Selection:
+        target = self._estop_target(tick)
+        self._last_target = target
+        if self.estop_phase in STOPPED_PHASES:
+            return Selection(target, np.zeros(4), j_age, -1, True, joint_out, thrust_out)
+        if self._resume_tick is None:  # the state after this step is the first to report it
+            self._resume_tick = tick + 1
+        speed = self._speed if t_age >= 0 and not thrust_out else np.zeros(4)
+        t_age = -1 if thrust_out else t_age
+        return Selection(target, speed, j_age, t_age, False, joint_out, thrust_out)
 
 
 def speed_for_thrust(thruster: ThrusterParams, thrust_n: FloatArray) -> FloatArray:
     """Prop speeds v = sqrt(f / c_f) for thrusts ``thrust_n`` (tests and tools)."""
     f = np.clip(np.asarray(thrust_n, dtype=np.float64), 0.0, thruster.f_max_n)
     return np.asarray(np.sqrt(f / thruster.c_f_n_s2_per_rad2), dtype=np.float64)
+
+
+def estop_pose(model: RobotModel, stand_rad: FloatArray, safety: SafetyConfig) -> FloatArray:
+    """The joint angles of the e-stop pose ``safety.estop_pose`` / ``estop_crouch_m``.
+
+    ``stand``: the stand pose. ``centred``: its feet moved fore-aft onto the hips' rectangle
+    centred on the CoM of the stand pose (the footprint the gait walks on, ``services.gait``),
+    at the same width. ``estop_crouch_m`` raises every foot by that much in the body frame.
+    Solved per leg by Newton's method on the foot positions; ValueError if out of reach.
+    """
+    stand = np.array(stand_rad, dtype=np.float64)
+    feet = model.foot_positions_body(stand)
+    target = feet.copy()
+    if safety.estop_pose == "centred":
+        hips_x = model.hip_positions_body[:, 0]
+        target[:, 0] = hips_x - hips_x.mean() + float(model.com_body(stand)[0])
+    target[:, 2] += safety.estop_crouch_m
+    q = stand.copy()
+    for _ in range(_POSE_ITERS):
+        err = target - model.foot_positions_body(q)
+        if float(np.abs(err).max()) < _POSE_TOL_M:
+            if ((q < model.joint_lower_rad) | (q > model.joint_upper_rad)).any():
+                break
+            return q
+        jac = model.foot_jacobians_body(q)
+        for leg in range(len(feet)):
+            q[3 * leg : 3 * leg + 3] += np.linalg.solve(jac[leg], err[leg])
+    raise ValueError(
+        f"sim.safety: e-stop pose {safety.estop_pose!r} with a {safety.estop_crouch_m} m crouch "
+        "is out of the legs' reach"
+    )
 
 
 def plant_inbox(
@@ -197,11 +413,13 @@ def plant_inbox(
     control_hz: int,
     drops: DropCounter,
     due: Sequence[Due] | None,
+    initial_rad: FloatArray | None = None,
 ) -> CommandInbox:
     """The one way a plant (sim, hardware, the in-process chain) builds its command inbox.
 
     Joint limits come from the robot model; ``due`` is the lockstep schedule
-    (:func:`shared.ticks.schedule`), or None for a plant on the wall clock.
+    (:func:`shared.ticks.schedule`), or None for a plant on the wall clock; ``initial_rad``
+    the target before any joint command (default: the stand pose).
     """
     return CommandInbox(
         joint_lower_rad=model.joint_lower_rad,
@@ -213,4 +431,6 @@ def plant_inbox(
         drops=drops,
         lockstep=due is not None,
         every_ticks=None if due is None else {d.topic: d.every_ticks for d in due},
+        initial_rad=initial_rad,
+        estop_rad=estop_pose(model, stand_rad, safety),
     )

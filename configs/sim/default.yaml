@@ -20,3 +20,16 @@ push:                  # outside these a push is refused with the reason (never 
 safety:
   joint_cmd_timeout_s: 0.1   # [s], then hold the last joint target (stand pose if none yet)
   thrust_cmd_timeout_s: 0.1  # [s], then thrust 0
+  # E-stop (shared/inbox.py): thrust 0 at once; the joint targets ramp (smoothstep) from where
+  # they were to the e-stop pose and hold it; a release ramps back to the stand pose, then from
+  # it to the controllers' first new commands. `thrustwalk eval estop` checks it mid-trot.
+  estop_ramp_s: 0.3          # [s] to the e-stop pose, and back to the stand pose on release
+  estop_max_joint_speed_rad_s: 2.0   # the ramp is stretched so no target moves faster [rad/s]
+  estop_resume_s: 0.1        # [s] from the stand pose to the controllers' commands
+  # centred: the stand pose with the feet moved fore-aft onto the footprint the gait walks on
+  # (centred on the CoM); stand: each foot under its hip, ~3.5 cm ahead of that footprint, so
+  # stopping a trot drags the stance feet: `eval estop` 14 of 20 with stand (falls around
+  # the diagonals' switch; slower ramps fall sideways on two feet instead), 20 of 20 centred
+  # (|roll| <= 3.3°, |pitch| <= 2.1°); a 5 cm crouch, also 20 of 20, tilts more (3.9°, 2.6°).
+  estop_pose: centred        # centred | stand
+  estop_crouch_m: 0.0        # [m] the e-stop pose's body this much below the stand's

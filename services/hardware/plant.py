@@ -65,12 +65,13 @@ class HardwarePlant:
         first = servo.read()
         self.inbox = plant_inbox(
             model,
-            stand_rad=first.position_rad,
+            stand_rad=np.asarray(params.stand.joint_angles_rad, dtype=np.float64),
             thruster=params.thruster,
             safety=hw.safety.commands,
             control_hz=cfg.rates.control_hz,
             drops=drops,
             due=None,
+            initial_rad=first.position_rad,
         )
         cap = hw.safety.max_thrust_n
         v_cap = self.esc.v_max_rad_s

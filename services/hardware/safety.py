@@ -9,7 +9,8 @@ hold; no ThrustCommand: speed 0). On top of that, every tick, :class:`Supervisor
   command sent before the arm does not spin the props);
 * disarms on the e-stop and on any fault (link loss of either device, a servo hardware error,
   outputs that do not follow); a disarm is latched: thrust comes back only after a new arm;
-* e-stop (and the shutdown hold) freezes the goal positions where they are;
+* the shutdown hold freezes the goal positions where they are; under the e-stop the goals
+  follow the inbox's controlled stop (its ramp to the e-stop pose, shared with the simulator);
 * joint goals are clipped to the URDF limits minus a margin and move at most
   ``max_joint_speed_rad_s``, which also ramps the start from wherever the legs are.
 """
@@ -99,7 +100,7 @@ class Supervisor:
             self.disarm("fault: " + "; ".join(faults))
         if sel.estop and self.armed:
             self.disarm("e-stop")
-        if not (sel.estop or self.holding):
+        if not self.holding:
             target = np.clip(sel.joint_target_rad, self.lower, self.upper)
             self.goal = self.goal + np.clip(
                 target - self.goal, -self.max_step_rad, self.max_step_rad

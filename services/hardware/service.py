@@ -208,6 +208,7 @@ class HardwareService(ServiceBase):
         out = {
             "tick": float(self.tick),
             "armed": float(plant.supervisor.armed),
+            **plant.inbox.estop_gauges(),
             "dry_run": float(self.hw.dry_run),
             "emulated": float(self.hw.emulate),
             "servo_bus_ms": round(plant.last_reading.bus_time_s * 1e3, 3),
@@ -225,8 +226,9 @@ class HardwareService(ServiceBase):
         plant = self.plant
         if plant.faults:
             return "fault", "; ".join(plant.faults)
-        if plant.inbox.estop:
-            return "degraded", f"e-stop: {plant.inbox.estop_reason}"
+        estop = plant.inbox.estop_detail()
+        if estop:
+            return "degraded", estop
         if self.hw.dry_run:
             return "degraded", "dry run: nothing is written to the devices"
         sup = plant.supervisor

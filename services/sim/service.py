@@ -230,14 +230,16 @@ class SimService(ServiceBase):
             "tick": float(self.plant.tick),
             **{k: float(v) for k, v in self.counters.items()},
             "body_ground_contacts": float(self.plant.other_contacts),
+            **self.inbox.estop_gauges(),
             **self.plant.domain.as_gauges(),
         }
 
     def health_status(self) -> tuple[Literal["ok", "degraded", "fault"], str]:
-        """Degraded while the e-stop is engaged or commands have timed out."""
+        """Degraded while the e-stop is engaged or releasing, or commands have timed out."""
         sel = self._selection
-        if self.inbox.estop:
-            return "degraded", f"e-stop: {self.inbox.estop_reason}"
+        estop = self.inbox.estop_detail()
+        if estop:
+            return "degraded", estop
         if sel is not None and sel.joint_timed_out:
             return "degraded", f"joint commands {sel.joint_age_ticks} ticks old: holding the pose"
         if sel is not None and sel.thrust_timed_out:

@@ -8,7 +8,7 @@ with ``lo == hi`` is a fixed value. The defaults are the nominal robot.
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 import msgspec
 
@@ -70,13 +70,26 @@ class PushLimits(Config, frozen=True, kw_only=True):
 
 
 class SafetyConfig(Config, frozen=True, kw_only=True):
-    """What the plant does when commands stop: hold the pose, and zero the thrust.
+    """What the plant does when commands stop or the e-stop is engaged (``shared.inbox``).
 
-    Timeouts are in sim time (ticks), so lockstep runs stay deterministic.
+    Timeouts and ramps are in sim time (ticks), so lockstep runs stay deterministic. The e-stop
+    is a controlled stop: thrust 0 at once, the joint targets ramp (smoothstep) from where they
+    were to the e-stop pose over ``estop_ramp_s`` (longer if a target would move faster than
+    ``estop_max_joint_speed_rad_s``) and hold it; on release they ramp back to the stand pose
+    the same way, and from the stand pose to the controllers' first new commands over
+    ``estop_resume_s``. The e-stop pose (``estop_pose``): ``stand``, the robot's stand pose (each
+    foot under its hip); ``centred``, the same with the feet moved fore-aft to centre them on
+    the CoM, where the gait's footprint puts them, so a stop from a trot does not drag the
+    stance feet; either lowered by ``estop_crouch_m`` (a crouch).
     """
 
     joint_cmd_timeout_s: Positive = 0.1  # then hold the last target (stand pose if none yet)
     thrust_cmd_timeout_s: Positive = 0.1  # then thrust target 0
+    estop_ramp_s: Positive = 0.3  # engaged: to the e-stop pose; released: back to the stand pose
+    estop_max_joint_speed_rad_s: Positive = 2.0  # peak target speed of those ramps
+    estop_resume_s: Positive = 0.1  # released: from the stand pose to the controllers' commands
+    estop_pose: Literal["stand", "centred"] = "centred"
+    estop_crouch_m: NonNegative = 0.0  # the e-stop pose's body this much below the stand's
 
 
 class SimConfig(Config, frozen=True, kw_only=True):

@@ -1,4 +1,7 @@
-"""The sim's command inbox: limits, tick sequencing, safety fallbacks, e-stop, drop counters."""
+"""The plant's command inbox: limits, tick sequencing, safety fallbacks, drop counters.
+
+The e-stop's controlled stop has its own tests (test_inbox_estop.py).
+"""
 
 from __future__ import annotations
 
@@ -11,7 +14,7 @@ from shared.bus import DropCounter
 from shared.config.robot import RobotParams, load_robot_params
 from shared.config.sim import SafetyConfig
 from shared.inbox import CommandInbox, Verdict, speed_for_thrust
-from shared.messages import EStop, JointCommand, ThrustCommand
+from shared.messages import JointCommand, ThrustCommand
 from shared.robot import RobotModel
 
 CONFIGS = Path(__file__).resolve().parents[3] / "configs"
@@ -120,26 +123,6 @@ def test_timeouts_hold_the_pose_and_zero_the_thrust(params: RobotParams, model: 
     sel = inbox.select(21)
     assert sel.thrust_timed_out and sel.thrust_age_ticks == -1
     np.testing.assert_array_equal(sel.prop_speed_rad_s, 0.0)
-
-
-def test_estop_zeroes_thrust_holds_the_pose_and_releases(
-    params: RobotParams, model: RobotModel
-) -> None:
-    inbox = _inbox(params, model, lockstep=False)
-    q = np.array(params.stand.joint_angles_rad) + 0.02
-    inbox.on_joints(JointCommand(tick=0, joint_pos_rad=tuple(q)), 0)
-    inbox.on_thrust(_thrust(params, 0, 5.0), 0)
-    inbox.select(1)
-    inbox.on_estop(EStop(engaged=True, reason="test"))
-    inbox.on_joints(JointCommand(tick=2, joint_pos_rad=params.stand.joint_angles_rad), 2)
-    sel = inbox.select(2)
-    assert sel.estop and inbox.estop_reason == "test"
-    np.testing.assert_allclose(sel.joint_target_rad, q)  # the pose at engagement
-    np.testing.assert_array_equal(sel.prop_speed_rad_s, 0.0)
-    inbox.on_estop(EStop(engaged=False))
-    sel = inbox.select(3)
-    assert not sel.estop
-    np.testing.assert_allclose(sel.joint_target_rad, params.stand.joint_angles_rad)
 
 
 def test_lockstep_ignores_scheduled_commands_for_ticks_not_due(

@@ -168,23 +168,43 @@ def test_the_thrust_cap_for_first_runs_holds_whatever_the_mpc_asks() -> None:
     assert max(state.thrust_n) == pytest.approx(3.0, rel=0.02)
 
 
-def test_estop_zeroes_thrust_and_freezes_the_pose_on_the_next_tick() -> None:
-    plant, servos, fc, _ = make()
+def test_estop_zeroes_thrust_and_takes_the_legs_to_the_estop_pose_rate_limited() -> None:
+    plant, servos, fc, drops = make()
+    sup = plant.supervisor
     arm(plant, tick=0)
     target = np.array(STAND) + 0.2
     for tick in range(10):
         plant.inbox.on_joints(JointCommand(tick=tick, joint_pos_rad=tuple(target)), tick)
         plant.inbox.on_thrust(thrust(tick), tick)
         plant.step(tick)
-    held = servos.goals[-1].copy()
+    before = servos.goals[-1].copy()
     # What the service's e-stop handler does, then one tick:
     plant.inbox.on_estop(EStop(engaged=True, reason="test"))
-    plant.supervisor.disarm("e-stop")
+    sup.disarm("e-stop")
     fc.disarm()
     state = plant.step(10)
-    assert state.estop and (fc.outputs[-1] == STOP).all() and not plant.supervisor.armed
-    assert servos.goals[-1] == pytest.approx(held)
-    assert not (held == target).all()  # the ramp was still moving: frozen where it was
+    assert state.estop and (fc.outputs[-1] == STOP).all() and not sup.armed
+    assert np.abs(servos.goals[-1] - before).max() <= sup.max_step_rad + 1e-12  # no jump
+    for tick in range(11, 11 + 1000):  # 2 s: the controllers are ignored meanwhile
+        plant.inbox.on_joints(JointCommand(tick=tick, joint_pos_rad=tuple(target)), tick)
+        plant.inbox.on_thrust(thrust(tick), tick)
+        state = plant.step(tick)
+        assert (fc.outputs[-1] == STOP).all()
+    assert state.estop and servos.goals[-1] == pytest.approx(plant.inbox.estop_rad)
+    assert drops.snapshot()["cmd/joints:estop"] == 1000
+
+
+def test_an_estop_before_any_joint_command_holds_the_pose_the_legs_woke_up_in() -> None:
+    model, params = load_robot(cfg())
+    servos = FakeServos()
+    servos.q = np.array(STAND) + 0.1
+    plant = HardwarePlant(
+        cfg(), params=params, model=model, servo=servos, fc=FakeFc(), drops=DropCounter()
+    )
+    plant.inbox.on_estop(EStop(engaged=True, reason="test"))
+    for tick in range(300):
+        state = plant.step(tick)
+    assert state.estop and servos.goals[-1] == pytest.approx(np.array(STAND) + 0.1)
 
 
 @pytest.mark.parametrize(

@@ -67,7 +67,7 @@ def test_arming_is_refused_with_a_fault_or_the_estop() -> None:
     assert "link lost" in sup.why_not_arm(["flight controller link lost"], estop=False)
 
 
-def test_estop_disarms_and_freezes_the_pose_in_the_same_tick() -> None:
+def test_estop_disarms_in_the_same_tick_and_the_goals_follow_the_inbox_rate_limited() -> None:
     sup = make()
     arm(sup, tick=0)
     for tick in range(10):
@@ -75,7 +75,8 @@ def test_estop_disarms_and_freezes_the_pose_in_the_same_tick() -> None:
     d = sup.step(sel(target=0.9, estop=True), 10, [])
     assert not sup.armed and sup.reason == "e-stop"
     assert not d.prop_speed_rad_s.any()
-    assert d.joint_goal_rad == pytest.approx(moving.joint_goal_rad)  # frozen, not 0.9
+    # the inbox's controlled stop goes through: toward 0.9, one rate-limited step
+    assert d.joint_goal_rad == pytest.approx(moving.joint_goal_rad + sup.max_step_rad)
     after = sup.step(sel(target=0.9, estop=False), 11, [])
     assert not after.thrust_live  # disarm is latched: the release does not re-arm
 
