@@ -7,8 +7,12 @@ means for it:
   it waits in lockstep) is answered with the same reply again, without stepping the core; a
   tick lower than the last one is a plant reset, which restarts the schedule from the stand.
 * e-stop (``control/estop`` or ``RobotState.estop``): the joint targets are held at the last
-  pose (:meth:`GaitController.hold_output`) and the schedule is frozen; on release the gait
-  restarts standing on the held pose.
+  pose (:meth:`GaitController.hold_output`) and the schedule is frozen. The plant's inbox
+  ignores them meanwhile and takes the legs to its e-stop pose; it reports ``RobotState.estop``
+  until it is back at the stand pose after the release. So once the plant has reported the
+  e-stop, the gait restarts its cycle from the stand pose on release (its first commands are
+  the stand, and walking resumes after ``start_delay_s``); a gait that saw only
+  ``control/estop`` (the plant did not stop) restarts standing on the held pose.
 * ``control/gait``: a new gait / velocity request, applied at the next cycle boundary.
 """
 
@@ -59,6 +63,7 @@ class GaitLoop:
         self._last_tick: int | None = None
         self._last_reply: Reply | None = None
         self._held: GaitOutput | None = None
+        self._plant_stopped = False  # a state reported the e-stop while the pose was held
 
     def request(self, msg: GaitCommand) -> None:
         """Queue a gait / velocity request; raises ValueError for an unknown gait."""
@@ -86,22 +91,28 @@ class GaitLoop:
         self._last_tick = state.tick
         obs = observation_of(state)
         if self.estop or state.estop:
-            out = self._hold()
+            out = self._hold(state.estop)
         else:
             if self._held is not None:
-                self.controller.restart(state.t_s, self._held.q_ik_rad)
-                self._held = None
+                self._release(state.t_s)
             out = self.controller.step(obs)
         if not out.reachable.all():
             self.unreachable_ticks += 1
         self._last_reply = self._reply(state.tick, out)
         return self._last_reply
 
-    def _hold(self) -> GaitOutput:
+    def _hold(self, plant_stopped: bool) -> GaitOutput:
         """The output to repeat while the e-stop holds: the last pose, made static."""
         if self._held is None:
-            self._held = self.controller.hold_output()
+            self._held, self._plant_stopped = self.controller.hold_output(), False
+        self._plant_stopped = self._plant_stopped or plant_stopped
         return self._held
+
+    def _release(self, t_s: float) -> None:
+        """Restart after the e-stop: from the stand pose if the plant went there, else held."""
+        assert self._held is not None
+        self.controller.restart(t_s, None if self._plant_stopped else self._held.q_ik_rad)
+        self._held, self._plant_stopped = None, False
 
     def _reply(self, tick: int, out: GaitOutput) -> Reply:
         # ndarray.tolist() gives Python floats and bools, what the messages hold

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import msgspec
+import numpy as np
 import pytest
 
 from services.gait.command import Command
@@ -76,12 +77,33 @@ def test_estop_holds_the_last_command_and_release_resumes(robot: RobotModel, sou
     assert all(r.joints.tick == t for r, t in zip(held, range(400, 450), strict=True))
     loop.set_estop(False)
     after = loop.on_state(state(450))
-    assert after.phase.gait == "stand"  # restarts standing on the held pose
-    step = max(
-        abs(a - b)
-        for a, b in zip(after.joints.joint_pos_rad, held[-1].joints.joint_pos_rad, strict=True)
-    )
-    assert step < 0.01
+    assert after.phase.gait == "stand"
+    if source == "message":  # the plant did not report the e-stop: standing on the held pose
+        start = held[-1].joints.joint_pos_rad
+    else:  # the plant took the legs to its e-stop pose and back to the stand: from the stand
+        fresh = make(robot)
+        start = fresh.on_state(msgspec.structs.replace(state(450), tick=0)).joints.joint_pos_rad
+    step = max(abs(a - b) for a, b in zip(after.joints.joint_pos_rad, start, strict=True))
+    assert step < 1e-9 if source == "state" else step < 0.01
+    for tick in range(451, 451 + 400):  # walking again after start_delay_s
+        reply = loop.on_state(state(tick))
+    assert reply.phase.gait == "trot"
+
+
+def test_a_release_restarts_the_cycle_from_the_stand_only_after_the_plant_reported_it(
+    robot: RobotModel,
+) -> None:
+    loop = make(robot)
+    for tick in range(400):
+        loop.on_state(state(tick))
+    loop.set_estop(True)
+    loop.on_state(state(400))  # the plant had not stopped yet ...
+    loop.on_state(state(401, estop=True))  # ... then it reported it
+    loop.on_state(state(402))  # both flags must be clear: still held
+    loop.set_estop(False)
+    after = loop.on_state(state(403))
+    stand_feet = robot.foot_positions_body(np.array(PARAMS.stand.joint_angles_rad))
+    assert np.abs(np.array(after.phase.foot_target_body_m).reshape(4, 3) - stand_feet).max() < 0.01
 
 
 def test_gait_requests(robot: RobotModel) -> None:
