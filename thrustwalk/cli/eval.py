@@ -10,7 +10,7 @@ import argparse
 import importlib
 
 #: Evaluation name -> (module, help), in DESIGN.md's order; ``all`` runs the evaluations
-#: (thrustwalk/experiments/suite.py ``SUITE``), never the diagnostics after it.
+#: (thrustwalk/experiments/suite.py ``SUITE``), never the diagnostics and checks after it.
 EVALS: dict[str, tuple[str, str]] = {
     "offline": ("thrustwalk.cli.eval_offline", "E1: ω̇ RMSE on held-out episodes, nominal vs CRD"),
     "push": (
@@ -48,6 +48,10 @@ EVALS: dict[str, tuple[str, str]] = {
     "feature-range": (
         "thrustwalk.cli.eval_feature_range",
         "diagnostic: a checkpoint's training feature z-scores and trust region",
+    ),
+    "estop": (
+        "thrustwalk.cli.eval_estop",
+        "the e-stop at N phases of the trot: stops on its legs, then trots again",
     ),
 }
 

@@ -86,6 +86,20 @@ class Chain:
             estop=sel.estop,
         )
 
+    def estop(self, engaged: bool, reason: str = "") -> None:
+        """Deliver ``control/estop`` to everything that subscribes to it: the plant's inbox, the
+        gait and the MPC (its zero-thrust answers to waiting states go to the inbox as well).
+        Between two steps, i.e. before the controllers answer the current state."""
+        from shared.messages import EStop  # noqa: PLC0415
+
+        tick = self.state.tick
+        self.inbox.on_estop(EStop(engaged=engaged, reason=reason))
+        if self.gait is not None:
+            self.gait.set_estop(engaged)
+        if self.mpc is not None:
+            for reply in self.mpc.on_estop(engaged):
+                self.inbox.on_thrust(reply.thrust, tick)
+
     def close(self) -> None:
         """Free the PyBullet client."""
         self.plant.close()

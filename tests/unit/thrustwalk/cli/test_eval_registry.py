@@ -10,7 +10,14 @@ from thrustwalk.cli.eval import EVALS
 from thrustwalk.cli.main import build_parser
 from thrustwalk.experiments.suite import SUITE, run_suite
 
-DIAGNOSTICS = ("sweep-paired", "sweep-subgrids", "tumble", "residual-memory", "feature-range")
+DIAGNOSTICS = (
+    "sweep-paired",
+    "sweep-subgrids",
+    "tumble",
+    "residual-memory",
+    "feature-range",
+    "estop",
+)
 
 
 def test_every_diagnostic_is_an_eval_subcommand_outside_the_suite() -> None:
