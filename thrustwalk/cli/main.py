@@ -18,6 +18,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "recover": ("thrustwalk.cli.recover", "rewrite a clean MCAP from one whose writer was killed"),
     "echo": ("thrustwalk.cli.echo", "print the messages on a key expression as they arrive"),
     "push": ("thrustwalk.cli.push", "push the robot (same as the dashboard's Push button)"),
+    "estop": (
+        "thrustwalk.cli.estop",
+        "engage the e-stop (or --release it) and print what the plant reports",
+    ),
     "collect": ("thrustwalk.cli.collect", "record randomized lockstep episodes for CRD training"),
     "train": ("thrustwalk.cli.train", "train the CRD network on recorded episodes"),
     "ensemble": ("thrustwalk.cli.ensemble", "bundle trained CRD checkpoints into one ensemble"),
