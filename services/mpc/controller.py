@@ -28,9 +28,10 @@ from shared.config.mpc import MpcConfig
 from shared.config.robot import ThrusterParams
 from shared.layout import N_PROPS
 from shared.robot import Kinematics, RobotModel
-from shared.thrust_model import ang_acc_per_thrust_about, drag_coefficients_m
+from shared.thrust_model import drag_coefficients_m
 
 FloatArray = npt.NDArray[np.float64]
+_EYE3 = np.eye(3)
 
 
 class RobotThrustModel:
@@ -72,18 +73,39 @@ class RobotThrustModel:
         self, q12: FloatArray, contact: tuple[bool, ...] | None = None
     ) -> FloatArray:
         """M for joint angles ``q12`` (layout order) [rad]; ``contact`` per leg (None: all down)."""
-        reference = "support" if self.support else "com"
-        m = ang_acc_per_thrust_about(
-            self._kinematics(q12),
-            reference,
-            contact=contact,
-            foot_radius_m=self.foot_radius_m,
-            mass_kg=self.mass_kg,
-            drag_m=self.drag_m,
-        )
+        m = self._about_reference(self._kinematics(q12), contact)
         if contact is not None and self.swing_roll_scale != 1.0:
             m[0, ~np.asarray(contact, dtype=bool)] *= self.swing_roll_scale  # prop i on leg i
         return m
+
+    def _about_reference(self, kin: Kinematics, contact: tuple[bool, ...] | None) -> FloatArray:
+        """``shared.thrust_model.ang_acc_per_thrust_about`` for this model's reference, with the
+        same floating-point operations in the same order (so the same bits; test_controller
+        compares them) in a few whole-array steps: its generic np.cross, boolean-mask mean and
+        np.eye cost most of the MPC's model time at this size."""
+        pivot = None
+        if self.support:
+            feet = kin.feet_m if contact is None else kin.feet_m[np.asarray(contact, dtype=bool)]
+            if len(feet):
+                total = feet[0].copy()  # add.reduce over rows: row by row, then / count
+                for row in feet[1:]:
+                    total += row
+                pivot = total / len(feet)
+                pivot[2] -= self.foot_radius_m
+        if pivot is None:
+            r, inertia = kin.props_m - kin.com_m, kin.inertia_kg_m2
+        else:
+            r = kin.props_m - pivot
+            d = kin.com_m - pivot
+            inertia = kin.inertia_kg_m2 + self.mass_kg * (float(d @ d) * _EYE3 - np.outer(d, d))
+        a, e = r.T, kin.prop_axes.T  # rows x, y, z of r_i and ê_i over the props
+        b = np.empty((3, N_PROPS))
+        b[0] = a[1] * e[2] - a[2] * e[1]  # r × ê, as np.cross forms it
+        b[1] = a[2] * e[0] - a[0] * e[2]
+        b[2] = a[0] * e[1] - a[1] * e[0]
+        if self.drag_m is not None:
+            b = b + e * self.drag_m
+        return np.asarray(np.linalg.solve(inertia, b))
 
     def lateral_acc_per_thrust(self, q12: FloatArray) -> FloatArray:
         """(4,) L [m/s² per N]: the base's body-y acceleration per newton of each thrust, as a
@@ -142,6 +164,7 @@ class ThrustMpc:
         self.last_command = np.zeros(N_PROPS)
         self.last_inputs: PredictionInputs | None = None  # of the last successful solve
         self.last_solution = np.zeros(self.model.n_vars)
+        self._last_prediction = (np.zeros((4, 3)), np.zeros((3, N_PROPS)))  # Z_θ, T₀M of it
 
     def reset(self) -> None:
         """Forget the last command and the warm start (plant reset, mode change, e-stop)."""
@@ -212,7 +235,7 @@ class ThrustMpc:
             lateral_vel0_m_s=float(lateral_vel_m_s),
         )
         with np.errstate(invalid="ignore", over="ignore"):  # NaN is handled just below
-            q = self.model.gradient(x, k)
+            q, z_theta = self.model.gradient_and_z(x, k)
         if not math.isfinite(float(q.sum())):  # NaN/Inf in ω₀, f₀ or the residual ends up in q
             return self._failed("nan_input", 0, 0.0, t0)
         res = self.backend.solve(q)
@@ -221,6 +244,7 @@ class ThrustMpc:
         command = res.u[:N_PROPS].copy()
         self.last_command = command
         self.last_inputs, self.last_solution = x, res.u
+        self._last_prediction = (z_theta, k.tm)
         return MpcOutput(
             thrust_n=command,
             speed_rad_s=np.sqrt(command / self.c_f),
@@ -234,9 +258,11 @@ class ThrustMpc:
 
     def predicted_attitude(self) -> FloatArray:
         """(H, 3) roll, pitch, yaw at k = 1..H of the last successful solve (zeros if none)."""
-        if self.last_inputs is None:
+        x = self.last_inputs
+        if x is None:
             return np.zeros((self.model.steps, 3))
-        return self.model.predict(self.last_inputs, self.last_solution)[0]
+        z_theta, tm = self._last_prediction  # of that solve: no kinematic terms redone
+        return self.model.predict_attitude(z_theta, x.theta_ref_rad, tm, self.last_solution)
 
     def _failed(self, status: str, iters: int, solve_s: float, t0: float) -> MpcOutput:
         self.reset()

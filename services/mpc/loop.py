@@ -45,6 +45,7 @@ from shared.rotations import quat_to_matrix
 FloatArray = npt.NDArray[np.float64]
 _ZERO3 = (0.0, 0.0, 0.0)
 _ZERO4 = (0.0, 0.0, 0.0, 0.0)
+_NO_PRED: list[list[float]] = [[], [], []]  # roll, pitch, yaw: no prediction
 _CRD_KEEP = 64  # predictions buffered by tick in lockstep
 _AXES = ("roll", "pitch", "yaw")  # J's rows (BODY x, y, z), as mpc.crd.jacobian_axes names them
 
@@ -332,10 +333,10 @@ class MpcLoop:
         fallback: str,
         used: ControllerMode = "none",
     ) -> Reply:
-        thrust = tuple(float(f) for f in out.thrust_n) if out is not None else _ZERO4
-        speed = tuple(float(v) for v in out.speed_rad_s) if out is not None else _ZERO4
+        thrust = tuple(out.thrust_n.tolist()) if out is not None else _ZERO4
+        speed = tuple(out.speed_rad_s.tolist()) if out is not None else _ZERO4
         command = ThrustCommand(tick=state.tick, thrust_n=thrust, prop_speed_rad_s=speed)
-        pred = self.mpc.predicted_attitude() if out is not None and out.ok else np.zeros((0, 3))
+        pred = self.mpc.predicted_attitude().T.tolist() if out is not None and out.ok else _NO_PRED
         diag = MpcDiagnostics(
             tick=state.tick,
             mode_requested=self.mode,
@@ -345,9 +346,9 @@ class MpcLoop:
             iterations=out.iterations if out is not None else 0,
             solve_us=out.solve_us if out is not None else 0.0,
             horizon_dt_s=self.cfg.mpc.dt_s,
-            pred_roll_rad=tuple(pred[:, 0].tolist()),
-            pred_pitch_rad=tuple(pred[:, 1].tolist()),
-            pred_yaw_rad=tuple(pred[:, 2].tolist()),
+            pred_roll_rad=tuple(pred[0]),
+            pred_pitch_rad=tuple(pred[1]),
+            pred_yaw_rad=tuple(pred[2]),
             residual_ang_acc_rad_s2=_vec3(residual) if residual is not None else _ZERO3,
             residual_age_ticks=age,
             thrust_n=thrust if len(thrust) == N_PROPS else _ZERO4,

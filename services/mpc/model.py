@@ -228,7 +228,9 @@ class CondensedModel:
         if self.lateral:
             if lateral_acc_per_thrust is None:
                 raise ValueError("a lateral velocity weight needs lateral_acc_per_thrust")
-            m_omega = np.vstack([m, np.reshape(lateral_acc_per_thrust, (1, N_PROPS))])
+            m_omega = np.empty((4, N_PROPS))  # [M; L]
+            m_omega[:3] = m
+            m_omega[3] = lateral_acc_per_thrust
         tm = t @ m
         q_tm, q_m = self.q_theta @ tm, self.q_omega @ m_omega
         return KinematicTerms(
@@ -262,12 +264,17 @@ class CondensedModel:
             + self._const_x
         )
 
-    def hessian_dense(self, w_theta: FloatArray, w_omega: FloatArray) -> FloatArray:
-        """P as a dense symmetric n×n array."""
-        n = self.n_vars
-        p = (self.g_theta[:, None, :, None] * w_theta[None, :, None, :]).reshape(n, n)
-        p += (self.g_omega[:, None, :, None] * w_omega[None, :, None, :]).reshape(n, n)
-        return np.asarray(p + self._const_dense)
+    def hessian_dense(
+        self, w_theta: FloatArray, w_omega: FloatArray, out: FloatArray | None = None
+    ) -> FloatArray:
+        """P as a dense symmetric n×n array, written into ``out`` (n×n, C order) if given."""
+        n, b = self.n_vars, self.n_blocks
+        p = np.empty((n, n)) if out is None else out
+        p4 = p.reshape(b, N_PROPS, b, N_PROPS)  # a view: P[4a + i, 4c + j] = p4[a, i, c, j]
+        np.multiply(self.g_theta[:, None, :, None], w_theta[None, :, None, :], out=p4)
+        p4 += self.g_omega[:, None, :, None] * w_omega[None, :, None, :]
+        p += self._const_dense
+        return p
 
     # ---------------------------------------------------------------- gradient, prediction
 
@@ -289,13 +296,29 @@ class CondensedModel:
 
         ``k`` must be ``terms(x.acc_per_thrust, x.euler_rate)`` if given (computed otherwise).
         """
+        return self.gradient_and_z(x, k)[0]
+
+    def gradient_and_z(
+        self, x: PredictionInputs, k: KinematicTerms | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        """(q, Z_θ): :meth:`gradient` and the stacked initial terms of Θ it was built from,
+        which :meth:`predict_attitude` takes (the prediction of a solve without redoing them)."""
         k = k if k is not None else self.input_terms(x)
         z_theta, z_omega = self._z(k, x)
         q: FloatArray = (
             self._a_theta @ (z_theta @ k.q_tm) + self._a_omega @ (z_omega @ k.q_m) + self._q_bias
         )
         q[0] -= self.s * x.thrust_prev_n
-        return q.ravel()
+        return q.ravel(), z_theta
+
+    def predict_attitude(
+        self, z_theta: FloatArray, theta_ref_rad: FloatArray, tm: FloatArray, v: FloatArray
+    ) -> FloatArray:
+        """Θ (H×3) of :meth:`predict` from Z_θ (:meth:`gradient_and_z`), θ_ref and T₀M of the
+        same inputs, for the decision variable ``v``: the same operations, Ω left out."""
+        vm = np.reshape(v, (self.n_blocks, N_PROPS))
+        theta = self.c_theta @ z_theta + theta_ref_rad
+        return np.asarray(theta + self.k_theta @ vm @ tm.T)
 
     def free_response(self, x: PredictionInputs) -> tuple[FloatArray, FloatArray]:
         """(Θ_free, Ω_free): H×3 and H×3 (H×4 with the lateral velocity as the last column),

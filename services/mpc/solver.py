@@ -70,12 +70,14 @@ class QpBackend(ABC):
         self.settings = settings
         self._blocks = initial_blocks
         self._p_dense: FloatArray | None = None
+        self._p_buffer = np.empty((self.n, self.n))  # P is rewritten in place on each change
 
     @property
     def p_dense(self) -> FloatArray:
-        """The current P as a dense array (built on first use after each change)."""
+        """The current P as a dense array (built on first use after each change, into the same
+        buffer: an array taken from here holds the P of the blocks set since)."""
         if self._p_dense is None:
-            self._p_dense = self.model.hessian_dense(*self._blocks)
+            self._p_dense = self.model.hessian_dense(*self._blocks, out=self._p_buffer)
         return self._p_dense
 
     def set_hessian(self, w_theta: FloatArray, w_omega: FloatArray) -> None:

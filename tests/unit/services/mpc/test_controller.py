@@ -268,3 +268,24 @@ def test_lateral_velocity_weight_without_its_row_is_a_wiring_error() -> None:
         make_mpc(cfg, lateral=True).solve(
             np.zeros(3), np.zeros(3), np.zeros(4), free_body_m(), np.zeros(3)
         )
+
+
+@pytest.mark.parametrize("drag", [True, False])
+def test_thrust_model_matches_shared_thrust_model_bit_for_bit(drag: bool) -> None:
+    """RobotThrustModel's own M is shared.thrust_model's, to the bit, over random poses and
+    contact patterns (none down included), about the CoM and the support."""
+    from shared.thrust_model import ang_acc_per_thrust_about  # noqa: PLC0415
+
+    robot, thruster, stand, _ = setup()
+    rng = np.random.default_rng(2)
+    for reference in ("com", "support"):
+        model = RobotThrustModel(robot, thruster, drag, reference, 0.02)
+        for i in range(200):
+            q = stand + rng.normal(0.0, 0.4, 12)
+            contact = None if i % 4 == 0 else tuple(bool(c) for c in rng.integers(0, 2, 4))
+            kin = robot.kinematics(q)
+            want = ang_acc_per_thrust_about(
+                kin, reference, contact=contact, foot_radius_m=0.02,
+                mass_kg=robot.total_mass_kg, drag_m=model.drag_m,
+            )  # fmt: skip
+            assert model.acc_per_thrust(q, contact).tobytes() == want.tobytes()

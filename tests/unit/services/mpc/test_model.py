@@ -204,3 +204,28 @@ def test_decaying_residual_matches_the_step_recursion() -> None:
     assert not np.allclose(held.predict(x, v)[1], omega)
     x0 = replace(x, residual_rad_s2=np.zeros(3))
     np.testing.assert_allclose(held.predict(x0, v)[1], model.predict(x0, v)[1], atol=1e-12)
+
+
+@pytest.mark.parametrize(("blocks", "lateral"), [(None, 0.0), ((1, 2, 4), 40.0)])
+def test_solve_side_shortcuts_give_the_same_bits(
+    blocks: tuple[int, ...] | None, lateral: float
+) -> None:
+    """predict_attitude from gradient_and_z's Z_θ is predict's Θ, and P written into a reused
+    buffer is hessian_dense's, bit for bit."""
+    rng = np.random.default_rng(5)
+    w = MpcWeights(angle=(900.0, 30.0, 5.0), rate=(11.0, 0.7, 0.3), thrust=2e-3,
+                   thrust_rate=5e-3, lateral_velocity=lateral)  # fmt: skip
+    model = CondensedModel(7, 0.01, w, 0.05, blocks)
+    buffer = np.full((model.n_vars, model.n_vars), np.nan)
+    for _ in range(5):
+        x = random_inputs(rng)
+        x = with_lateral(x, rng) if lateral else x
+        terms = model.input_terms(x)
+        q, z_theta = model.gradient_and_z(x, terms)
+        assert q.tobytes() == model.gradient(x).tobytes()
+        v = rng.uniform(0.0, 10.0, model.n_vars)
+        theta = model.predict_attitude(z_theta, x.theta_ref_rad, terms.tm, v)
+        assert theta.tobytes() == model.predict(x, v)[0].tobytes()
+        p = model.hessian_dense(terms.w_theta, terms.w_omega)
+        got = model.hessian_dense(terms.w_theta, terms.w_omega, out=buffer)
+        assert got is buffer and got.tobytes() == p.tobytes()
