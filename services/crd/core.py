@@ -2,9 +2,10 @@
 
 Per due state: forward kinematics of the measured joints (feet, props, CoM, inertia, BODY
 frame), the 24-d per-leg features of :mod:`shared.features`, the lever arms d_i, then the numpy
-network. ``infer_us`` in the message is the network + physics layer only (what
-``crd_infer_us`` benchmarks); ``last_total_us`` includes the kinematics, features and the
-thrust Jacobian of the residual (forward-mode through the network, for the MPC's linearisation).
+network, which computes the prediction, the thrust Jacobian of the residual (forward-mode
+through the network, for the MPC's linearisation) and ``feature_z`` in one pass. ``infer_us``
+in the message is that pass (what ``crd_evaluate_us`` benchmarks); ``last_total_us`` also
+includes the kinematics, the features and building the message.
 """
 
 from __future__ import annotations
@@ -45,22 +46,23 @@ class CrdPredictor:
         lever = contact_lever_arms(state, kin, self._radius)
         inertia_inv = np.asarray(np.linalg.inv(kin.inertia_kg_m2), dtype=np.float64)
         t1 = time.perf_counter()
-        p = self.inference.predict(features, lever, inertia_inv)
+        ev = self.inference.evaluate(features, lever, inertia_inv, jacobian=self.jacobian)
         t2 = time.perf_counter()
-        jac = (
-            self.inference.thrust_jacobian(features, lever, inertia_inv, forward_done=True)
-            if self.jacobian
-            else None
+        p = ev.prediction
+        optional = (
+            {}
+            if ev.jacobian is None
+            else {"residual_thrust_jacobian": tuple(ev.jacobian.ravel().tolist())}
         )
-        self.last_total_us = (time.perf_counter() - t0) * 1e6
-        optional = {} if jac is None else {"residual_thrust_jacobian": tuple(jac.ravel().tolist())}
-        return CrdPrediction(
+        pred = CrdPrediction(
             tick=state.tick,
             force_body_n=p.force_body_n,
             contact_prob=p.contact_prob,
             residual_ang_acc_rad_s2=p.residual_rad_s2,
             model_id=self.inference.model_id,
             infer_us=(t2 - t1) * 1e6,
-            feature_z_max=self.inference.feature_z(features),
+            feature_z_max=ev.feature_z,
             **optional,
         )
+        self.last_total_us = (time.perf_counter() - t0) * 1e6
+        return pred

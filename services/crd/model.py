@@ -21,46 +21,60 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from services.crd.infer import AnyFloat, CrdInference, FloatArray, LegPrediction, residual_of
+from services.crd.infer import AnyFloat, CrdInference, FloatArray, residual_of
+from services.crd.stacked import Evaluation, LegPrediction, StackedNets, mean_contact_force
 from shared.crd_checkpoint import Checkpoint
-
-_MIN_CONTACT = 1e-9  # below it a leg's mean force is reported as the members' plain mean
-
-
-def _mean_contact_force(
-    forces: Sequence[FloatArray], contacts: Sequence[FloatArray]
-) -> tuple[FloatArray, FloatArray]:
-    """Per leg: F = mean(C F) / mean(C) and mean(C), from the members' (…, 4, 3) and (…, 4)."""
-    c = np.mean(contacts, axis=0)
-    cf = np.mean([f * k[..., None] for f, k in zip(forces, contacts, strict=True)], axis=0)
-    plain = np.mean(forces, axis=0)
-    safe = np.maximum(c, _MIN_CONTACT)[..., None]
-    force = np.where(c[..., None] > _MIN_CONTACT, cf / safe, plain)
-    return np.asarray(force, dtype=np.float64), np.asarray(c, dtype=np.float64)
 
 
 class CrdEnsemble:
-    """The members' mean, with the interface of :class:`CrdInference`. Not thread-safe."""
+    """The members' mean, with the interface of :class:`CrdInference`. Not thread-safe.
+
+    Members of one architecture (the usual case: seeds of one recipe) run as ONE stacked pass
+    (:class:`services.crd.stacked.StackedNets`); otherwise each member runs alone and the
+    same means are taken.
+    """
 
     def __init__(self, members: Sequence[CrdInference], model_id: str) -> None:
         if not members:
             raise ValueError("an ensemble needs at least one member")
         self.members = tuple(members)
         self.model_id = model_id
+        sig = members[0].folded.signature()
+        same = all(m.folded.signature() == sig for m in members[1:])
+        self._stacked = StackedNets([m.folded for m in members], mean=True) if same else None
+
+    def evaluate(
+        self, features: AnyFloat, lever_m: AnyFloat, inertia_inv: AnyFloat, *, jacobian: bool = True
+    ) -> Evaluation:
+        """:meth:`predict`, :meth:`thrust_jacobian` (if ``jacobian``) and :meth:`feature_z` of
+        one state (the crd service's call)."""
+        if self._stacked is not None:
+            return self._stacked.evaluate(features, lever_m, inertia_inv, jacobian=jacobian)
+        each = [m.evaluate(features, lever_m, inertia_inv, jacobian=jacobian) for m in self.members]
+        preds = [e.prediction for e in each]
+        force, contact = mean_contact_force(
+            np.asarray([p.force_body_n for p in preds]).reshape(len(preds), -1, 3),
+            np.asarray([p.contact_prob for p in preds]),
+        )
+        r = np.mean([p.residual_rad_s2 for p in preds], axis=0).tolist()
+        jac = (
+            np.asarray(np.mean([e.jacobian for e in each if e.jacobian is not None], axis=0))
+            if jacobian
+            else None
+        )
+        return Evaluation(
+            LegPrediction(
+                tuple(force.ravel().tolist()), tuple(contact.tolist()), (r[0], r[1], r[2])
+            ),
+            jac,
+            max(e.feature_z for e in each),
+        )
 
     def predict(
         self, features: AnyFloat, lever_m: AnyFloat, inertia_inv: AnyFloat
     ) -> LegPrediction:
         """The members' mean prediction (see the module docstring for what is averaged)."""
-        preds = [m.predict(features, lever_m, inertia_inv) for m in self.members]
-        forces = [np.asarray(p.force_body_n).reshape(-1, 3) for p in preds]
-        contacts = [np.asarray(p.contact_prob) for p in preds]
-        force, contact = _mean_contact_force(forces, contacts)
-        residual = np.mean([p.residual_rad_s2 for p in preds], axis=0)
-        r = residual.tolist()
-        return LegPrediction(
-            tuple(force.ravel().tolist()), tuple(contact.tolist()), (r[0], r[1], r[2])
-        )
+        return self.evaluate(features, lever_m, inertia_inv, jacobian=False).prediction
 
     def thrust_jacobian(
         self,
@@ -70,12 +84,12 @@ class CrdEnsemble:
         *,
         forward_done: bool = False,
     ) -> FloatArray:
-        """(3, 4) mean of the members' ∂ω̇_res/∂f_i (each keeps its own last forward pass)."""
-        jacs = [
-            m.thrust_jacobian(features, lever_m, inertia_inv, forward_done=forward_done)
-            for m in self.members
-        ]
-        return np.asarray(np.mean(jacs, axis=0), dtype=np.float64)
+        """(3, 4) mean of the members' ∂ω̇_res/∂f_i (``forward_done`` changes nothing, as for
+        :meth:`CrdInference.thrust_jacobian`)."""
+        del forward_done
+        jac = self.evaluate(features, lever_m, inertia_inv, jacobian=True).jacobian
+        assert jac is not None
+        return jac
 
     def feature_z_scores(self, features: AnyFloat) -> FloatArray:
         """Per element, the member z-score of largest magnitude (same shape as one member's)."""
@@ -90,7 +104,9 @@ class CrdEnsemble:
     def forward_batch(self, features: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(N, 4, F) -> F (N, 4, 3) and C (N, 4), averaged as :meth:`predict` does."""
         outs = [m.forward_batch(features) for m in self.members]
-        return _mean_contact_force([f for f, _ in outs], [c for _, c in outs])
+        return mean_contact_force(
+            np.asarray([f for f, _ in outs]), np.asarray([c for _, c in outs])
+        )
 
     def residual_batch(
         self, features: FloatArray, lever_m: FloatArray, inertia_inv: FloatArray

@@ -1,9 +1,11 @@
 """What the CRD costs per MPC tick, in-process (no bus).
 
 * ``crd_infer_us``: the numpy network for the four legs + the physics layer
-  (I⁻¹ Σ C_i d_i × F_i), given features, lever arms and I⁻¹: what CrdPrediction.infer_us is.
+  (I⁻¹ Σ C_i d_i × F_i), given features, lever arms and I⁻¹, without the thrust Jacobian.
+* ``crd_evaluate_us``: the same with the thrust Jacobian and ``feature_z`` (one pass): what the
+  crd core runs per state, and what CrdPrediction.infer_us is.
 * ``crd_predict_us``: one whole prediction from a RobotState: Pinocchio kinematics, the 24-d
-  features, lever arms, I⁻¹, the network, and building the CrdPrediction.
+  features, lever arms, I⁻¹, the network with the Jacobian, and building the CrdPrediction.
 
 The model is ``crd.checkpoint`` when it loads, else an untrained network of the configured
 architecture (same cost); ``crd_model`` says which. For an ensemble checkpoint,
@@ -49,7 +51,8 @@ def _times(fn: Any, n: int) -> list[float]:
 
 
 def bench_crd(args: argparse.Namespace) -> dict[str, Any]:
-    """``crd_infer_us`` and ``crd_predict_us`` (p50/p99) over ``args.n`` samples."""
+    """``crd_infer_us``, ``crd_evaluate_us`` and ``crd_predict_us`` (p50/p99) over ``args.n``
+    samples."""
     cfg = load_stack([])
     try:
         ckpt = load_checkpoint(resolve_checkpoint_path(cfg.crd.checkpoint, Path(cfg.configs_dir)))
@@ -68,6 +71,9 @@ def bench_crd(args: argparse.Namespace) -> dict[str, Any]:
         "crd_model": ckpt.model_id,
         "crd_infer_us": percentiles_us(
             _times(lambda: inf.predict(features, lever, inertia_inv), n)
+        ),
+        "crd_evaluate_us": percentiles_us(
+            _times(lambda: inf.evaluate(features, lever, inertia_inv), n)
         ),
         "crd_predict_us": percentiles_us(_times(lambda: predictor.predict(state), n)),
     }
