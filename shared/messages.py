@@ -11,8 +11,12 @@ Conventions, fixed once here:
   hip_sagittal, knee; 3-vectors leg-major).
 * ``tick`` in a command is the tick of the RobotState it answers (DESIGN.md, ticks).
 
-Decoding validates lengths (``msgspec.Meta``), ranges and finiteness (``__post_init__`` runs on
-decode too), so a subscriber only ever sees well-formed messages; ``shared.bus`` counts the rest.
+Decoding validates lengths and ranges (``msgspec.Meta``) and finiteness, so a subscriber only
+ever sees well-formed messages; ``shared.bus`` counts the rest. Finiteness comes with JSON: it has
+no NaN or Infinity, msgspec encodes a non-finite float as ``null`` and refuses ``null`` (and a
+number beyond the float range) where a float is declared. Constructing a message checks nothing
+(a service's own messages are not validated again on its hot path); :func:`check_finite` checks
+one explicitly.
 """
 
 from __future__ import annotations
@@ -39,30 +43,26 @@ Probability = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
 ControllerMode = Literal["none", "nominal", "crd"]
 
 
-def _check_finite(msg: msgspec.Struct) -> None:
-    """Raise ValueError if any float (or float tuple) field holds NaN or Inf.
+def check_finite(msg: msgspec.Struct) -> None:
+    """Raise ValueError if any float (or float tuple) field of ``msg`` holds NaN or Inf.
 
-    Runs in ``__post_init__``, which msgspec also calls on decode, so a non-finite payload
-    becomes a ``msgspec.ValidationError`` at the bus. ``sum`` propagates NaN and Inf, so one
-    C-level pass checks a whole vector.
+    Not called on construction or decode (see the module docstring); for code that builds a
+    message from outside input and wants the error before it is sent.
     """
     for name in msg.__struct_fields__:
         value = getattr(msg, name)
         if isinstance(value, float):
-            total = value
+            bad = not math.isfinite(value)
         elif isinstance(value, tuple) and value and isinstance(value[0], float):
-            total = sum(value)
+            bad = not all(map(math.isfinite, value))
         else:
             continue
-        if not math.isfinite(total):
+        if bad:
             raise ValueError(f"{type(msg).__name__}.{name} must be finite")
 
 
 class Msg(msgspec.Struct, frozen=True, kw_only=True):
-    """Base of every bus message: frozen, keyword-only, finite floats only."""
-
-    def __post_init__(self) -> None:
-        _check_finite(self)
+    """Base of every bus message: frozen, keyword-only; decoded floats are finite."""
 
 
 class RobotState(Msg, frozen=True, kw_only=True):

@@ -17,6 +17,7 @@ Health's timing statistics are the per-tick step cost (commands are too cheap to
 from __future__ import annotations
 
 import logging
+import math
 import time
 from typing import Literal
 
@@ -138,6 +139,8 @@ class SimService(ServiceBase):
             ages=(sel.joint_age_ticks, sel.thrust_age_ticks),
             estop=sel.estop,
         )
+        if not math.isfinite(state.t_s + sum(state.base_pos_m) + sum(state.joint_pos_rad)):
+            raise RuntimeError(f"the plant's state at tick {state.tick} is not finite")
         self._ticks_stepped += 1
         self.ctx.stats.record(time.perf_counter() - t0)
         return state

@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import math
 import typing
 
 import msgspec
 import pytest
 
-from shared.messages import ALL_MESSAGES, JointCommand, Msg, Push, RobotState, ThrustCommand
+from shared.messages import (
+    ALL_MESSAGES,
+    JointCommand,
+    Msg,
+    Push,
+    RobotState,
+    ThrustCommand,
+    check_finite,
+)
 from shared.topics import ALL_TOPICS, topic_for_key
 from tests.samples import samples
 
@@ -50,6 +59,18 @@ def test_bad_payloads_fail_to_decode(payload: bytes, msg_type: type[Msg]) -> Non
         msgspec.json.decode(payload, type=msg_type)
 
 
-def test_constructing_a_nonfinite_message_raises() -> None:
+def test_a_nonfinite_message_is_built_but_never_decoded() -> None:
+    push = Push(force_world_n=(float("nan"), 0.0, 0.0), duration_s=0.5)  # no check on the hot path
     with pytest.raises(ValueError, match="finite"):
-        Push(force_world_n=(float("nan"), 0.0, 0.0), duration_s=0.5)
+        check_finite(push)
+    with pytest.raises(msgspec.ValidationError, match="null"):  # NaN and Inf encode as null
+        msgspec.json.decode(msgspec.json.encode(push), type=Push)
+    state = samples()[RobotState]
+    inf = msgspec.structs.replace(state, thrust_n=(math.inf, 0.0, 0.0, 0.0))
+    with pytest.raises(msgspec.ValidationError):
+        msgspec.json.decode(msgspec.json.encode(inf), type=RobotState)
+
+
+def test_check_finite_passes_large_finite_vectors() -> None:
+    check_finite(samples()[RobotState])
+    check_finite(JointCommand(tick=0, joint_pos_rad=(1e308,) * 12))  # no overflowing sum
