@@ -22,8 +22,8 @@ import msgspec
 import zenoh
 
 from shared.config.zenoh import ZenohConfig
-from shared.messages import Msg
-from shared.topics import ROOT, Service, Topic, liveliness_key
+from shared.messages import Msg, RobotState
+from shared.topics import ROOT, STATE, STATE_MPC, Service, Topic, liveliness_key
 
 M = TypeVar("M", bound=Msg)
 R = TypeVar("R", bound=Msg)
@@ -82,6 +82,31 @@ class Publisher(Generic[M]):
         """Encode and publish ``msg``."""
         self._pub.put(self._encode(msg))
 
+    def put_encoded(self, payload: bytes) -> None:
+        """Publish a payload that is already ``msgspec.json``-encoded (one encode, two keys)."""
+        self._pub.put(payload)
+
+
+class StatePublisher:
+    """The plant's RobotState on its two keys: every tick on ``STATE``, and the ticks the MPC
+    runs (``tick % every_ticks == 0``) also on ``STATE_MPC``, which goes out first (the
+    crd -> mpc chain is the longer one). One encode for both keys."""
+
+    def __init__(self, full: Publisher[RobotState], mpc: Publisher[RobotState], every: int) -> None:
+        if every < 1:
+            raise ValueError(f"every_ticks must be >= 1, got {every}")
+        self._full = full
+        self._mpc = mpc
+        self._every = every
+        self._encode = msgspec.json.Encoder().encode
+
+    def put(self, state: RobotState) -> None:
+        """Publish ``state`` on ``STATE``, and on ``STATE_MPC`` when its tick is an MPC tick."""
+        payload = self._encode(state)
+        if state.tick % self._every == 0:
+            self._mpc.put_encoded(payload)
+        self._full.put_encoded(payload)
+
 
 class Latest(Generic[M]):
     """Holds the newest message of a subscription, and when it arrived (monotonic seconds)."""
@@ -108,6 +133,45 @@ class Latest(Generic[M]):
         """Seconds since the newest message arrived (inf before the first)."""
         with self._lock:
             return time.monotonic() - self._stamp if self._value is not None else float("inf")
+
+
+class Channel(Generic[M]):
+    """A subscription drained by the caller's thread instead of a callback on Zenoh's.
+
+    Samples wait in a ring of ``capacity`` inside Zenoh (when it is full the oldest is dropped,
+    uncounted: for observers that show the newest data, never for control), so no Python runs
+    on Zenoh's threads and the drain decides when, and how much, to decode.
+    """
+
+    def __init__(self, handler: Any, msg_type: type[M], name: str, drops: DropCounter) -> None:
+        self._handler = handler
+        self._decode = msgspec.json.Decoder(msg_type).decode
+        self.name = name
+        self._drops = drops
+
+    def payloads(self) -> list[bytes]:
+        """Every payload waiting, oldest first (empty once the subscription is undeclared)."""
+        out: list[bytes] = []
+        try:
+            sample = self._handler.try_recv()
+            while sample is not None:
+                out.append(sample.payload.to_bytes())
+                sample = self._handler.try_recv()
+        except zenoh.ZError:  # undeclared: the bus is closing
+            pass
+        return out
+
+    def decode(self, payload: bytes) -> M | None:
+        """The message in ``payload``, or None (counted in the bus's drops) if it is invalid."""
+        try:
+            return self._decode(payload)
+        except (msgspec.DecodeError, msgspec.ValidationError, ValueError) as err:
+            self._drops.count(self.name, classify_decode_error(err), str(err))
+            return None
+
+    def drain(self) -> list[M]:
+        """Every valid message waiting, oldest first."""
+        return [m for m in map(self.decode, self.payloads()) if m is not None]
 
 
 class Bus:
@@ -153,6 +217,11 @@ class Bus:
         self._keep.append(pub)
         return Publisher(pub, key)
 
+    def state_publisher(self, every_ticks: int) -> StatePublisher:
+        """The plant's state publisher: ``STATE`` every tick, ``STATE_MPC`` every
+        ``every_ticks`` (``rates.control_per_mpc``)."""
+        return StatePublisher(self.publisher(STATE), self.publisher(STATE_MPC), every_ticks)
+
     # -- subscribe -------------------------------------------------------------------------
 
     def _decoder(
@@ -197,6 +266,14 @@ class Bus:
         holder: Latest[M] = Latest()
         self.subscribe(topic, holder.set, **fields)
         return holder
+
+    def channel(self, topic: Topic[M], capacity: int, **fields: str) -> Channel[M]:
+        """Subscribe into a ring of ``capacity`` samples that the caller drains (:class:`Channel`)."""
+        sub = self.session.declare_subscriber(
+            topic.key(self.robot, **fields), zenoh.handlers.RingChannel(capacity)
+        )
+        self._keep.append(sub)
+        return Channel(sub, topic.msg_type, topic.name, self.drops)
 
     def subscribe_raw(self, key_expr: str, callback: Callable[[str, bytes], None]) -> None:
         """Raw samples (key, payload bytes) on any key expression, e.g. for the recorder."""

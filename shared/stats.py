@@ -32,6 +32,14 @@ class HandlerStats:
             self._durations_s.append(duration_s)
             self.handled += 1
 
+    def record_batch(self, duration_s: float, count: int) -> None:
+        """Add ``count`` messages handled together in ``duration_s`` (one sample: their mean)."""
+        if count <= 0:
+            return
+        with self._lock:
+            self._durations_s.append(duration_s / count)
+            self.handled += count
+
     def summary(self) -> tuple[int, float, float]:
         """(handled so far, p50 µs, p99 µs)."""
         with self._lock:

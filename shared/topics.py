@@ -70,6 +70,11 @@ class Service(Generic[M, R]):
 _P = f"{ROOT}/{{robot}}"
 
 STATE = Topic(f"{_P}/state", RobotState)
+#: The same RobotState on the MPC's ticks only (``tick % rates.control_per_mpc == 0``, including
+#: lockstep resends), for the services that use no other: crd, mpc, the dashboard. The plant
+#: publishes both through ``Bus.state_publisher``; every-tick consumers (gait, recorder) keep
+#: ``STATE``.
+STATE_MPC = Topic(f"{_P}/state/mpc_rate", RobotState)
 CMD_JOINTS = Topic(f"{_P}/cmd/joints", JointCommand)
 CMD_THRUST = Topic(f"{_P}/cmd/thrust", ThrustCommand)
 CRD_PREDICTION = Topic(f"{_P}/crd/prediction", CrdPrediction)
@@ -89,6 +94,7 @@ ARM = Service(f"{_P}/control/arm", ArmRequest, ArmReply)
 #: Every published topic (health is a family: one key per service).
 ALL_TOPICS: tuple[Topic[Msg], ...] = (
     STATE,
+    STATE_MPC,
     CMD_JOINTS,
     CMD_THRUST,
     CRD_PREDICTION,

@@ -159,6 +159,7 @@ class RerunBridge(ServiceBase):
         while not self.ctx.stop.wait(period):
             if self._viewer.poll() is not None:
                 raise RuntimeError(f"the rerun viewer exited with code {self._viewer.returncode}")
+            self.signals.drain()
             with self.ctx.handling():
                 self.log_frame()
 

@@ -1,12 +1,14 @@
 """The dashboard service: a viser page with the live robot, charts, controls and health.
 
-The bus side only stores the newest values (``web.signals``). The render loop here runs at
-``dashboard.render_hz`` on its own thread, reads those values, and drops frames when it falls
-behind (it never catches up by rendering faster); with no browser connected it does nothing.
+The bus side is ``web.signals``: subscriptions that wait inside Zenoh until drained. The render
+loop here runs at ``dashboard.render_hz`` on its own thread, drains them, reads the newest values,
+and drops frames when it falls behind (it never catches up by rendering faster); with no browser
+connected it only drains, every ``web.signals.IDLE_DRAIN_S`` (the charts' history and the
+newest state for Health stay current), and draws nothing.
 Charts redraw at the rate chosen in the page (``dashboard.chart_hz`` at start). The process
 lowers its own CPU priority (``dashboard.nice``) for the render and web-server threads, which
-start after it; Zenoh's receive threads keep theirs, so delivery to the page never back-pressures
-a controller.
+start after it; Zenoh's receive threads keep theirs and run no Python for the page's topics, so
+delivery to the page never back-pressures a controller.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from web.charts import Charts
 from web.controls import Controls
 from web.health_panel import HealthPanel
 from web.scene import DashboardScene
-from web.signals import Signals
+from web.signals import IDLE_DRAIN_S, Signals
 
 log = logging.getLogger(__name__)
 HEALTH_PANEL_PERIOD_S = 0.5
@@ -132,7 +134,7 @@ class DashboardService(ServiceBase):
     def run(self) -> None:
         """Render at ``render_hz`` from the newest values; drop frames rather than queue them."""
         period = 1.0 / self.ctx.cfg.dashboard.render_hz
-        next_frame = time.monotonic()
+        next_frame = next_drain = time.monotonic()
         while not self.ctx.stop.is_set():
             now = time.monotonic()
             if now < next_frame:
@@ -144,8 +146,12 @@ class DashboardService(ServiceBase):
                 next_frame = now
             next_frame += period
             if not self.server.get_clients():
-                continue  # nobody watching: no work
+                if now >= next_drain:  # nobody watching: keep up with the bus, draw nothing
+                    self.signals.drain()
+                    next_drain = now + IDLE_DRAIN_S
+                continue
             with self.ctx.handling():
+                self.signals.drain()
                 self.render(now)
 
     def health_extra(self) -> dict[str, float]:

@@ -1,6 +1,7 @@
 """The crd service: on every due RobotState, publish the CRD prediction for that tick.
 
-Due = ``tick % rates.control_per_mpc == 0`` (the MPC's ticks). In lockstep the MPC waits for
+Due = ``tick % rates.control_per_mpc == 0`` (the MPC's ticks), the only states on ``STATE_MPC``,
+the key it reads (the check stays for any other publisher). In lockstep the MPC waits for
 crd(k) before it solves; when the plant resends state(k) the cached prediction is sent again.
 A missing or incompatible checkpoint fails at startup with a message saying how to make one.
 """
@@ -19,7 +20,7 @@ from shared.crd_checkpoint import load_checkpoint, resolve_checkpoint_path
 from shared.messages import CrdPrediction, RobotState
 from shared.robot import load_robot
 from shared.runtime import ServiceBase, ServiceContext
-from shared.topics import CRD_PREDICTION, STATE
+from shared.topics import CRD_PREDICTION, STATE_MPC
 
 log = logging.getLogger(__name__)
 
@@ -70,7 +71,7 @@ class CrdService(ServiceBase):
         self.predictions = 0
         self.resent = 0
         log.info("loaded CRD model %s from %s", ckpt.model_id, path)
-        ctx.bus.subscribe(STATE, self._on_state, lock=ctx.lock)
+        ctx.bus.subscribe(STATE_MPC, self._on_state, lock=ctx.lock)  # due ticks only
 
     def _on_state(self, state: RobotState) -> None:
         if state.tick % self._every:

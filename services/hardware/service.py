@@ -48,7 +48,6 @@ from shared.topics import (
     PUSH,
     PUSH_REQUEST,
     RESET,
-    STATE,
 )
 
 log = logging.getLogger(__name__)
@@ -92,7 +91,7 @@ class HardwareService(ServiceBase):
         self.tick = 0
         self.counters = {"overruns": 0, "skipped_ticks": 0}
         self._closed = False
-        self._pub = ctx.bus.publisher(STATE)
+        self._pub = ctx.bus.state_publisher(cfg.rates.control_per_mpc)
         bus, lock = ctx.bus, ctx.lock
         bus.subscribe(CMD_JOINTS, self._on_joints, lock=lock)
         bus.subscribe(CMD_THRUST, self._on_thrust, lock=lock)

@@ -1,5 +1,7 @@
 """The mpc service shell: RobotState / CrdPrediction / mode / e-stop in, thrust + diagnostics out.
 
+It reads the state on ``STATE_MPC`` (the plant's MPC ticks only, not every control tick).
+
 All logic lives in ``services.mpc.loop.MpcLoop`` (pure); this shell builds it from the stack
 config, registers the handlers under ``ctx.lock`` (so the core runs single-threaded), times them
 with ``ctx.handling()``, and publishes each reply: the ThrustCommand first (the plant waits for
@@ -30,7 +32,7 @@ from shared.topics import (
     CONTROL_MODE,
     CRD_PREDICTION,
     MPC_DIAGNOSTICS,
-    STATE,
+    STATE_MPC,
 )
 
 _EXPIRE_POLL_S = 0.02
@@ -117,7 +119,7 @@ class MpcService(ServiceBase):
         bus, lock = ctx.bus, ctx.lock
         self._thrust = bus.publisher(CMD_THRUST)
         self._diag = bus.publisher(MPC_DIAGNOSTICS)
-        bus.subscribe(STATE, self._on_state, lock=lock)
+        bus.subscribe(STATE_MPC, self._on_state, lock=lock)  # the due ticks only
         bus.subscribe(CRD_PREDICTION, self._on_crd, lock=lock)
         bus.subscribe(CONTROL_MODE, self._on_mode, lock=lock)
         bus.subscribe(CONTROL_ESTOP, self._on_estop, lock=lock)

@@ -1,21 +1,23 @@
-"""The recorder service: raw samples from Zenoh, through a bounded queue, into MCAP files.
+"""The recorder service: raw samples from Zenoh, through a bounded buffer, into MCAP files.
 
-The Zenoh callback only stamps the sample with the receive time (wall clock, ns) and puts
-``(key, time, payload)`` on a bounded queue, so it never waits on the disk; one writer thread
-owns the MCAP writer. A full queue drops the sample and counts it in Health (``drops``), never
-silently. On stop the queue is drained and the file finished, so every received message is in
-it. The payload is written verbatim: what the bus carried is what Foxglove and replay read.
+The Zenoh callback only stamps the sample with the receive time (wall clock, ns) and appends
+``(key, time, payload)`` to a bounded buffer, so it never waits on the disk and wakes nobody;
+one writer thread owns the MCAP writer and drains the buffer in batches every ``_BATCH_S``
+(Health's handler time is per message, the mean of each batch). A full buffer drops the sample
+and counts it in Health (``drops``), never silently. On stop the buffer is drained and the file
+finished, so every received message is in it. The payload is written verbatim: what the bus
+carried is what Foxglove and replay read, except ``STATE_MPC``, a copy of ``STATE`` on the MPC's
+ticks, which is not recorded (``thrustwalk replay`` publishes it again from the states).
 """
 
 from __future__ import annotations
 
-import functools
 import logging
 import os
-import queue
 import socket
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 from typing import Literal
@@ -25,10 +27,10 @@ import msgspec
 from shared.config import StackConfig
 from shared.mcap_io import RotatingWriter
 from shared.runtime import ServiceBase, ServiceContext
-from shared.topics import ROOT
+from shared.topics import ROOT, STATE_MPC
 
 log = logging.getLogger(__name__)
-_IDLE_S = 0.05  # the writer thread applies the flush policy at least this often
+_BATCH_S = 0.02  # the writer thread drains the buffer (and applies the flush policy) this often
 Item = tuple[str, int, bytes]
 
 
@@ -71,53 +73,71 @@ class RecorderService(ServiceBase):
             rotate_s=rc.rotate_s,
             metadata=recording_metadata(ctx.cfg),
         )
-        self._queue: queue.Queue[Item | None] = queue.Queue(maxsize=rc.queue_size)
+        self._buffer: deque[Item] = deque()  # appends and pops are atomic in CPython
+        self._capacity = rc.queue_size
         self._accepting = True
+        self._closing = threading.Event()
         self._ignored_after_stop = 0
         self._fault = ""
         self._prefix = f"{ROOT}/{ctx.cfg.robot}/"
+        self._copy_key = STATE_MPC.key(ctx.cfg.robot)
         self._thread = threading.Thread(target=self._write_loop, name="mcap-writer", daemon=True)
         self._thread.start()
         ctx.bus.subscribe_raw(rc.key_expr, self._on_sample)
         log.info("recording %s into %s", rc.key_expr, recording_path(ctx.cfg, 0, started))
 
-    # -- Zenoh thread: stamp and enqueue, nothing else ----------------------------------------
+    # -- Zenoh thread: stamp and append, nothing else -----------------------------------------
 
     def _on_sample(self, key: str, payload: bytes) -> None:
         t_ns = time.time_ns()
+        if key == self._copy_key:
+            return  # a copy of a recorded state
         if not self._accepting:
             self._ignored_after_stop += 1
             return
-        try:
-            self._queue.put_nowait((key, t_ns, payload))
-        except queue.Full:
+        if len(self._buffer) >= self._capacity:
             self.ctx.bus.drops.count(key.removeprefix(self._prefix), "recorder_queue_full")
+            return
+        self._buffer.append((key, t_ns, payload))
 
     # -- writer thread --------------------------------------------------------------------------
 
     def _write_loop(self) -> None:
-        writer = self._writer
         while True:
-            try:
-                item = self._queue.get(timeout=_IDLE_S)
-            except queue.Empty:
-                self._guarded(writer.tick)
-                continue
-            if item is None:
+            closing = self._closing.wait(_BATCH_S)
+            self._drain()
+            self._guarded(self._writer.tick)
+            if closing:
+                self._drain()  # what arrived while the last batch was written
                 return
+
+    def _drain(self) -> None:
+        buffer, writer = self._buffer, self._writer
+        n = 0
+        t0 = time.perf_counter()
+        while buffer:
+            key, t_ns, payload = buffer.popleft()
             if self._fault:
-                self.ctx.bus.drops.count(item[0].removeprefix(self._prefix), "write_error")
+                self.ctx.bus.drops.count(key.removeprefix(self._prefix), "write_error")
                 continue
-            with self.ctx.handling():
-                self._guarded(functools.partial(writer.write, *item))
+            try:
+                writer.write(key, t_ns, payload)
+            except Exception as err:  # disk full, permissions: report, keep counting
+                self._failed(err)
+                continue
+            n += 1
+        self.ctx.stats.record_batch(time.perf_counter() - t0, n)
 
     def _guarded(self, action: Callable[[], None]) -> None:
         try:
             action()
-        except Exception as err:  # disk full, permissions: report, keep counting
-            if not self._fault:
-                log.exception("writing the recording failed")
-                self._fault = f"write failed: {err}"
+        except Exception as err:
+            self._failed(err)
+
+    def _failed(self, err: Exception) -> None:
+        if not self._fault:
+            log.exception("writing the recording failed")
+            self._fault = f"write failed: {err}"
 
     # -- runtime hooks ----------------------------------------------------------------------------
 
@@ -126,7 +146,7 @@ class RecorderService(ServiceBase):
         return {
             "written": float(self._writer.messages),
             "flushed": float(self._writer.flushed_messages),
-            "queue_depth": float(self._queue.qsize()),
+            "queue_depth": float(len(self._buffer)),
             "files": float(len(self._writer.paths)),
         }
 
@@ -138,10 +158,11 @@ class RecorderService(ServiceBase):
         return "ok", str(paths[-1]) if paths else "waiting for the first message"
 
     def close(self) -> None:
-        """Stop accepting, drain the queue, finish the file (counts equal what was received)."""
+        """Stop accepting, drain the buffer, finish the file (counts equal what was received)."""
         self._accepting = False
-        self._queue.put(None)
+        self._closing.set()
         self._thread.join()
+        self._drain()  # a callback that passed the check just before the stop
         try:
             self._writer.close()
         except Exception:

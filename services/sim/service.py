@@ -9,6 +9,9 @@
 * Realtime: step on the wall clock at the control rate with the latest commands; late ticks
   are caught up (counted as ``overruns``) and beyond ``sim.realtime_max_lag_ticks`` skipped.
 
+Every state goes out through ``Bus.state_publisher``: on ``STATE`` every tick, and also on
+``STATE_MPC`` on the MPC's ticks (crd, mpc and the dashboard read only that one).
+
 Handlers run under ``ctx.lock``; the loop holds it only while stepping, never while waiting.
 Health's timing statistics are the per-tick step cost (commands are too cheap to matter), so
 ``loop_hz`` is the tick rate.
@@ -36,7 +39,7 @@ from shared.messages import (
 from shared.robot import RobotModel
 from shared.runtime import ServiceBase, ServiceContext
 from shared.ticks import LockstepTimeoutError, TickBarrier, schedule
-from shared.topics import CMD_JOINTS, CMD_THRUST, CONTROL_ESTOP, PUSH, PUSH_REQUEST, RESET, STATE
+from shared.topics import CMD_JOINTS, CMD_THRUST, CONTROL_ESTOP, PUSH, PUSH_REQUEST, RESET
 
 log = logging.getLogger(__name__)
 _POLL_S = 0.02  # barrier wait slice: how fast a reset or a stop is noticed while waiting
@@ -69,7 +72,7 @@ class SimService(ServiceBase):
             every_ticks={d.topic: d.every_ticks for d in self.due},
         )
         self.barrier = TickBarrier(self.due)
-        self._pub = ctx.bus.publisher(STATE)
+        self._pub = ctx.bus.state_publisher(cfg.rates.control_per_mpc)
         self._generation = 0  # bumped by every reset
         self._selection: Selection | None = None
         self._ticks_stepped = 0

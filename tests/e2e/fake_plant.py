@@ -25,7 +25,7 @@ from shared.messages import (
     ResetRequest,
 )
 from shared.runtime import ServiceBase, ServiceContext, service_main
-from shared.topics import CONTROL_MODE, CRD_PREDICTION, MPC_DIAGNOSTICS, PUSH_REQUEST, RESET, STATE
+from shared.topics import CONTROL_MODE, CRD_PREDICTION, MPC_DIAGNOSTICS, PUSH_REQUEST, RESET
 from thrustwalk.benchmarks.sample import sample_state
 
 MASS_KG = 6.7
@@ -37,7 +37,7 @@ class FakePlant(ServiceBase):
 
     def __init__(self, ctx: ServiceContext) -> None:
         super().__init__(ctx)
-        self._state_pub = ctx.bus.publisher(STATE)
+        self._state_pub = ctx.bus.state_publisher(ctx.cfg.rates.control_per_mpc)
         self._mpc_pub = ctx.bus.publisher(MPC_DIAGNOSTICS)
         self._crd_pub = ctx.bus.publisher(CRD_PREDICTION)
         self._lock = threading.Lock()

@@ -12,7 +12,7 @@ from shared.config.zenoh import ZenohConfig
 from shared.crd_checkpoint import random_checkpoint, save_checkpoint
 from shared.launcher import ProcessGroup, wait_until
 from shared.messages import CrdPrediction
-from shared.topics import CRD_PREDICTION, STATE
+from shared.topics import CRD_PREDICTION, STATE_MPC
 from thrustwalk.benchmarks.sample import sample_state
 
 pytestmark = pytest.mark.integration
@@ -38,7 +38,8 @@ def test_predicts_every_mpc_tick_and_answers_resends(router_endpoint: str, tmp_p
                 got.append(p)
 
         bus.subscribe(CRD_PREDICTION, on_pred)
-        pub = bus.publisher(STATE)
+        pub = bus.state_publisher(5)  # as the plant publishes: STATE_MPC on ticks 0, 5, 10
+        off_schedule = bus.publisher(STATE_MPC)
         group = _start(router_endpoint, robot, path)
         try:
 
@@ -53,12 +54,14 @@ def test_predicts_every_mpc_tick_and_answers_resends(router_endpoint: str, tmp_p
             assert up, "\n".join(group.children["crd"].tail)
             for tick in (1, 2, 3, 4, 5, 5, 6, 10):  # 5 twice: a lockstep resend
                 pub.put(sample_state(tick))
-            assert wait_until(lambda: sum(p.tick == 10 for p in got) == 1, 10.0)
+            off_schedule.put(sample_state(7))  # on the MPC key but not due: ignored
+            pub.put(sample_state(10))  # a resend, after it
+            assert wait_until(lambda: sum(p.tick == 10 for p in got) == 2, 10.0)
         finally:
             group.stop()
     with lock:
         later = [p for p in got if p.tick != 0]  # late answers to the tick-0 resends aside
-        assert [p.tick for p in later] == [5, 5, 10]
+        assert [p.tick for p in later] == [5, 5, 10, 10]
         assert later[0] == later[1] and got[0].model_id == "random-shared-s1"
 
 

@@ -33,7 +33,7 @@ from shared.topics import (
     CRD_PREDICTION,
     HEALTH,
     MPC_DIAGNOSTICS,
-    STATE,
+    STATE_MPC,
 )
 from thrustwalk.benchmarks.sample import sample_state
 from thrustwalk.episode import EpisodeSpec, run_episode
@@ -96,7 +96,7 @@ def mpc_bus(router_endpoint: str, request: pytest.FixtureRequest) -> Iterator[Bu
 
 def test_service_answers_states_and_waits_for_crd_in_lockstep(mpc_bus: Bus) -> None:
     inbox = Inbox(mpc_bus)
-    state_pub = mpc_bus.publisher(STATE)
+    state_pub = mpc_bus.state_publisher(5)
     crd_pub = mpc_bus.publisher(CRD_PREDICTION)
     mode_pub = mpc_bus.publisher(CONTROL_MODE)
     # crd mode, lockstep: state(0) alone is not answered (sent repeatedly, as the plant resends
@@ -120,7 +120,7 @@ def test_service_answers_states_and_waits_for_crd_in_lockstep(mpc_bus: Bus) -> N
         return 5 in inbox.ticks()
 
     assert wait_until(answered_5, 10.0)
-    state_pub.put(stand_state(3, -0.05))
+    mpc_bus.publisher(STATE_MPC).put(stand_state(3, -0.05))  # on the key, not due: ignored
     assert wait_until(
         lambda: any(h.extra.get("solve_us_p50", 0.0) > 0.0 for h in list(inbox.health)), 10.0
     )

@@ -1,8 +1,9 @@
 """The recorder as a real process on a real router: a 10 s run, exact counts, SIGKILL + recover.
 
 The test process plays the stack: it publishes every topic at the default rates (state, joints
-and gait phase at 500 Hz; thrust, CRD and MPC at 100 Hz; health at 2 Hz; control topics a few
-times) and remembers every payload it sent, so the recording can be compared message by message.
+and gait phase at 500 Hz; the MPC-rate state copy, thrust, CRD and MPC at 100 Hz; health at
+2 Hz; control topics a few times) and remembers every payload it sent, so the recording can be
+compared message by message (the state copy is not recorded).
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from shared.topics import (
     MPC_DIAGNOSTICS,
     PUSH,
     STATE,
+    STATE_MPC,
     Topic,
     topic_for_key,
 )
@@ -51,6 +53,7 @@ CONTROL_HZ = 500
 #: Publications per control tick (500 Hz): 1 = every tick, 5 = 100 Hz, 250 = 2 Hz.
 EVERY: dict[Topic[Any], int] = {
     STATE: 1,
+    STATE_MPC: 5,  # a copy of STATE on the MPC's ticks: received, not recorded
     CMD_JOINTS: 1,
     GAIT_PHASE: 1,
     CMD_THRUST: 5,
@@ -154,6 +157,8 @@ def test_ten_second_recording_is_complete_and_exact(
     assert summary is not None and summary.statistics is not None
     counts = summary.statistics.channel_message_counts
     channels = {ch.topic: ch for ch in summary.channels.values()}
+    copies = stack.sent.pop(STATE_MPC.key(ROBOT))
+    assert copies and STATE_MPC.key(ROBOT) not in channels
     for key, payloads in stack.sent.items():
         ch = channels[key]
         topic = topic_for_key(key)

@@ -47,7 +47,7 @@ def test_service_starts_ticks_and_stops(name: str, router_endpoint: str) -> None
             if name == STACK.plant:
                 assert wait_until(lambda: len(states) > 10, 30.0), "the plant publishes no state"
             else:
-                pub = bus.publisher(STATE)
+                pub = bus.state_publisher(STACK.rates.control_per_mpc)
                 tick = 0
 
                 def handled() -> bool:

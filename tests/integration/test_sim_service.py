@@ -23,7 +23,7 @@ from shared.messages import (
     RobotState,
     ThrustCommand,
 )
-from shared.topics import CMD_JOINTS, CMD_THRUST, HEALTH, PUSH_REQUEST, RESET, STATE
+from shared.topics import CMD_JOINTS, CMD_THRUST, HEALTH, PUSH_REQUEST, RESET, STATE, STATE_MPC
 
 pytestmark = pytest.mark.integration
 STAND = (0.0, 0.6981, -1.0530) * 4
@@ -255,6 +255,8 @@ def test_lockstep_applies_gait_and_mpc_commands_on_their_schedule(
             )
 
     bus.subscribe(STATE, answer)
+    mpc_rate: list[RobotState] = []
+    bus.subscribe(STATE_MPC, mpc_rate.append)
     bus.declare_alive("gait")
     bus.declare_alive("mpc")
     sim = Sim(router_endpoint, bus.robot, "services=[gait, mpc]", "scenario.duration_s=0.5")
@@ -264,6 +266,8 @@ def test_lockstep_applies_gait_and_mpc_commands_on_their_schedule(
         sim.stop()
     by_tick = {s.tick: s for s in states}
     assert sorted(by_tick) == list(range(251))
+    assert sorted({s.tick for s in mpc_rate}) == list(range(0, 251, 5))  # the MPC's ticks only
+    assert all(s == by_tick[s.tick] for s in mpc_rate)  # the same states
     assert [by_tick[k].thrust_cmd_age_ticks for k in range(1, 11)] == [0, 1, 2, 3, 4] * 2
     last = by_tick[250]
     assert last.thrust_n[0] > 4.0 and last.thrust_n[1] == 0.0  # the lag, then ~5 N

@@ -4,6 +4,8 @@ Messages go out verbatim, on their recorded keys (the robot segment rewritten wi
 ``--robot``), spaced by their recorded log-time deltas divided by ``--speed``, so the dashboard
 (or any subscriber) sees a past run exactly like a live one. ``--wait-for SERVICE`` holds the
 start until those services are alive, so the first messages are not sent to nobody.
+``STATE_MPC`` (not recorded: a copy of the state on the MPC's ticks) is published again from
+the states, for the config's ``rates.control_per_mpc``.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from shared.args import add_config_args, load_from_args
 from shared.bus import Bus
 from shared.launcher import wait_until
 from shared.mcap_io import iter_messages
-from shared.topics import ROOT
+from shared.topics import ROOT, STATE, STATE_MPC
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -82,7 +84,24 @@ def pace(offset_s: float, start: float) -> None:
         time.sleep(left)
 
 
-def play(bus: Bus, args: argparse.Namespace) -> tuple[int, float, float]:
+class _Tick(msgspec.Struct):
+    """Only the tick of a RobotState payload."""
+
+    tick: int
+
+
+def state_copy_key(key: str, payload: bytes, every_ticks: int) -> str | None:
+    """The ``STATE_MPC`` key to publish a recorded ``STATE`` payload on again, or None (not a
+    state, or not an MPC tick)."""
+    parts = key.split("/")
+    if len(parts) != 3 or parts[0] != ROOT or f"{ROOT}/{{robot}}/{parts[2]}" != STATE.template:
+        return None
+    if msgspec.json.decode(payload, type=_Tick).tick % every_ticks:
+        return None
+    return STATE_MPC.key(parts[1])
+
+
+def play(bus: Bus, args: argparse.Namespace, every_ticks: int) -> tuple[int, float, float]:
     """Publish the file's messages on their schedule: (sent, elapsed s, worst lateness s)."""
     sent, lag_max = 0, 0.0
     start = time.perf_counter()
@@ -90,8 +109,11 @@ def play(bus: Bus, args: argparse.Namespace) -> tuple[int, float, float]:
     for offset, key, payload in schedule(messages, args.speed):
         if excluded(key, args.exclude):
             continue
+        copy = state_copy_key(key, payload, every_ticks)
         pace(offset, start)
         lag_max = max(lag_max, time.perf_counter() - start - offset)
+        if copy is not None:
+            bus.put_raw(rename_robot(copy, args.robot), payload)
         bus.put_raw(rename_robot(key, args.robot), payload)
         sent += 1
     return sent, time.perf_counter() - start, lag_max
@@ -115,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
             ):
                 print(f"replay: not alive after {args.wait_timeout} s: {', '.join(sorted(wanted))}")
                 return 1
-            sent, elapsed, lag_max = play(bus, args)
+            sent, elapsed, lag_max = play(bus, args, cfg.rates.control_per_mpc)
     except zenoh.ZError as err:
         print(f"replay: cannot reach the Zenoh router at {cfg.zenoh.router_endpoint}: {err}")
         return 1

@@ -11,7 +11,7 @@ import msgspec
 import numpy as np
 import pytest
 
-from shared.bus import Latest
+from shared.bus import Channel, DropCounter, Latest
 from shared.config import StackConfig
 from shared.messages import CrdPrediction, Health, MpcDiagnostics, Msg, Push, PushAck
 from tests.samples import samples
@@ -26,16 +26,42 @@ from web.service import PortBusyError, redraw_due, start_server
 from web.signals import CRD_COLS, MPC_COLS, STATE_COLS, ServiceHealth, Signals
 
 
+class FakeSample:
+    def __init__(self, payload: bytes) -> None:
+        self.payload = self
+        self._bytes = payload
+
+    def to_bytes(self) -> bytes:
+        return self._bytes
+
+
+class FakeRing:
+    """What Zenoh's RingChannel hands the drain: samples, then None."""
+
+    def __init__(self) -> None:
+        self.waiting: list[FakeSample] = []
+
+    def try_recv(self) -> FakeSample | None:
+        return self.waiting.pop(0) if self.waiting else None
+
+
 class FakeBus:
-    """Records subscriptions instead of opening Zenoh (the Signals only subscribe)."""
+    """Records subscriptions instead of opening Zenoh; channels are rings the test fills."""
 
     robot = "husky"
 
     def __init__(self) -> None:
         self.subscribed: list[str] = []
+        self.rings: dict[str, FakeRing] = {}
+        self.drops = DropCounter()
 
     def subscribe(self, topic: Any, callback: Callable[[Msg], None], **_: str) -> None:
         self.subscribed.append(topic.name)
+
+    def channel(self, topic: Any, capacity: int, **_: str) -> Channel[Any]:
+        self.subscribed.append(topic.name)
+        ring = self.rings[topic.name] = FakeRing()
+        return Channel(ring, topic.msg_type, topic.name, self.drops)
 
     def latest(self, topic: Any, **_: str) -> Latest[Msg]:
         self.subscribed.append(topic.name)
@@ -45,8 +71,8 @@ class FakeBus:
         self.subscribed.append("alive")
 
 
-def _signals() -> Signals:
-    return Signals(FakeBus(), StackConfig())  # type: ignore[arg-type]
+def _signals(bus: FakeBus | None = None) -> Signals:
+    return Signals(bus or FakeBus(), StackConfig())  # type: ignore[arg-type]
 
 
 def test_ring_keeps_the_newest_rows_in_order_and_windows_them() -> None:
@@ -112,6 +138,31 @@ def test_signals_decimate_state_and_time_mpc_and_crd_by_tick() -> None:
     assert isinstance(crd, CrdPrediction)
     sig.on_crd(crd)
     assert sig.crd_age_ticks() == 19 - crd.tick
+
+
+def test_drain_charts_every_state_and_decodes_the_newest_whole() -> None:
+    bus = FakeBus()
+    sig = _signals(bus)
+    assert set(bus.subscribed) >= {"state/mpc_rate", "mpc/diagnostics", "crd/prediction"}
+    ring = bus.rings["state/mpc_rate"]
+    for tick in (0, 5, 10):
+        ring.waiting.append(FakeSample(msgspec.json.encode(sample_state(tick))))
+    ring.waiting.append(FakeSample(b'{"tick": 15, "t_s": null}'))  # bad: no row, counted
+    bus.rings["mpc/diagnostics"].waiting.append(
+        FakeSample(msgspec.json.encode(samples()[MpcDiagnostics]))
+    )
+    assert sig.state.get() is None  # nothing is decoded before the drain
+    assert sig.drain() == 5
+    assert len(sig.state_ring) == 3
+    assert sig.state_ring.last(1e9)[:, 0].tolist() == [sample_state(t).t_s for t in (0, 5, 10)]
+    state = sig.state.get()
+    assert state == sample_state(10)  # the newest valid one
+    assert bus.drops.snapshot() == {"state/mpc_rate:nonfinite": 1}
+    ring.waiting.append(FakeSample(msgspec.json.encode(sample_state(20))))
+    sig.drain()
+    state = sig.state.get()
+    assert state == sample_state(20) and sig.mpc.get() == samples()[MpcDiagnostics]
+    assert sig.drain() == 0
 
 
 def test_push_force_directions() -> None:

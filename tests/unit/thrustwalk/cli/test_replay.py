@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import msgspec
 import pytest
 
+from thrustwalk.benchmarks.sample import sample_state
 from thrustwalk.cli.push import parse_force
 from thrustwalk.cli.recover import default_out
-from thrustwalk.cli.replay import excluded, rename_robot, schedule
+from thrustwalk.cli.replay import excluded, rename_robot, schedule, state_copy_key
 
 
 def test_rename_robot_rewrites_only_the_robot_segment() -> None:
@@ -39,3 +41,11 @@ def test_push_force_parsing() -> None:
 
 def test_recover_default_output_name() -> None:
     assert default_out(Path("/r/run.mcap")) == Path("/r/run.recovered.mcap")
+
+
+def test_states_on_mpc_ticks_are_published_again_on_the_mpc_rate_key() -> None:
+    payload = msgspec.json.encode(sample_state(10))
+    assert state_copy_key("thrustwalk/husky/state", payload, 5) == "thrustwalk/husky/state/mpc_rate"
+    assert state_copy_key("thrustwalk/husky/state", payload, 4) is None  # not an MPC tick
+    assert state_copy_key("thrustwalk/husky/cmd/joints", b"{}", 5) is None
+    assert state_copy_key("thrustwalk/husky/health", b"{}", 5) is None
