@@ -47,3 +47,49 @@ class HandlerStats:
             handled = self.handled
         pct = percentiles_us(samples)
         return handled, pct["p50"], pct["p99"]
+
+
+class MissWindow:
+    """Deadline misses of a fixed-rate loop over the last ``window_s`` seconds; thread-safe.
+
+    The loop calls :meth:`add` only when ticks missed (nothing on time, so the hot path pays
+    nothing); :meth:`rate` divides the misses in the window by the ticks due in it,
+    ``window_s * rate_hz``, which is what the clock asked for whether or not the loop kept up.
+    Before a whole window has passed the rate is therefore a lower bound (a slow start is not
+    reported as a burst).
+    """
+
+    def __init__(self, window_s: float, rate_hz: float) -> None:
+        if window_s <= 0 or rate_hz <= 0:
+            raise ValueError("a miss window needs window_s > 0 and rate_hz > 0")
+        self.window_s = window_s
+        self._due = window_s * rate_hz
+        self._lock = threading.Lock()
+        self._events: deque[tuple[float, int, int]] = deque()  # (time s, late, skipped)
+
+    def add(self, now_s: float, late: int, skipped: int) -> None:
+        """``late`` ticks stepped more than a period late and ``skipped`` ticks at ``now_s``."""
+        with self._lock:
+            self._events.append((now_s, late, skipped))
+            self._trim(now_s)
+
+    def _trim(self, now_s: float) -> None:
+        start = now_s - self.window_s
+        while self._events and self._events[0][0] <= start:
+            self._events.popleft()
+
+    def counts(self, now_s: float) -> tuple[int, int]:
+        """(late, skipped) ticks within the window ending at ``now_s``."""
+        with self._lock:
+            self._trim(now_s)
+            return sum(e[1] for e in self._events), sum(e[2] for e in self._events)
+
+    def rate(self, now_s: float) -> float:
+        """Missed ticks (late + skipped) over ticks due, within the window ending at ``now_s``."""
+        late, skipped = self.counts(now_s)
+        return (late + skipped) / self._due
+
+    def clear(self) -> None:
+        """Forget every miss (e.g. after a reset)."""
+        with self._lock:
+            self._events.clear()

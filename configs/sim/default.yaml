@@ -6,6 +6,9 @@ gravity_m_s2: 9.81
 solver_iterations: 50  # PyBullet default
 ground_friction: 1.0   # multiplied by the foot's coefficient (domain.friction)
 realtime_max_lag_ticks: 25
+deadline:              # realtime only: Health degraded while too many ticks miss their deadline
+  window_s: 2.0        # over this much wall time
+  max_miss_rate: 0.05  # late by more than a period, or skipped, as a fraction of ticks due
 domain:                # ranges [lo, hi], one draw per reset from the seed; lo == hi: fixed
   mass_scale: [1.0, 1.0]
   friction: null       # null: robot contact.foot_friction (0.8)

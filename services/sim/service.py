@@ -6,8 +6,12 @@
   ``resend_after_s`` in case a subscription was not matched yet; ``LockstepTimeoutError``
   after ``reply_timeout_s``), apply, step. After ``scenario.duration_s`` of sim time and the
   final state, ``run`` returns (exit code 0).
-* Realtime: step on the wall clock at the control rate with the latest commands; late ticks
-  are caught up (counted as ``overruns``) and beyond ``sim.realtime_max_lag_ticks`` skipped.
+* Realtime: step on the wall clock at the control rate with the latest commands; a tick
+  stepped more than one period late counts as an ``overrun`` (the loop catches up), and beyond
+  ``sim.realtime_max_lag_ticks`` of lag the ticks are skipped (counted, the clock slips).
+  Both are deadline misses: Health carries the counters and the miss rate over the last
+  ``sim.deadline.window_s``, and says ``degraded`` while that rate is above
+  ``sim.deadline.max_miss_rate``.
 
 Every state goes out through ``Bus.state_publisher``: on ``STATE`` every tick, and also on
 ``STATE_MPC`` on the MPC's ticks (crd, mpc and the dashboard read only that one).
@@ -38,6 +42,7 @@ from shared.messages import (
 )
 from shared.robot import RobotModel
 from shared.runtime import ServiceBase, ServiceContext
+from shared.stats import MissWindow
 from shared.ticks import LockstepTimeoutError, TickBarrier, schedule
 from shared.topics import CMD_JOINTS, CMD_THRUST, CONTROL_ESTOP, PUSH, PUSH_REQUEST, RESET
 
@@ -78,6 +83,8 @@ class SimService(ServiceBase):
         self._ticks_stepped = 0
         self._rtf_mark = (time.monotonic(), 0)
         self.counters = {"overruns": 0, "skipped_ticks": 0, "resends": 0}
+        self.misses = MissWindow(cfg.sim.deadline.window_s, cfg.rates.control_hz)
+        self._age_max = [-1, -1]  # oldest joint / thrust command applied since the last Health
         bus, lock = ctx.bus, ctx.lock
         bus.subscribe(CMD_JOINTS, self._on_joints, lock=lock)
         bus.subscribe(CMD_THRUST, self._on_thrust, lock=lock)
@@ -144,6 +151,9 @@ class SimService(ServiceBase):
         )
         if not math.isfinite(state.t_s + sum(state.base_pos_m) + sum(state.joint_pos_rad)):
             raise RuntimeError(f"the plant's state at tick {state.tick} is not finite")
+        ages = self._age_max
+        ages[0] = max(ages[0], sel.joint_age_ticks)
+        ages[1] = max(ages[1], sel.thrust_age_ticks)
         self._ticks_stepped += 1
         self.ctx.stats.record(time.perf_counter() - t0)
         return state
@@ -208,15 +218,19 @@ class SimService(ServiceBase):
         self._pub.put(state)
         while not stop.is_set():
             deadline = anchor_wall + (state.tick + 1 - anchor_tick) * dt_s
-            late_s = time.monotonic() - deadline
+            now = time.monotonic()
+            late_s = now - deadline
             if late_s < 0:
                 if stop.wait(-late_s):
                     break
             elif late_s > dt_s:
                 self.counters["overruns"] += 1
+                skipped = 0
                 if late_s > max_lag * dt_s:  # give up catching up: slip the clock
-                    self.counters["skipped_ticks"] += int(late_s / dt_s)
-                    anchor_wall, anchor_tick = time.monotonic(), state.tick
+                    skipped = int(late_s / dt_s)
+                    self.counters["skipped_ticks"] += skipped
+                    anchor_wall, anchor_tick = now, state.tick
+                self.misses.add(now, 1, skipped)
             with self.ctx.lock:
                 if generation != self._generation:  # reset: tick 0, new clock anchor
                     state, generation = self.plant.state, self._generation
@@ -228,21 +242,45 @@ class SimService(ServiceBase):
     # ------------------------------------------------------------------------------ health
 
     def health_extra(self) -> dict[str, float]:
-        """rtf (sim s per wall s since the last report), tick, loop counters, domain draw."""
+        """rtf (sim s per wall s since the last report), tick, loop counters, deadline misses
+        in the window (realtime), the oldest joint / thrust command applied since the last
+        report (ticks; -1: none), domain draw."""
         now, ticks = time.monotonic(), self._ticks_stepped
         mark_t, mark_ticks = self._rtf_mark
         self._rtf_mark = (now, ticks)
         rtf = (ticks - mark_ticks) * self.ctx.cfg.rates.control_dt_s / max(now - mark_t, 1e-9)
-        return {
+        joint_age, thrust_age = self._age_max
+        self._age_max = [-1, -1]
+        out = {
             "rtf": round(rtf, 3),
             "tick": float(self.plant.tick),
             **{k: float(v) for k, v in self.counters.items()},
+            "joint_cmd_age_max_ticks": float(joint_age),
+            "thrust_cmd_age_max_ticks": float(thrust_age),
             "body_ground_contacts": float(self.plant.other_contacts),
             **self.plant.domain.as_gauges(),
         }
+        if not self.ctx.cfg.lockstep.enabled:
+            out["deadline_miss_rate"] = round(self.misses.rate(now), 4)
+        return out
+
+    def deadline_status(self, now_s: float) -> str:
+        """The reason to be degraded by deadline misses, or "" while within the limit."""
+        if self.ctx.cfg.lockstep.enabled:
+            return ""
+        dl = self.ctx.cfg.sim.deadline
+        rate = self.misses.rate(now_s)
+        if rate <= dl.max_miss_rate:
+            return ""
+        late, skipped = self.misses.counts(now_s)
+        return (
+            f"deadline misses: {100 * rate:.1f} % of ticks in the last {dl.window_s:g} s "
+            f"(> {100 * dl.max_miss_rate:g} %): {late} late, {skipped} skipped"
+        )
 
     def health_status(self) -> tuple[Literal["ok", "degraded", "fault"], str]:
-        """Degraded while the e-stop is engaged or commands have timed out."""
+        """Degraded while the e-stop is engaged, commands have timed out, or (realtime) too
+        many ticks missed their deadline."""
         sel = self._selection
         if self.inbox.estop:
             return "degraded", f"e-stop: {self.inbox.estop_reason}"
@@ -250,6 +288,9 @@ class SimService(ServiceBase):
             return "degraded", f"joint commands {sel.joint_age_ticks} ticks old: holding the pose"
         if sel is not None and sel.thrust_timed_out:
             return "degraded", "thrust commands timed out: thrust 0"
+        missed = self.deadline_status(time.monotonic())
+        if missed:
+            return "degraded", missed
         return "ok", ""
 
     def close(self) -> None:

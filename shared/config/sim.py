@@ -79,6 +79,20 @@ class SafetyConfig(Config, frozen=True, kw_only=True):
     thrust_cmd_timeout_s: Positive = 0.1  # then thrust target 0
 
 
+class DeadlineConfig(Config, frozen=True, kw_only=True):
+    """When the realtime loop's missed deadlines turn the plant's Health ``degraded``.
+
+    A tick misses its deadline when it is stepped more than one control period late (an
+    overrun) or not at all (skipped: the loop fell more than ``realtime_max_lag_ticks`` behind
+    and slipped its clock). When more than ``max_miss_rate`` of the ticks due in the last
+    ``window_s`` of wall time missed, Health says ``degraded`` with the numbers; it is ``ok``
+    again once the rate is back at or below it.
+    """
+
+    window_s: Positive = 2.0
+    max_miss_rate: Annotated[float, msgspec.Meta(ge=0.0, le=1.0)] = 0.05
+
+
 class SimConfig(Config, frozen=True, kw_only=True):
     """Settings of the sim service (configs/sim/default.yaml)."""
 
@@ -88,6 +102,7 @@ class SimConfig(Config, frozen=True, kw_only=True):
     solver_iterations: Annotated[int, msgspec.Meta(ge=1)] = 50
     ground_friction: Positive = 1.0  # PyBullet multiplies the two bodies' coefficients
     realtime_max_lag_ticks: Annotated[int, msgspec.Meta(ge=1)] = 25  # then skip ahead, count
+    deadline: DeadlineConfig = DeadlineConfig()
     domain: DomainConfig = DomainConfig()
     push: PushLimits = PushLimits()
     safety: SafetyConfig = SafetyConfig()

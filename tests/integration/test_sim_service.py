@@ -5,6 +5,8 @@ Each test uses its own robot name, so tests sharing the module's router never se
 
 from __future__ import annotations
 
+import os
+import signal
 import threading
 import time
 from collections.abc import Iterator
@@ -214,6 +216,46 @@ def test_realtime_keeps_up_with_the_wall_clock(router_endpoint: str, bus: Bus) -
     rate_hz = (k1 - k0) / (t1 - t0)
     assert rate_hz < 1.05 * 500  # never faster than the wall clock
     assert rate_hz > 0.5 * 500  # and keeping up, even on a loaded 2-core machine
+
+
+def test_realtime_stalls_are_deadline_misses_and_make_health_degraded(
+    router_endpoint: str, bus: Bus
+) -> None:
+    """The sim stopped (SIGSTOP) for 300 ms, three times: late and skipped ticks are counted,
+    and while they are above sim.deadline.max_miss_rate over the window, Health says degraded."""
+    health: list[Health] = []
+    lock = threading.Lock()
+
+    def on_health(h: Health) -> None:
+        with lock:
+            health.append(h)
+
+    bus.subscribe(HEALTH, on_health, service="sim")
+    sim = Sim(router_endpoint, bus.robot, "lockstep.enabled=false")
+    try:
+        assert wait_until(lambda: bool(health), 60.0), sim.log()
+        pid = sim.child.proc.pid
+        for _ in range(3):
+            os.kill(pid, signal.SIGSTOP)
+            time.sleep(0.3)
+            os.kill(pid, signal.SIGCONT)
+            time.sleep(0.2)
+
+        def degraded() -> bool:
+            with lock:
+                return any(
+                    h.status == "degraded" and h.detail.startswith("deadline misses")
+                    for h in health
+                )
+
+        assert wait_until(degraded, 10.0), (health[-3:], sim.log())
+        with lock:
+            last = health[-1]
+        assert last.extra["overruns"] + last.extra["skipped_ticks"] > 0
+        assert "deadline_miss_rate" in last.extra and "joint_cmd_age_max_ticks" in last.extra
+    finally:
+        sim.stop()
+    assert sim.child.proc.returncode == 0, sim.log()
 
 
 def test_lockstep_reset_restarts_the_episode_at_tick_0(router_endpoint: str, bus: Bus) -> None:

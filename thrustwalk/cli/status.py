@@ -1,4 +1,6 @@
-"""``thrustwalk status``: each service alive or not, with its rates, from liveliness and Health."""
+"""``thrustwalk status``: each service alive or not, with its rates, from liveliness and Health;
+under the table, why a service is not ok and the plant's deadline misses (late and skipped
+ticks, the miss rate over its window) and the oldest commands it applied."""
 
 from __future__ import annotations
 
@@ -73,7 +75,28 @@ def run(args: argparse.Namespace) -> int:
                 f"{name:<12} {'yes' if row['alive'] else 'NO':<6} {row['status'] or '-':<9} "
                 f"{_num(row['loop_hz'])} {_num(row['handler_us_p50'])} {_num(row['handler_us_p99'])}  {drops}"
             )
+        for line in notes(table):
+            print(line)
     return 0 if all(table[n]["alive"] for n in expected if n in table) else 1
+
+
+def notes(table: dict[str, dict[str, object]]) -> list[str]:
+    """Lines under the table: why a service is not ok, and the plant's deadline accounting."""
+    out = []
+    for name, row in table.items():
+        if row["status"] not in (None, "ok") and row["detail"]:
+            out.append(f"{name}: {row['status']}: {row['detail']}")
+        extra = row.get("extra")
+        if isinstance(extra, dict) and "overruns" in extra:
+            rate = extra.get("deadline_miss_rate")
+            window = f", {100 * rate:.1f} % missed in the window" if rate is not None else ""
+            out.append(
+                f"{name}: deadlines: {extra['overruns']:.0f} late, "
+                f"{extra.get('skipped_ticks', 0.0):.0f} skipped{window}; oldest commands "
+                f"applied: joints {extra.get('joint_cmd_age_max_ticks', -1.0):.0f}, "
+                f"thrust {extra.get('thrust_cmd_age_max_ticks', -1.0):.0f} ticks"
+            )
+    return out
 
 
 def _num(value: object) -> str:
