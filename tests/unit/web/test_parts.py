@@ -18,7 +18,7 @@ from tests.samples import samples
 from thrustwalk.benchmarks.sample import sample_state
 from web.charts import CHARTS, chart_data
 from web.controls import describe_ack, push_force
-from web.health_panel import control_summary, service_rows
+from web.health_panel import control_summary, deadline_lines, service_rows
 from web.ring import Ring
 from web.robot_view import axis_angle, matrix_to_quat, quat_mul
 from web.scene import prob_color
@@ -193,6 +193,27 @@ def test_health_rows_and_summary() -> None:
     sig.on_mpc(mpc)
     text = control_summary(sig)
     assert "push (0, 15, 0) N" in text and "mode nominal (requested crd)" in text
+
+
+def test_the_plants_deadline_accounting_is_shown() -> None:
+    h = samples()[Health]
+    assert isinstance(h, Health)
+    assert deadline_lines({"sim": (True, ServiceHealth(h, 0.0))}) == []  # no counters: no line
+    extra = {
+        "overruns": 3.0,
+        "skipped_ticks": 148.0,
+        "deadline_miss_rate": 0.151,
+        "joint_cmd_age_max_ticks": 2.0,
+        "thrust_cmd_age_max_ticks": 7.0,
+    }
+    degraded = msgspec.structs.replace(
+        h, status="degraded", detail="deadline misses: " + "x" * 80, extra=extra
+    )
+    (line,) = deadline_lines({"sim": (True, ServiceHealth(degraded, 0.0))})
+    assert "15.1 % missed" in line and "3 late, 148 skipped" in line
+    assert "joints 2, thrust 7 ticks" in line
+    (row,) = service_rows({"sim": (True, ServiceHealth(degraded, 0.0))}, 0.0)
+    assert "**degraded** deadline misses: " + "x" * 80 in row  # the reason is not cut short
 
 
 def test_quaternions() -> None:
