@@ -5,6 +5,8 @@ Each test uses its own robot name, so tests sharing the module's router never se
 
 from __future__ import annotations
 
+import os
+import signal
 import threading
 import time
 from collections.abc import Iterator
@@ -23,7 +25,7 @@ from shared.messages import (
     RobotState,
     ThrustCommand,
 )
-from shared.topics import CMD_JOINTS, CMD_THRUST, HEALTH, PUSH_REQUEST, RESET, STATE
+from shared.topics import CMD_JOINTS, CMD_THRUST, HEALTH, PUSH_REQUEST, RESET, STATE, STATE_MPC
 
 pytestmark = pytest.mark.integration
 STAND = (0.0, 0.6981, -1.0530) * 4
@@ -216,6 +218,46 @@ def test_realtime_keeps_up_with_the_wall_clock(router_endpoint: str, bus: Bus) -
     assert rate_hz > 0.5 * 500  # and keeping up, even on a loaded 2-core machine
 
 
+def test_realtime_stalls_are_deadline_misses_and_make_health_degraded(
+    router_endpoint: str, bus: Bus
+) -> None:
+    """The sim stopped (SIGSTOP) for 300 ms, three times: late and skipped ticks are counted,
+    and while they are above sim.deadline.max_miss_rate over the window, Health says degraded."""
+    health: list[Health] = []
+    lock = threading.Lock()
+
+    def on_health(h: Health) -> None:
+        with lock:
+            health.append(h)
+
+    bus.subscribe(HEALTH, on_health, service="sim")
+    sim = Sim(router_endpoint, bus.robot, "lockstep.enabled=false")
+    try:
+        assert wait_until(lambda: bool(health), 60.0), sim.log()
+        pid = sim.child.proc.pid
+        for _ in range(3):
+            os.kill(pid, signal.SIGSTOP)
+            time.sleep(0.3)
+            os.kill(pid, signal.SIGCONT)
+            time.sleep(0.2)
+
+        def degraded() -> bool:
+            with lock:
+                return any(
+                    h.status == "degraded" and h.detail.startswith("deadline misses")
+                    for h in health
+                )
+
+        assert wait_until(degraded, 10.0), (health[-3:], sim.log())
+        with lock:
+            last = health[-1]
+        assert last.extra["overruns"] + last.extra["skipped_ticks"] > 0
+        assert "deadline_miss_rate" in last.extra and "joint_cmd_age_max_ticks" in last.extra
+    finally:
+        sim.stop()
+    assert sim.child.proc.returncode == 0, sim.log()
+
+
 def test_lockstep_reset_restarts_the_episode_at_tick_0(router_endpoint: str, bus: Bus) -> None:
     ticks: list[int] = []
     bus.subscribe(STATE, lambda s: ticks.append(s.tick))
@@ -255,6 +297,8 @@ def test_lockstep_applies_gait_and_mpc_commands_on_their_schedule(
             )
 
     bus.subscribe(STATE, answer)
+    mpc_rate: list[RobotState] = []
+    bus.subscribe(STATE_MPC, mpc_rate.append)
     bus.declare_alive("gait")
     bus.declare_alive("mpc")
     sim = Sim(router_endpoint, bus.robot, "services=[gait, mpc]", "scenario.duration_s=0.5")
@@ -264,6 +308,8 @@ def test_lockstep_applies_gait_and_mpc_commands_on_their_schedule(
         sim.stop()
     by_tick = {s.tick: s for s in states}
     assert sorted(by_tick) == list(range(251))
+    assert sorted({s.tick for s in mpc_rate}) == list(range(0, 251, 5))  # the MPC's ticks only
+    assert all(s == by_tick[s.tick] for s in mpc_rate)  # the same states
     assert [by_tick[k].thrust_cmd_age_ticks for k in range(1, 11)] == [0, 1, 2, 3, 4] * 2
     last = by_tick[250]
     assert last.thrust_n[0] > 4.0 and last.thrust_n[1] == 0.0  # the lag, then ~5 N

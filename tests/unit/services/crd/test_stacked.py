@@ -13,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import msgspec
 import numpy as np
 import pytest
 
@@ -156,8 +157,12 @@ def _member(ckpt: Checkpoint, seed: int) -> Checkpoint:
     shape = arrays["feat_mean"].shape
     arrays["feat_mean"] = rng.normal(0, 0.3, shape).astype(np.float32)
     arrays["feat_std"] = rng.uniform(0.5, 2.0, shape).astype(np.float32)
-    return Checkpoint(arrays, {**ckpt.meta, "model_id": f"{ckpt.model_id}-m{seed}"})
+    return Checkpoint(
+        arrays, msgspec.structs.replace(ckpt.meta, model_id=f"{ckpt.model_id}-m{seed}")
+    )
 
 
 def _ensemble(*members: Checkpoint) -> Checkpoint:
-    return Checkpoint({}, {"model_id": f"ens{len(members)}"}, members)
+    ids = tuple(m.model_id for m in members)
+    meta = msgspec.structs.replace(_shipped().meta, model_id=f"ens{len(members)}", member_ids=ids)
+    return Checkpoint({}, meta, members)
