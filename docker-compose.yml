@@ -6,7 +6,9 @@ x-service: &service
   image: thrustwalk:latest
   build: .
   entrypoint: ["thrustwalk", "service"]
-  depends_on: [router]
+  depends_on:  # a Zenoh client fails at start when the router does not listen yet
+    router:
+      condition: service_healthy
   volumes:
     - ./configs:/app/configs:ro
   restart: unless-stopped
@@ -22,7 +24,7 @@ x-health: &health
 services:
   router:
     <<: *service
-    depends_on: []
+    depends_on: {}
     command: [router]
     environment:
       THRUSTWALK_SET: "zenoh.router_endpoint=tcp/0.0.0.0:7447"
