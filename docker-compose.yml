@@ -1,7 +1,8 @@
 # The stack in containers: the router plus one container per process of configs/stack.yaml
 # (the plant, then `services`). One image, the same configs mounted read-only. Containers are
 # Zenoh clients of the router over the compose network; only the dashboard is published, and
-# only on the host's loopback. tests/unit/shared/test_compose.py keeps this file in step with the stack.
+# only on the host's loopback. tests/unit/shared/test_compose.py keeps this file in step with the stack;
+# tests/integration/test_compose_topology.py runs it, without an engine, as namespaces on one bridge.
 x-service: &service
   image: thrustwalk:latest
   build: .
