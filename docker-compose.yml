@@ -1,12 +1,15 @@
 # The stack in containers: the router plus one container per process of configs/stack.yaml
 # (the plant, then `services`). One image, the same configs mounted read-only. Containers are
 # Zenoh clients of the router over the compose network; only the dashboard is published, and
-# only on the host's loopback. tests/unit/shared/test_compose.py keeps this file in step with the stack.
+# only on the host's loopback. tests/unit/shared/test_compose.py keeps this file in step with the stack;
+# tests/integration/test_compose_topology.py runs it, without an engine, as namespaces on one bridge.
 x-service: &service
   image: thrustwalk:latest
   build: .
   entrypoint: ["thrustwalk", "service"]
-  depends_on: [router]
+  depends_on:  # a Zenoh client fails at start when the router does not listen yet
+    router:
+      condition: service_healthy
   volumes:
     - ./configs:/app/configs:ro
   restart: unless-stopped
@@ -22,7 +25,7 @@ x-health: &health
 services:
   router:
     <<: *service
-    depends_on: []
+    depends_on: {}
     command: [router]
     environment:
       THRUSTWALK_SET: "zenoh.router_endpoint=tcp/0.0.0.0:7447"
