@@ -1,7 +1,7 @@
 """An ensemble of CRD networks: the mean of its members' contact-weighted forces.
 
 Training seeds of one recipe, one data set and one split can disagree in the closed loop (the
-cat gait's roll on opposite sides of nominal's, findings.md, session 15): averaging the members
+cat gait's roll on opposite sides of nominal's, docs/decisions.md): averaging the members
 reduces the part of a model's error that is the seed's. What is averaged is what the MPC reads,
 C_i F_i per leg: so the residual I⁻¹ Σ d_i × (C_i F_i) and its thrust Jacobian are exactly the
 members' means (both are linear in C_i F_i). The message's per-leg fields stay consistent with
