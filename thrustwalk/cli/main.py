@@ -16,6 +16,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "service": ("thrustwalk.cli.service", "run one process of the stack in the foreground"),
     "replay": ("thrustwalk.cli.replay", "republish an MCAP recording on the bus with its timing"),
     "recover": ("thrustwalk.cli.recover", "rewrite a clean MCAP from one whose writer was killed"),
+    "export": ("thrustwalk.cli.export", "convert an MCAP recording for rerun (--rerun OUT.rrd)"),
     "echo": ("thrustwalk.cli.echo", "print the messages on a key expression as they arrive"),
     "push": ("thrustwalk.cli.push", "push the robot (same as the dashboard's Push button)"),
     "collect": ("thrustwalk.cli.collect", "record randomized lockstep episodes for CRD training"),
