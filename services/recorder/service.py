@@ -5,6 +5,7 @@ The Zenoh callback only stamps the sample with the receive time (wall clock, ns)
 owns the MCAP writer. A full queue drops the sample and counts it in Health (``drops``), never
 silently. On stop the queue is drained and the file finished, so every received message is in
 it. The payload is written verbatim: what the bus carried is what Foxglove and replay read.
+Each state is followed by the robot's frames for Foxglove's 3D panel (``services.recorder.frames``).
 """
 
 from __future__ import annotations
@@ -22,8 +23,8 @@ from typing import Literal
 
 import msgspec
 
+from services.recorder.frames import FrameTransformWriter, robot_urdf
 from shared.config import StackConfig
-from shared.mcap_io import RotatingWriter
 from shared.runtime import ServiceBase, ServiceContext
 from shared.topics import ROOT
 
@@ -63,8 +64,9 @@ class RecorderService(ServiceBase):
         super().__init__(ctx)
         rc = ctx.cfg.recorder
         started = time.localtime()
-        self._writer = RotatingWriter(
+        self._writer = FrameTransformWriter(  # a RotatingWriter that adds the Foxglove frames
             lambda i: recording_path(ctx.cfg, i, started),
+            urdf_path=robot_urdf(ctx.cfg),
             chunk_size_bytes=rc.chunk_size_bytes,
             flush_s=rc.flush_s,
             rotate_bytes=rc.rotate_bytes,
