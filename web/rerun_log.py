@@ -51,6 +51,8 @@ THRUST = f"{OVERLAYS}/thrust"
 FEET = f"{OVERLAYS}/feet"
 PUSH = "push"
 FOOT_RADIUS_M = 0.03
+PUSH_RADIUS_M = 0.012
+THRUST_RGB, PUSH_RGB = (255, 120, 20), (220, 30, 200)  # as the dashboard draws them
 ATTITUDE = ("attitude/roll", "attitude/pitch", "attitude/yaw")
 MPC_PRED_ROLL = "attitude/mpc_pred_roll"
 MPC_SOLVE_US = "mpc/solve_us"
@@ -143,6 +145,10 @@ class RerunLog:
         for entity in (THRUST, FEET):  # a frame is per entity: children do not inherit it
             self.rec.log(entity, rr.CoordinateFrame(BASE), static=True)
         self.rec.log(PUSH, rr.CoordinateFrame(WORLD), static=True)
+        self.rec.log(THRUST, rr.Arrows3D.from_fields(colors=THRUST_RGB), static=True)
+        self.rec.log(
+            PUSH, rr.Arrows3D.from_fields(colors=PUSH_RGB, radii=PUSH_RADIUS_M), static=True
+        )
         self.rec.log(
             FEET, rr.Points3D.from_fields(radii=FOOT_RADIUS_M, labels=list(LEGS)), static=True
         )
