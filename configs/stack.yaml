@@ -12,6 +12,8 @@ lockstep:
   reply_timeout_s: 10.0
 zenoh:
   router_endpoint: tcp/127.0.0.1:7447
+  lowlatency: true               # docs/architecture.md "Transport": measured, and why it is safe
+  peer_autoconnect: greater-zid  # only with this may lowlatency peers run (one dialer per pair)
 gait: gaits/service.yaml
 mpc: mpc/default.yaml
 crd: crd/default.yaml

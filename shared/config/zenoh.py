@@ -22,20 +22,24 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
     mode: Literal["peer", "client"] = "peer"
     listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
     router_config: str = "zenoh/router.json5"  # relative to the configs directory
-    # Zenoh's low-latency unicast transport (no batching thread, QoS off). Off by default: with
-    # peers it loses routes (zenoh 1.10.2: one peer's liveliness token never reached another in
-    # 3 of 5 loopback trials through a router, see docs/architecture.md "Transport"), and here
-    # peer + default transport measured 377-457 us RTT p50 against 586-669 us for client +
-    # lowlatency.
-    # Only allowed in client mode, where every hop is a client-router link. Every process of one
-    # network must agree, the router included.
-    lowlatency: bool = False
+    # Zenoh's low-latency unicast transport (no batching thread; QoS off, which it needs). It
+    # holds one link per pair of nodes and is negotiated per link (a link to a node without it
+    # is a default one), so every process of one network should agree, the router included.
+    # On: lower round trip and fewer missed ticks in the measured stack (docs/architecture.md
+    # "Transport").
+    lowlatency: bool = True
+    # Which of two peers that learn of each other through the router's gossip dials the other:
+    # "always" (Zenoh's default: both, possibly at once) or "greater-zid" (only the one with the
+    # greater Zenoh id). With lowlatency, two simultaneous dials make each side refuse the
+    # second link and both links close: the route is lost (docs/architecture.md "Transport",
+    # ``python -m thrustwalk.benchmarks.peer_routes``), so lowlatency peers need "greater-zid".
+    peer_autoconnect: Literal["always", "greater-zid"] = "greater-zid"
 
     def __post_init__(self) -> None:
-        if self.lowlatency and self.mode == "peer":
+        if self.lowlatency and self.mode == "peer" and self.peer_autoconnect != "greater-zid":
             raise ValueError(
-                "zenoh.lowlatency needs zenoh.mode=client: with peers the low-latency transport "
-                "loses peer-to-peer routes (zenoh 1.10.2)"
+                "zenoh.lowlatency with zenoh.mode=peer needs zenoh.peer_autoconnect=greater-zid: "
+                "peers that dial each other at once lose their route (zenoh 1.10.2)"
             )
 
     def apply_transport(self, conf: Any) -> None:
@@ -44,6 +48,9 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
         if self.lowlatency:
             conf.insert_json5("transport/unicast/lowlatency", "true")
             conf.insert_json5("transport/unicast/qos/enabled", "false")
+        if self.peer_autoconnect != "always":
+            strategy = {"peer": {"to_router": "always", "to_peer": self.peer_autoconnect}}
+            conf.insert_json5("scouting/gossip/autoconnect_strategy", json.dumps(strategy))
 
     def to_zenoh(self) -> Any:
         """A ``zenoh.Config`` for a service process."""

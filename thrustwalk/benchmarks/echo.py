@@ -1,6 +1,7 @@
 """The far end of the transport bench: echo RobotState over the Bus, or bytes over raw TCP.
 
-``python -m thrustwalk.benchmarks.echo bus ROUTER_ENDPOINT`` or ``... tcp PORT``.
+``python -m thrustwalk.benchmarks.echo bus ZENOH_JSON`` (``ZenohConfig`` fields, at least
+``router_endpoint``) or ``... tcp PORT``.
 """
 
 from __future__ import annotations
@@ -9,15 +10,17 @@ import socket
 import sys
 import threading
 
+import msgspec
+
 from shared.bus import Bus
 from shared.config.zenoh import ZenohConfig
 from shared.messages import RobotState
 from thrustwalk.benchmarks.topics import BENCH_PING, BENCH_PONG
 
 
-def echo_bus(endpoint: str) -> None:
+def echo_bus(zenoh_json: str) -> None:
     """Republish every ping as a pong until stdin closes."""
-    with Bus.open(ZenohConfig(router_endpoint=endpoint), "bench") as bus:
+    with Bus.open(msgspec.json.decode(zenoh_json, type=ZenohConfig), "bench") as bus:
         pong = bus.publisher(BENCH_PONG)
 
         def on_ping(msg: RobotState) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import socket
 import subprocess
 import sys
@@ -21,20 +22,24 @@ from thrustwalk.benchmarks.sample import sample_state
 from thrustwalk.benchmarks.topics import BENCH_PING, BENCH_PONG
 
 
-def bus_rtt(n: int) -> list[float]:
-    """RTTs (s) through a private router, peers connected like the services are."""
+def bus_rtt(n: int, zenoh: dict[str, Any] | None = None) -> list[float]:
+    """RTTs (s) through a private router, peers connected like the services are; ``zenoh``:
+    ``ZenohConfig`` fields for every process (e.g. ``{"lowlatency": False, ...}``)."""
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
+    fields = {**(zenoh or {}), "router_endpoint": endpoint}
+    cfg = msgspec.convert(fields, ZenohConfig)
+    sets = [x for k, v in fields.items() for x in ("--set", f"zenoh.{k}={json.dumps(v)}")]
     group = ProcessGroup(out=None)
     try:
-        group.start_service("router", ["--set", f"zenoh.router_endpoint={endpoint}"])
+        group.start_service("router", sets)
         wait_for_tcp(endpoint, 30.0)
         echo = subprocess.Popen(
-            [sys.executable, "-m", "thrustwalk.benchmarks.echo", "bus", endpoint],
+            [sys.executable, "-m", "thrustwalk.benchmarks.echo", "bus", json.dumps(fields)],
             stdin=subprocess.PIPE,
         )
         try:
-            with Bus.open(ZenohConfig(router_endpoint=endpoint), "bench") as bus:
+            with Bus.open(cfg, "bench") as bus:
                 wait_until(lambda: "echo" in bus.alive_services(0.2), 30.0)
                 ping = bus.publisher(BENCH_PING)
                 return _callback_chain(bus, ping, sample_state(), n)

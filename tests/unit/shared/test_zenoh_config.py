@@ -1,16 +1,31 @@
-"""The transport settings: peer mode with Zenoh's low-latency transport is refused."""
+"""The transport settings: low-latency peers need the greater-zid gossip autoconnect."""
 
 from __future__ import annotations
+
+import json
 
 import pytest
 
 from shared.config.zenoh import ZenohConfig
 
 
-def test_lowlatency_is_refused_for_peers() -> None:
-    with pytest.raises(ValueError, match=r"lowlatency needs zenoh\.mode=client"):
-        ZenohConfig(mode="peer", lowlatency=True)
+def test_lowlatency_peers_that_may_dial_each_other_at_once_are_refused() -> None:
+    with pytest.raises(ValueError, match=r"needs zenoh\.peer_autoconnect=greater-zid"):
+        ZenohConfig(mode="peer", lowlatency=True, peer_autoconnect="always")
 
 
-def test_lowlatency_is_allowed_for_clients() -> None:
-    assert ZenohConfig(mode="client", lowlatency=True).lowlatency
+def test_the_default_is_lowlatency_with_one_dialer_per_pair_of_peers() -> None:
+    conf = ZenohConfig().to_zenoh()
+    assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
+    assert json.loads(conf.get_json("transport/unicast/lowlatency")) is True
+    assert json.loads(conf.get_json("transport/unicast/qos/enabled")) is False
+    strategy = json.loads(conf.get_json("scouting/gossip/autoconnect_strategy"))
+    assert strategy == {"peer": {"to_router": "always", "to_peer": "greater-zid"}}
+    assert ZenohConfig(mode="client", lowlatency=True, peer_autoconnect="always").lowlatency
+
+
+def test_zenohs_own_defaults_set_nothing_but_multicast_off() -> None:
+    conf = ZenohConfig(lowlatency=False, peer_autoconnect="always").to_zenoh()
+    assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
+    assert json.loads(conf.get_json("transport/unicast/lowlatency")) is False
+    assert json.loads(conf.get_json("transport/unicast/qos/enabled")) is True
