@@ -12,8 +12,8 @@ of the folded first weight, times the leg's mirroring sign), made at load time; 
 allocated per call in the network.
 
 Every floating-point operation is the one of the per-member path it replaces, in the same order
-(the per-member scalar epilogue is vectorised over members and legs, the members' means are the
-same sums over a leading axis): the predictions are bit-identical to it, and in float32 so is
+(the per-member scalar epilogue loops over members and legs, the members' means are the sums
+``np.mean`` makes): the predictions are bit-identical to it, and in float32 so is
 the Jacobian on the machines checked (tests/unit/services/crd/test_stacked.py).
 """
 
@@ -34,10 +34,6 @@ AnyFloat = npt.NDArray[np.floating[Any]]
 
 _MIN_CONTACT = 1e-9  # below it a leg's mean force is reported as the members' plain mean
 _ZERO = np.float32(0.0)  # the ReLU's floor as an array scalar: no Python-float conversion per call
-# d × v = d[_ROT1] v[_ROT2] - d[_ROT2] v[_ROT1] (_ROT1 = 1, 2, 0; _ROT2 = 2, 0, 1), component by
-# component as np.cross computes it: both products from one gather of d and one of v
-_CROSS_D = np.array([1, 2, 0, 2, 0, 1])
-_CROSS_V = np.array([2, 0, 1, 1, 2, 0])
 
 
 @dataclass(frozen=True, slots=True)
@@ -108,7 +104,7 @@ class StackedNets:
         first = members[0]
         if any(m.signature() != first.signature() for m in members[1:]):
             raise ValueError("stacked networks need the same layers, dtype and leg layout")
-        self.n_members = m = len(members)
+        m = len(members)
         self._mean = mean
         s, ell, n_feat = first.sign.shape
         dtype = first.layers[0].dtype
@@ -117,7 +113,7 @@ class StackedNets:
         self._w = [_stack([net.layers[k] for net in members]) for k in range(1, len(first.layers))]
         self._thrust_row = np.stack([net.thrust_row for net in members])  # (M, S, L, n_0 + 1)
         self._sign = first.sign
-        self._force_mult = first.force_mult
+        self._force_mult_list: list[list[float]] = first.force_mult.tolist()
         self._z_sign = first.z_sign
         self._z_mean = np.stack([net.z_mean for net in members])  # (M, 4, F)
         self._z_inv_std = np.stack([net.z_inv_std for net in members])
@@ -181,59 +177,99 @@ class StackedNets:
         """Prediction, Jacobian (if ``jacobian``) and ``feature_z`` of the raw (4, N_FEATURES)
         ``features`` with the lever arms d_i (4, 3) and I⁻¹ (3, 3), BODY frame.
 
-        Per member the operations of the scalar per-leg epilogue, vectorised over members and
-        legs: F = out * mult, C = 1 / (1 + exp(-logit)) (``math.exp``), τ = Σ_i C_i (d_i × F_i)
-        summed leg by leg, ω̇_res row by row; the Jacobian's as :func:`numpy.cross` and
-        ``I⁻¹ @ τ'ᵀ`` compute them (with ``np.exp``); then the members' means.
+        The epilogue runs on Python floats (16 member-legs: 74 µs against 88 µs for the same
+        operations as ~50 small numpy calls, warm, on the 2-core box), per member with the
+        operations of the per-member path: F = out * mult,
+        C = 1 / (1 + exp(-logit)) (``math.exp``), τ = Σ_i C_i (d_i × F_i) leg by leg, ω̇_res
+        row by row; the Jacobian's C with ``np.exp``, d_i × ∂(C_i F_i)/∂f_i as
+        :func:`numpy.cross` computes it, then ``I⁻¹ @ τ'ᵀ`` per member with ``matmul``; the
+        members' means as ``np.mean`` over them sums (from 0.0, member by member).
         """
         features = np.asarray(features)
         self._run(features, jacobian)
-        m = self._m
-        h = self._head.astype(np.float64)  # (M * S, 2, L, 4)
-        if self._s == 1:
-            h = h.reshape(m, 2, N_LEGS, 4)
-        else:  # legs of one subnet are contiguous: (M, S, 2, L, 4) -> (M, 2, S * L, 4)
-            h = h.reshape(m, self._s, 2, self._ell, 4).transpose(0, 2, 1, 3, 4)
-            h = h.reshape(m, 2, N_LEGS, 4)
-        ff = h[..., :3] * self._force_mult  # (M, 2, 4, 3): F_i and ∂F_i/∂f_i
-        force = ff[:, 0]
-        logit = h[:, 0, :, 3]
-        contact = np.array([1.0 / (1.0 + math.exp(-v)) for v in logit.ravel().tolist()])
-        contact = contact.reshape(m, N_LEGS)
-        d = np.asarray(lever_m, dtype=np.float64)[:, _CROSS_D]  # (4, 6): d[_ROT1], d[_ROT2]
-        if jacobian:
-            c = 1.0 / (1.0 + np.exp(-logit))
-            dc = c * (1.0 - c) * h[:, 1, :, 3]
-            deff = ff[:, 1]  # becomes ∂(C_i F_i)/∂f_i = C_i' F_i + C_i F_i', in place
-            np.multiply(c[..., None], deff, out=deff)
-            np.add(dc[..., None] * force, deff, out=deff)
-            v = ff  # (M, 2, 4, 3): F and ∂(C F)/∂f, crossed with d in one go
-        else:
-            v = ff[:, :1]
-        dv = d * v[..., _CROSS_V]
-        cross = dv[..., :3] - dv[..., 3:]  # d_i × v
-        arm = contact[..., None] * cross[:, 0]  # (M, 4, 3): C_i (d_i × F_i)
-        torque = (((0.0 + arm[:, 0]) + arm[:, 1]) + arm[:, 2]) + arm[:, 3]  # (M, 3)
+        m, s = self._m, self._s
+        head = self._head.tolist()  # (M * S, 2, L, 4): [group][primal | tangent][leg][output]
+        if s > 1:  # per member, its legs in order (a subnet's legs are contiguous)
+            head = [
+                [[row for grp in head[k * s : (k + 1) * s] for row in grp[j]] for j in (0, 1)]
+                for k in range(m)
+            ]
+        mult = self._force_mult_list
+        d = np.asarray(lever_m, dtype=np.float64).tolist()
         inv = np.asarray(inertia_inv, dtype=np.float64)
-        rows = torque[:, None, :] * inv  # (M, 3, 3): I⁻¹[r, k] τ_k
-        residual = (rows[..., 0] + rows[..., 1]) + rows[..., 2]  # (M, 3)
+        (a, b, c0), (d1, e, f), (g, h, i) = inv.tolist()
+        if jacobian:  # the Jacobian's C as the per-member path had it, with np.exp
+            logits = self._head[:, 0, :, 3].astype(np.float64)
+            sigmoid = (1.0 / (1.0 + np.exp(-logits))).reshape(m, N_LEGS).tolist()
+        forces: list[list[float]] = []
+        contacts: list[list[float]] = []
+        residuals: list[tuple[float, float, float]] = []
+        torques: list[list[tuple[float, float, float]]] = []
+        for k in range(m):
+            primal, tangent = head[k]
+            fk: list[float] = []
+            ck: list[float] = []
+            tk: list[tuple[float, float, float]] = []
+            tx = ty = tz = 0.0
+            for leg in range(N_LEGS):
+                ox, oy, oz, logit = primal[leg]
+                mx, my, mz = mult[leg]
+                dx, dy, dz = d[leg]
+                fx, fy, fz = ox * mx, oy * my, oz * mz
+                c = 1.0 / (1.0 + math.exp(-logit))
+                fk += (fx, fy, fz)
+                ck.append(c)
+                tx += c * (dy * fz - dz * fy)
+                ty += c * (dz * fx - dx * fz)
+                tz += c * (dx * fy - dy * fx)
+                if jacobian:  # d_i × ∂(C_i F_i)/∂f_i, as np.cross computes it
+                    qx, qy, qz, ql = tangent[leg]
+                    cn = sigmoid[k][leg]
+                    dc = cn * (1.0 - cn) * ql
+                    ex = dc * fx + cn * (qx * mx)
+                    ey = dc * fy + cn * (qy * my)
+                    ez = dc * fz + cn * (qz * mz)
+                    tk.append((dy * ez - dz * ey, dz * ex - dx * ez, dx * ey - dy * ex))
+            forces.append(fk)
+            contacts.append(ck)
+            torques.append(tk)
+            residuals.append(
+                (a * tx + b * ty + c0 * tz, d1 * tx + e * ty + f * tz, g * tx + h * ty + i * tz)
+            )
         jac: FloatArray | None = None
-        if jacobian:
-            jacs = np.matmul(inv, cross[:, 1].transpose(0, 2, 1))  # (M, 3, 4)
-            jac = np.add.reduce(jacs, axis=0) / m if self._mean else jacs[0]
+        if jacobian:  # per member I⁻¹ @ τ'ᵀ with τ' (4, 3) row-major, as the member path had it
+            jacs = np.matmul(inv, np.array(torques).transpose(0, 2, 1))  # (M, 3, 4)
+            jac = np.asarray(np.add.reduce(jacs, axis=0) / m) if self._mean else jacs[0]
         z = (features * self._z_sign - self._z_mean) * self._z_inv_std
         feature_z = float(np.abs(z).max())
-        if self._mean:
-            f, contact_mean = mean_contact_force(force, contact)
-            r = (np.add.reduce(residual, axis=0) / m).tolist()
-            pred = LegPrediction(
-                tuple(f.ravel().tolist()), tuple(contact_mean.tolist()), (r[0], r[1], r[2])
-            )
-        else:
-            r = residual[0].tolist()
-            pred = LegPrediction(
-                tuple(force[0].ravel().tolist()), tuple(contact[0].tolist()), (r[0], r[1], r[2])
-            )
+        if not self._mean:
+            pred = LegPrediction(tuple(forces[0]), tuple(contacts[0]), residuals[0])
+            return Evaluation(pred, jac, feature_z)
+        # The members' means as np.mean over them sums: from 0.0, member by member, then / M.
+        c_mean = []
+        for leg in range(N_LEGS):
+            total = 0.0
+            for ck in contacts:
+                total += ck[leg]
+            c_mean.append(total / m)
+        force = []
+        for slot in range(3 * N_LEGS):
+            cm = c_mean[slot // 3]
+            total = 0.0
+            if cm > _MIN_CONTACT:  # mean(C F) / max(mean C, 1e-9)
+                for fk, ck in zip(forces, contacts, strict=True):
+                    total += fk[slot] * ck[slot // 3]
+                force.append(total / m / cm)
+            else:  # the plain mean
+                for fk in forces:
+                    total += fk[slot]
+                force.append(total / m)
+        r = [0.0, 0.0, 0.0]
+        for rk in residuals:
+            r[0] += rk[0]
+            r[1] += rk[1]
+            r[2] += rk[2]
+        pred = LegPrediction(tuple(force), tuple(c_mean), (r[0] / m, r[1] / m, r[2] / m))
         return Evaluation(pred, jac, feature_z)
 
 
