@@ -39,6 +39,13 @@ def add_common(parser: argparse.ArgumentParser, *, backend: str = "stack") -> No
     parser.add_argument(
         "--controllers", default=None, help="comma-separated subset, e.g. none,nominal"
     )
+    add_override_args(parser)
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def add_override_args(parser: argparse.ArgumentParser, *, protocol: bool = True) -> None:
+    """``--configs``, ``--set KEY=VALUE`` (stack config) and, with ``protocol``,
+    ``--protocol-set KEY=VALUE`` (the experiment's configs/experiments/*.yaml), repeatable."""
     parser.add_argument("--configs", type=Path, default=CONFIGS_DIR, help="configs directory")
     parser.add_argument(
         "--set",
@@ -48,15 +55,15 @@ def add_common(parser: argparse.ArgumentParser, *, backend: str = "stack") -> No
         metavar="KEY=VALUE",
         help="stack config override for every episode (as thrustwalk run --set)",
     )
-    parser.add_argument(
-        "--protocol-set",
-        dest="protocol_overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a field of the experiment (configs/experiments/*.yaml)",
-    )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    if protocol:
+        parser.add_argument(
+            "--protocol-set",
+            dest="protocol_overrides",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="override a field of the experiment (configs/experiments/*.yaml)",
+        )
 
 
 def options(args: argparse.Namespace) -> RunOptions:

@@ -11,9 +11,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
-from shared.config import CONFIGS_DIR
+from thrustwalk.cli.eval_common import add_override_args
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,15 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--after-s", type=float, default=4.0, help="run this long after release")
     parser.add_argument("--jobs", type=int, default=2, help="trials (forks) at a time")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
-    parser.add_argument("--configs", type=Path, default=CONFIGS_DIR, help="configs directory")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="stack config override (as thrustwalk run --set), e.g. sim.safety.estop_ramp_s=0.5",
-    )
+    add_override_args(parser, protocol=False)
 
 
 def run(args: argparse.Namespace) -> int:

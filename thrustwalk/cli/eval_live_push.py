@@ -17,7 +17,7 @@ import json
 import sys
 from pathlib import Path
 
-from shared.config import CONFIGS_DIR
+from thrustwalk.cli.eval_common import add_override_args
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,23 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
     parser.add_argument("--out", type=Path, default=None, help="also write DIR/live_push.json")
-    parser.add_argument("--configs", type=Path, default=CONFIGS_DIR, help="configs directory")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="stack config override (as thrustwalk up --set)",
-    )
-    parser.add_argument(
-        "--protocol-set",
-        dest="protocol_overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a field of configs/experiments/push.yaml (e.g. window_s=1.0)",
-    )
+    add_override_args(parser)
     parser.add_argument("--verbose", action="store_true", help="show the stack's own output")
 
 

@@ -13,9 +13,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
-from shared.config import CONFIGS_DIR
+from thrustwalk.cli.eval_common import add_override_args
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,23 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--after-s", type=float, default=1.5, help="run this long after the onset")
     parser.add_argument("--limit-n", type=float, default=28.0, help="a prop 'at its limit' [N]")
-    parser.add_argument("--configs", type=Path, default=CONFIGS_DIR, help="configs directory")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="stack config override for every trial (as thrustwalk run --set)",
-    )
-    parser.add_argument(
-        "--protocol-set",
-        dest="protocol_overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a field of the push protocol (configs/experiments/push.yaml)",
-    )
+    add_override_args(parser)
 
 
 def run(args: argparse.Namespace) -> int:
