@@ -10,9 +10,7 @@ of the per-pair ratios open / closed (1.0: free), with each trial's RTF and the 
 average, since on an oversubscribed machine every extra process slows the chain whatever it
 does.
 
-Measured on this project's 2-core machines (sessions 2-3, idle, 5 pairs): median per-pair drop
-19.5 %, then 2.8 % and -1.5 % once the gait tick got ~0.6x cheaper (the gait is on the lockstep
-chain's critical path). Single-pair ratios ranged 0.87-1.26, hence the median. The cost is
+Single-pair ratios spread widely on a 2-core machine, hence the median of pairs. The cost is
 Chromium's, not the dashboard service's (which runs at ``dashboard.nice``). Without a GPU,
 Chromium renders WebGL in software, and viser 1.1.1's on-demand loop keeps drawing for 250 ms
 after every scene message (``RENDER_SETTLE_MS`` in its client), so any scene update rate above
