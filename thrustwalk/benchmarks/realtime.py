@@ -42,7 +42,7 @@ from thrustwalk.benchmarks.procstat import (
     group_members,
     tree_members,
 )
-from thrustwalk.experiments.live_stack import LiveStack
+from thrustwalk.experiments.live_stack import LiveStack, health_delta
 
 #: The stack the users run: ``thrustwalk up --set scenario=scenarios/trot.yaml --set
 #: mpc.mode=crd``, with a scenario long enough never to matter.
@@ -141,17 +141,6 @@ def _reason_key(reason: str) -> str:
     return " ".join("#" if any(c.isdigit() for c in w) else w for w in reason.split())
 
 
-def _delta(h0: dict[str, Health], h1: dict[str, Health], service: str, key: str) -> float | None:
-    a, b = h0.get(service), h1.get(service)
-    if a is None or b is None:
-        return None
-    if key == "handled":
-        return float(b.handled - a.handled)
-    if key not in a.extra or key not in b.extra:
-        return None
-    return b.extra[key] - a.extra[key]
-
-
 def _cpu_sets(
     stack: LiveStack, browser: bool
 ) -> dict[str, Callable[[list[ProcStat]], list[ProcStat]]]:
@@ -186,8 +175,8 @@ def measure_window(
     m1 = _machine_ticks()
     time.sleep(0.6)  # one more Health period: the counters of the window's end
     h1 = probe.health_snapshot()
-    ticks = _delta(h0, h1, cfg.plant, "handled")
-    overruns = _delta(h0, h1, cfg.plant, "overruns")
+    ticks = health_delta(h0, h1, cfg.plant, "handled")
+    overruns = health_delta(h0, h1, cfg.plant, "overruns")
     processes = {n: cpu[n] for n in stack.pids()}
     with probe.lock:
         first, last = probe.first, probe.last
@@ -198,7 +187,7 @@ def measure_window(
             "overrun_fraction": round(overruns / ticks, 5)
             if ticks and overruns is not None
             else None,
-            "skipped_ticks": _delta(h0, h1, cfg.plant, "skipped_ticks"),
+            "skipped_ticks": health_delta(h0, h1, cfg.plant, "skipped_ticks"),
             "states_received": probe.states,
             "rtf": round((last[0] - first[0]) * cfg.rates.control_dt_s / (last[1] - first[1]), 4)
             if first and last and last[1] > first[1]
@@ -216,10 +205,10 @@ def measure_window(
                 "crd_fallbacks": probe.fallbacks["missing"] + probe.fallbacks["late"],
                 "crd_fallbacks_by_kind": dict(probe.fallbacks),
                 "crd_fallback_reasons": dict(probe.reasons.most_common(5)),
-                "mpc_fallbacks_health": _delta(h0, h1, "mpc", "fallbacks"),
-                "mpc_solves": _delta(h0, h1, "mpc", "solves"),
+                "mpc_fallbacks_health": health_delta(h0, h1, "mpc", "fallbacks"),
+                "mpc_solves": health_delta(h0, h1, "mpc", "solves"),
                 "mpc_modes_used": dict(probe.modes),
-                "crd_predictions": _delta(h0, h1, "crd", "predictions"),
+                "crd_predictions": health_delta(h0, h1, "crd", "predictions"),
             }
         )
     out["cpu_percent_total"] = round(sum(processes.values()) + cpu.get("up", 0.0), 1)

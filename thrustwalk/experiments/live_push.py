@@ -58,7 +58,7 @@ from shared.messages import (
 from shared.topics import CRD_PREDICTION, GAIT_PHASE, HEALTH, PUSH_REQUEST, RESET, STATE
 from thrustwalk.experiments.criteria import PushOutcome, judge_push
 from thrustwalk.experiments.grid import DIRECTIONS
-from thrustwalk.experiments.live_stack import LiveStack
+from thrustwalk.experiments.live_stack import LiveStack, health_delta
 from thrustwalk.experiments.protocol import Direction, PushProtocol
 from thrustwalk.metrics import EpisodeMetrics
 
@@ -280,19 +280,6 @@ class StateFeed:
             return dict(self.health)
 
 
-def _health_delta(
-    h0: dict[str, Health], h1: dict[str, Health], service: str, key: str
-) -> float | None:
-    a, b = h0.get(service), h1.get(service)
-    if a is None or b is None:
-        return None
-    if key == "handled":
-        return float(b.handled - a.handled)
-    if key not in a.extra or key not in b.extra:
-        return None
-    return b.extra[key] - a.extra[key]
-
-
 @dataclass
 class LivePushResult:
     """Everything the check reports."""
@@ -445,14 +432,14 @@ def run_live_push(
         "model_id": live_model,
         "command_stack": "thrustwalk up " + " ".join(f"--set {s}" for s in STACK_SETS + overrides),
     }
-    ticks = _health_delta(h0, h1, cfg.plant, "handled")
-    overruns = _health_delta(h0, h1, cfg.plant, "overruns")
+    ticks = health_delta(h0, h1, cfg.plant, "handled")
+    overruns = health_delta(h0, h1, cfg.plant, "overruns")
     realtime = {
         "ticks": ticks,
         "overrun_fraction": round(overruns / ticks, 4) if ticks and overruns is not None else None,
-        "skipped_ticks": _health_delta(h0, h1, cfg.plant, "skipped_ticks"),
-        "mpc_fallbacks": _health_delta(h0, h1, "mpc", "fallbacks"),
-        "mpc_solves": _health_delta(h0, h1, "mpc", "solves"),
+        "skipped_ticks": health_delta(h0, h1, cfg.plant, "skipped_ticks"),
+        "mpc_fallbacks": health_delta(h0, h1, "mpc", "fallbacks"),
+        "mpc_solves": health_delta(h0, h1, "mpc", "solves"),
         "load1": round(os.getloadavg()[0], 2),
     }
     comparison = {

@@ -28,6 +28,7 @@ from typing import TextIO
 from shared.bus import Bus
 from shared.config import CONFIGS_DIR, StackConfig, load_stack
 from shared.launcher import MODULES, free_port, signal_group, wait_for_tcp
+from shared.messages import Health
 from thrustwalk.benchmarks.procstat import all_stats, children, cmdline
 
 #: ``python -m MODULE`` -> process name (the launcher's table, inverted).
@@ -226,3 +227,18 @@ class LiveStack:
             if not left or time.monotonic() > deadline:
                 return left
             time.sleep(0.2)
+
+
+def health_delta(
+    h0: dict[str, Health], h1: dict[str, Health], service: str, key: str
+) -> float | None:
+    """How much ``service``'s Health counter ``key`` (or ``handled``) grew from ``h0`` to ``h1``;
+    None when either snapshot lacks it."""
+    a, b = h0.get(service), h1.get(service)
+    if a is None or b is None:
+        return None
+    if key == "handled":
+        return float(b.handled - a.handled)
+    if key not in a.extra or key not in b.extra:
+        return None
+    return b.extra[key] - a.extra[key]
