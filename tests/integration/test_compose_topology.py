@@ -16,14 +16,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from tests.integration.compose_topology import (
-    PUSH_FORCE_N,
-    ROOT,
-    TopologyError,
-    load_services,
-    require_tools,
-    run_compose,
-)
+from tests.integration.compose_file import TopologyError, load_services
+from tests.integration.compose_topology import PUSH_FORCE_N, ROOT, require_tools, run_compose
 
 pytestmark = pytest.mark.integration
 COMPOSE = ROOT / "docker-compose.yml"
