@@ -3,7 +3,8 @@
 A plant (the fake one: this test is about recording and replay, not physics) publishes for a
 few seconds while the recorder records; then ``thrustwalk replay --robot`` republishes the file
 to a running dashboard. The replayed state stream must equal the recorded one payload for
-payload, keep its timing (scaled by ``--speed``), and the dashboard must have seen the last state.
+payload, keep its timing (scaled by ``--speed``), and the dashboard must have seen the last state
+it reads: the dashboard reads ``STATE_MPC``, which replay publishes again on the MPC's ticks only.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from shared.bus import Bus
+from shared.config.stack import load_stack
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import ProcessGroup, free_port, wait_until
 from shared.mcap_io import iter_messages, iter_typed
@@ -59,7 +61,9 @@ def test_replay_reproduces_the_recorded_state_stream(
 ) -> None:
     recorded = [p for k, _, p in iter_messages(recording) if k == STATE.key(SOURCE)]
     times = [t for k, t, _ in iter_messages(recording) if k == STATE.key(SOURCE)]
-    last_tick = [s.tick for _, s in iter_typed(recording, STATE, robot=SOURCE)][-1]
+    every = load_stack().rates.control_per_mpc
+    ticks = [s.tick for _, s in iter_typed(recording, STATE, robot=SOURCE)]
+    last_tick = max(t for t in ticks if t % every == 0)
     assert len(recorded) > 1000
 
     received: list[bytes] = []

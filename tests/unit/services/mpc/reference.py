@@ -28,7 +28,7 @@ import numpy.typing as npt
 
 from services.mpc.loop import MpcLoop, Reply
 from services.mpc.service import build_loop, resolve_from_checkpoint
-from shared.config.stack import StackConfig
+from shared.config.stack import CONFIGS_DIR, StackConfig
 from shared.messages import ControllerMode, CrdPrediction, RobotState
 
 FloatArray = npt.NDArray[np.float64]
@@ -81,6 +81,8 @@ def inputs(
 ) -> tuple[StackConfig, list[tuple[RobotState, CrdPrediction]]]:
     """The stored config and (state, prediction) pairs of ``scenario``."""
     cfg = msgspec.json.decode(bytes(data[f"{scenario}_config"]), type=StackConfig)
+    # Where the checkout lies is not part of the answer: read the robot from this one.
+    cfg = msgspec.structs.replace(cfg, configs_dir=str(CONFIGS_DIR))
     states = _unpack(data[f"{scenario}_states"], data[f"{scenario}_state_offsets"])
     preds = _unpack(data[f"{scenario}_preds"], data[f"{scenario}_pred_offsets"])
     pairs = [
