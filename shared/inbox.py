@@ -18,7 +18,11 @@ A refused command still ANSWERS its tick (the sender did reply, so lockstep goes
 plant keeps what it had. ``select`` gives the targets for one tick with the fallbacks: no joint
 command yet ⇒ the initial pose (the stand pose in the sim); none within ``joint_cmd_timeout_s``
 ⇒ the last target is held; no thrust command within ``thrust_cmd_timeout_s`` (or never) ⇒
-speed 0.
+speed 0. Controllers that commanded and then fell silent for ``controller_lost_s`` (killed, or
+the bus between them and the plant gone) get the e-stop's controlled stop, engaged by the inbox
+itself (``controller_lost``); the next joint command in sequence releases it, and the targets
+come back as after an operator's release. An operator's e-stop in the meantime takes it over:
+then only an operator's release ends it.
 
 The e-stop is a controlled stop (``sim.safety``, :class:`EStopPhase`): on engagement thrust is
 0 at once and every command held is forgotten; the joint targets ramp from the targets at
@@ -168,11 +172,14 @@ class CommandInbox:
         self._thr = thruster
         self._joint_timeout = max(1, round(safety.joint_cmd_timeout_s * control_hz))
         self._thrust_timeout = max(1, round(safety.thrust_cmd_timeout_s * control_hz))
+        self._lost_ticks = max(1, round(safety.controller_lost_s * control_hz))
+        self._lost_s = safety.controller_lost_s
         self._drops = drops
         self._lockstep = lockstep
         self._every = dict(every_ticks or {}) if lockstep else {}
         self.estop_reason = ""
-        self.estop = False  # the operator's e-stop is engaged
+        self.estop = False  # the e-stop is engaged (the operator's, or ``controller_lost``)
+        self.controller_lost = False  # engaged by the inbox: the controllers fell silent
         self.estop_phase = EStopPhase.OFF
         self._ramp: _Ramp | None = None
         # released: commands for earlier ticks answered an e-stop state (None: all of them, until
@@ -206,9 +213,11 @@ class CommandInbox:
         return self._stand.copy()
 
     def estop_gauges(self) -> dict[str, float]:
-        """Health gauges: ``estop_engaged`` (0/1), ``estop_phase`` (index in :class:`EStopPhase`)."""
+        """Health gauges: ``estop_engaged`` (0/1), ``estop_phase`` (index in :class:`EStopPhase`),
+        ``controller_lost`` (0/1: the engagement is the inbox's own)."""
         return {
             "estop_engaged": float(self.estop),
+            "controller_lost": float(self.controller_lost),
             "estop_phase": float(ESTOP_PHASES.index(self.estop_phase)),
         }
 
@@ -243,6 +252,8 @@ class CommandInbox:
         held = self._joints.tick if self._joints is not None else -1
         if not self._sequence(CMD_JOINTS.name, cmd.tick, held, now_tick):
             return Verdict.IGNORED
+        if self.controller_lost:  # they are back: release, as an operator would
+            self._release()
         if self.estop_phase is not EStopPhase.OFF and self._refuse(CMD_JOINTS.name, cmd.tick):
             return Verdict.REFUSED
         q = np.asarray(cmd.joint_pos_rad, dtype=np.float64)
@@ -290,17 +301,27 @@ class CommandInbox:
         """Engage (thrust 0, ramp to the e-stop pose) or release (back through the stand pose)."""
         if msg.engaged:
             self.estop_reason = msg.reason or "engaged"
-            if self.estop:
+            was_engaged, self.controller_lost = self.estop, False
+            if was_engaged:
                 return
-            self.estop = True
-            self._joints, self._thrust, self._speed = None, None, np.zeros(4)
-            moves = self._commanded and not np.array_equal(self._last_target, self._estop_pose)
-            self._ramp = self._ramp_to(self._estop_pose) if moves else None
-            self.estop_phase = EStopPhase.RAMPING if self._ramp else EStopPhase.HOLDING
+            self._engage()
             return
+        self._release()
+
+    def _engage(self) -> None:
+        """Thrust 0, every command forgotten, the targets to the e-stop pose."""
+        self.estop = True
+        self._joints, self._thrust, self._speed = None, None, np.zeros(4)
+        moves = self._commanded and not np.array_equal(self._last_target, self._estop_pose)
+        self._ramp = self._ramp_to(self._estop_pose) if moves else None
+        self.estop_phase = EStopPhase.RAMPING if self._ramp else EStopPhase.HOLDING
+
+    def _release(self) -> None:
+        """Back through the stand pose to the controllers' commands (nothing if not engaged)."""
         if not self.estop:
             return
         self.estop, self.estop_reason, self._resume_tick = False, "", None
+        self.controller_lost = False
         ramp = self._ramp
         heading_home = (
             ramp is not None and ramp.end is not None and np.array_equal(ramp.end, self._stand)
@@ -345,6 +366,10 @@ class CommandInbox:
         t_age = tick - self._thrust.tick if self._thrust is not None else -1
         joint_out = j_age > self._joint_timeout
         thrust_out = t_age > self._thrust_timeout
+        if j_age > self._lost_ticks and not self.estop:
+            self.estop_reason = f"controller lost: no joint command for {self._lost_s:g} s"
+            self._engage()
+            self.controller_lost = True
         if self.estop_phase is not EStopPhase.OFF:
             return self._select_estop(tick, j_age, t_age, joint_out, thrust_out)
         target = self._joint_target

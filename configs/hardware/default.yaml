@@ -50,6 +50,7 @@ safety:
   commands:
     joint_cmd_timeout_s: 0.1    # then hold the last joint target
     thrust_cmd_timeout_s: 0.1   # then thrust 0
+    controller_lost_s: 0.2      # no joint command this long: the controlled stop until they come again
   max_joint_speed_rad_s: 2.0    # goal positions are rate limited (also the start-up ramp)
   soft_limit_margin_rad: 0.02
   shutdown_settle_s: 1.0        # after disarming, hold the pose this long, then torque off

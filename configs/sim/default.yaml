@@ -23,6 +23,7 @@ push:                  # outside these a push is refused with the reason (never 
 safety:
   joint_cmd_timeout_s: 0.1   # [s], then hold the last joint target (stand pose if none yet)
   thrust_cmd_timeout_s: 0.1  # [s], then thrust 0
+  controller_lost_s: 0.2     # [s] with no joint command after some: the e-stop's controlled stop, until they come again
   # E-stop (shared/inbox.py): thrust 0 at once; the joint targets ramp (smoothstep) from where
   # they were to the e-stop pose and hold it; a release ramps back to the stand pose, then from
   # it to the controllers' first new commands. `thrustwalk eval estop` checks it mid-trot.

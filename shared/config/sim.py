@@ -80,10 +80,15 @@ class SafetyConfig(Config, frozen=True, kw_only=True):
     ``estop_resume_s``. The e-stop pose (``estop_pose``): ``stand``, the robot's stand pose (each
     foot under its hip); ``centred``, the same with the feet moved fore-aft to centre them on
     the CoM, where the gait's footprint puts them, so a stop from a trot does not drag the
-    stance feet; either lowered by ``estop_crouch_m`` (a crouch).
+    stance feet; either lowered by ``estop_crouch_m`` (a crouch). A controller that stops
+    commanding (killed, or the bus between it and the plant gone) gets the same stop after
+    ``controller_lost_s``; its next joint command releases it.
     """
 
     joint_cmd_timeout_s: Positive = 0.1  # then hold the last target (stand pose if none yet)
+    # no joint command for this long after the controllers had commanded: the controlled stop
+    # (as the e-stop), and back as from a release when joint commands come again [s]
+    controller_lost_s: Positive = 0.2
     thrust_cmd_timeout_s: Positive = 0.1  # then thrust target 0
     estop_ramp_s: Positive = 0.3  # engaged: to the e-stop pose; released: back to the stand pose
     estop_max_joint_speed_rad_s: Positive = 2.0  # peak target speed of those ramps

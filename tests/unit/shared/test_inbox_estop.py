@@ -275,9 +275,14 @@ def test_gauges_name_the_phase(
     params: RobotParams, model: RobotModel, stand: FloatArray, pose: FloatArray
 ) -> None:
     inbox = _inbox(params, model, pose)
-    assert inbox.estop_gauges() == {"estop_engaged": 0.0, "estop_phase": 0.0}
+    off = {"estop_engaged": 0.0, "estop_phase": 0.0, "controller_lost": 0.0}
+    assert inbox.estop_gauges() == off
     inbox, _, _ = _engaged(params, model, stand, pose)
-    assert inbox.estop_gauges() == {"estop_engaged": 1.0, "estop_phase": 1.0}
+    assert inbox.estop_gauges() == {
+        "estop_engaged": 1.0,
+        "estop_phase": 1.0,
+        "controller_lost": 0.0,
+    }
     assert inbox.estop_detail() == "e-stop engaged (test): ramping to the e-stop pose"
 
 
@@ -296,3 +301,67 @@ def test_the_centred_pose_puts_the_feet_around_the_com_at_the_stand_height(
     )
     with pytest.raises(ValueError, match="out of the legs' reach"):
         estop_pose(model, stand, SafetyConfig(estop_crouch_m=0.4))
+
+
+LOST = 100  # controller_lost_s 0.2 s at 500 Hz
+
+
+def test_silent_controllers_get_the_controlled_stop_and_their_next_command_releases_it(
+    params: RobotParams, model: RobotModel, stand: FloatArray, pose: FloatArray
+) -> None:
+    inbox = _inbox(params, model, pose)
+    q = _mid_stride(stand)
+    for tick in range(10):
+        sel, _, _ = _tick(inbox, params, tick, q)
+    silent = range(10, 10 + LOST)  # the last commands are for tick 9: held until they are lost
+    for tick in silent:
+        sel = inbox.select(tick)
+        np.testing.assert_array_equal(sel.joint_target_rad, q)
+        assert not sel.estop and inbox.estop_gauges()["controller_lost"] == 0.0
+    lost = silent.stop
+    sel = inbox.select(lost)
+    assert sel.estop and not sel.prop_speed_rad_s.any()
+    assert _phase(inbox) is EStopPhase.RAMPING and inbox.estop_gauges()["controller_lost"] == 1.0
+    assert inbox.estop_detail() == (
+        "e-stop engaged (controller lost: no joint command for 0.2 s): ramping to the e-stop pose"
+    )
+    for tick in range(lost + 1, lost + RAMP + 10):
+        sel = inbox.select(tick)
+    np.testing.assert_array_equal(sel.joint_target_rad, pose)
+    assert _phase(inbox) is EStopPhase.HOLDING
+    back = lost + RAMP + 10
+    _, vj, _ = _tick(inbox, params, back, stand + 0.05)  # the controllers are back
+    assert vj is Verdict.REFUSED  # it answered a stopped state; it released the stop
+    assert not inbox.estop and _phase(inbox) is EStopPhase.RETURNING
+    assert inbox.estop_gauges()["controller_lost"] == 0.0
+    for tick in range(back + 1, back + 2 * RAMP):
+        sel, vj, _ = _tick(inbox, params, tick, stand + 0.05)
+    assert _phase(inbox) is EStopPhase.OFF and vj is Verdict.ACCEPTED
+    np.testing.assert_array_equal(sel.joint_target_rad, stand + 0.05)
+
+
+def test_an_operator_estop_takes_over_a_controller_lost_stop(
+    params: RobotParams, model: RobotModel, stand: FloatArray, pose: FloatArray
+) -> None:
+    inbox = _inbox(params, model, pose)
+    for tick in range(10):
+        _tick(inbox, params, tick, stand)
+    for tick in range(10, 12 + LOST):
+        inbox.select(tick)
+    assert inbox.controller_lost
+    inbox.on_estop(EStop(engaged=True, reason="operator"))
+    assert inbox.estop and not inbox.controller_lost
+    for tick in range(12 + LOST, 20 + LOST):
+        sel, vj, _ = _tick(inbox, params, tick, stand + 0.05)
+        assert vj is Verdict.REFUSED and sel.estop  # only the operator's release ends it
+    assert inbox.estop_detail().startswith("e-stop engaged (operator)")
+
+
+def test_a_plant_never_commanded_is_not_stopped_for_silence(
+    params: RobotParams, model: RobotModel, pose: FloatArray
+) -> None:
+    inbox = _inbox(params, model, pose)
+    for tick in range(3 * LOST):
+        sel = inbox.select(tick)
+        assert not sel.estop
+    assert not inbox.controller_lost and _phase(inbox) is EStopPhase.OFF
