@@ -180,6 +180,7 @@ class CommandInbox:
         self.estop_reason = ""
         self.estop = False  # the e-stop is engaged (the operator's, or ``controller_lost``)
         self.controller_lost = False  # engaged by the inbox: the controllers fell silent
+        self.controller_lost_stops = 0  # how often, since the plant started
         self.estop_phase = EStopPhase.OFF
         self._ramp: _Ramp | None = None
         # released: commands for earlier ticks answered an e-stop state (None: all of them, until
@@ -214,10 +215,12 @@ class CommandInbox:
 
     def estop_gauges(self) -> dict[str, float]:
         """Health gauges: ``estop_engaged`` (0/1), ``estop_phase`` (index in :class:`EStopPhase`),
-        ``controller_lost`` (0/1: the engagement is the inbox's own)."""
+        ``controller_lost`` (0/1: the engagement is the inbox's own), ``controller_lost_stops``
+        (how many such engagements since the plant started)."""
         return {
             "estop_engaged": float(self.estop),
             "controller_lost": float(self.controller_lost),
+            "controller_lost_stops": float(self.controller_lost_stops),
             "estop_phase": float(ESTOP_PHASES.index(self.estop_phase)),
         }
 
@@ -370,6 +373,7 @@ class CommandInbox:
             self.estop_reason = f"controller lost: no joint command for {self._lost_s:g} s"
             self._engage()
             self.controller_lost = True
+            self.controller_lost_stops += 1
         if self.estop_phase is not EStopPhase.OFF:
             return self._select_estop(tick, j_age, t_age, joint_out, thrust_out)
         target = self._joint_target

@@ -276,13 +276,10 @@ def test_gauges_name_the_phase(
 ) -> None:
     inbox = _inbox(params, model, pose)
     off = {"estop_engaged": 0.0, "estop_phase": 0.0, "controller_lost": 0.0}
+    off["controller_lost_stops"] = 0.0
     assert inbox.estop_gauges() == off
     inbox, _, _ = _engaged(params, model, stand, pose)
-    assert inbox.estop_gauges() == {
-        "estop_engaged": 1.0,
-        "estop_phase": 1.0,
-        "controller_lost": 0.0,
-    }
+    assert inbox.estop_gauges() == {**off, "estop_engaged": 1.0, "estop_phase": 1.0}
     assert inbox.estop_detail() == "e-stop engaged (test): ramping to the e-stop pose"
 
 
@@ -334,6 +331,7 @@ def test_silent_controllers_get_the_controlled_stop_and_their_next_command_relea
     assert vj is Verdict.REFUSED  # it answered a stopped state; it released the stop
     assert not inbox.estop and _phase(inbox) is EStopPhase.RETURNING
     assert inbox.estop_gauges()["controller_lost"] == 0.0
+    assert inbox.estop_gauges()["controller_lost_stops"] == 1.0
     for tick in range(back + 1, back + 2 * RAMP):
         sel, vj, _ = _tick(inbox, params, tick, stand + 0.05)
     assert _phase(inbox) is EStopPhase.OFF and vj is Verdict.ACCEPTED
