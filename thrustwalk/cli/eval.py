@@ -57,6 +57,10 @@ EVALS: dict[str, tuple[str, str]] = {
         "thrustwalk.cli.eval_estop",
         "the e-stop at N phases of the trot: stops on its legs, then trots again",
     ),
+    "kill": (
+        "thrustwalk.cli.eval_kill",
+        "SIGKILL each process under up: rejoin time, the robot standing, nothing left after up",
+    ),
 }
 
 
