@@ -5,7 +5,8 @@ private router port, robot name and dashboard ports (so it never meets another s
 same machine), waits until every process holds its liveliness token, and opens a Bus for the
 caller. ``up`` starts each service in its own process group; ``pids()`` finds them as ``up``'s
 children. ``stop()`` stops ``up`` (which stops its services), then kills whatever is left of
-every group it saw, and checks that no process of this stack remains.
+every group it saw, and checks that no process of this stack remains. ``up`` watches this
+process: if it dies without stopping the stack, ``up`` stops it.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from shared.bus import Bus
 from shared.config import CONFIGS_DIR, StackConfig, load_stack
 from shared.launcher import MODULES, free_port, signal_group, wait_for_tcp
 from shared.messages import Health
+from shared.parent import PARENT_ENV
 from thrustwalk.benchmarks.procstat import all_stats, children, cmdline
 
 #: ``python -m MODULE`` -> process name (the launcher's table, inverted).
@@ -131,7 +133,7 @@ class LiveStack:
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
-            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+            env={**os.environ, "PYTHONUNBUFFERED": "1", PARENT_ENV: str(os.getpid())},
             start_new_session=True,
         )
         self._pump = threading.Thread(target=self._read_output, daemon=True)
