@@ -155,12 +155,24 @@ class MpcService(ServiceBase):
             return self.loop.health()
 
     def health_status(self) -> tuple[Literal["ok", "degraded", "fault"], str]:
-        """Degraded while the e-stop holds or the last solve failed."""
+        """:func:`loop_status` of the core."""
         with self.ctx.lock:
-            last = self.loop.last_reply
-            if self.loop.estop:
-                return "degraded", "e-stop: thrust 0"
-            status = last.diagnostics.status if last is not None else "skipped"
-        if status in ("skipped", "estop") or status.startswith("solved"):
-            return "ok", ""
+            return loop_status(self.loop)
+
+
+def loop_status(loop: MpcLoop) -> tuple[Literal["ok", "degraded", "fault"], str]:
+    """Health of an MPC core: degraded while the e-stop holds, while the last solve failed, and
+    while crd is requested but the last answer ran nominal (``fallback_reason`` says why:
+    no prediction, a stale one, a residual over the limit, ...)."""
+    last = loop.last_reply
+    if loop.estop:
+        return "degraded", "e-stop: thrust 0"
+    if last is None:
+        return "ok", ""
+    diag = last.diagnostics
+    status = diag.status
+    if not (status in ("skipped", "estop") or status.startswith("solved")):
         return "degraded", f"last solve: {status}"
+    if loop.mode == "crd" and diag.mode_requested == "crd" and diag.mode_used == "nominal":
+        return "degraded", f"crd requested, running nominal: {diag.fallback_reason or 'fallback'}"
+    return "ok", ""
