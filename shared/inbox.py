@@ -12,7 +12,8 @@ drop counters (so Health shows them) under ``cmd/joints`` / ``cmd/thrust``:
 * ``not_due``: lockstep, a scheduled command for a tick the schedule does not wait for (it would
   race the plant and break determinism);
 * ``estop``: a joint or thrust command while the e-stop owns the targets, or one answering a
-  state that still reported the e-stop (``RobotState.estop``) after the release.
+  state that still reported the e-stop (``RobotState.estop``) after the release;
+* ``fault``: a joint or thrust command after a fall was declared, until the plant's reset.
 
 A refused command still ANSWERS its tick (the sender did reply, so lockstep goes on), but the
 plant keeps what it had. ``select`` gives the targets for one tick with the fallbacks: no joint
@@ -32,6 +33,16 @@ release, and ramps from the stand pose to those commands over ``estop_resume_s``
 has taken no joint command since its reset holds its pose instead of ramping (nothing moved
 it; on hardware that is the pose the legs woke up in). Ramps count ticks (``select`` calls),
 so lockstep stays deterministic. Pure Python/numpy: ticks only, no clocks.
+
+A fall (``sim.safety.fall``, :class:`shared.fall.FallDetector`, fed by :meth:`observe` with
+every state the plant steps to) latches a fault until :meth:`reset`: thrust 0 from the next
+tick, as for the e-stop (``Selection.estop``, so the state reports it and the controllers
+stand down), every command refused, and the joint targets held at the joint angles MEASURED in
+the state that declared it, clipped to the limits. Held, not limp: the held pose is where the
+legs already are (no servo error, so no motion), a limp leg would fold under the body onto its
+propeller at the knee, and the same holding targets serve a plant whose servos cannot go
+torque-free. The e-stop may still be engaged or released meanwhile; it takes over again only
+after the reset.
 """
 
 from __future__ import annotations
@@ -48,7 +59,8 @@ import numpy.typing as npt
 from shared.bus import DropCounter
 from shared.config.robot import ThrusterParams
 from shared.config.sim import SafetyConfig
-from shared.messages import EStop, JointCommand, ThrustCommand
+from shared.fall import FallDetector
+from shared.messages import EStop, JointCommand, RobotState, ThrustCommand
 from shared.ticks import Due
 from shared.topics import CMD_JOINTS, CMD_THRUST
 
@@ -131,6 +143,7 @@ class Selection:
     estop: bool
     joint_timed_out: bool
     thrust_timed_out: bool
+    fault: bool = False  # a fall was declared: thrust 0 and the joints held until the reset
 
 
 class CommandInbox:
@@ -150,13 +163,15 @@ class CommandInbox:
         every_ticks: dict[str, int] | None = None,
         initial_rad: FloatArray | None = None,
         estop_rad: FloatArray | None = None,
+        fall: FallDetector | None = None,
     ) -> None:
         """Limits from the URDF and thruster params; timeouts and ramps converted to ticks.
 
         ``every_ticks`` (lockstep): topic name -> period of the scheduled commands on it; a
         command for a tick that is not due is ignored, since it would race the plant.
         ``initial_rad``: the target before any joint command (default ``stand_rad``);
-        ``estop_rad``: the e-stop pose (default ``stand_rad``; see :func:`estop_pose`).
+        ``estop_rad``: the e-stop pose (default ``stand_rad``; see :func:`estop_pose`);
+        ``fall``: the fall detector :meth:`observe` feeds (None: no fall detection).
         """
         self._lower, self._upper = joint_lower_rad, joint_upper_rad
         self._stand = np.array(stand_rad, dtype=np.float64)
@@ -178,6 +193,7 @@ class CommandInbox:
         # released: commands for earlier ticks answered an e-stop state (None: all of them, until
         # the first step after the release says which tick is the first to report it)
         self._resume_tick: int | None = 0
+        self.fall = fall
         self.reset()
 
     def reset(self) -> None:
@@ -190,6 +206,10 @@ class CommandInbox:
         self._commanded = False  # a joint command was taken since the reset
         self._ramp = None
         self._resume_tick = 0
+        self.fault_reason = ""  # a fall was declared (latched until this reset)
+        self._fault_target = self._initial
+        if self.fall is not None:
+            self.fall.reset()
         if self.estop:  # the plant is back in its initial pose: hold it
             self.estop_phase = EStopPhase.HOLDING
         elif self.estop_phase is not EStopPhase.OFF:
@@ -225,6 +245,28 @@ class CommandInbox:
             return f"e-stop released: {self.estop_phase.value}"
         return ""
 
+    def observe(self, state: RobotState) -> bool:
+        """Feed the state the plant stepped to to the fall detector; True when it declares a
+        fall on this state (the fault is then latched: :meth:`on_fault`)."""
+        if self.fall is None or not self.fall.update(state):
+            return False
+        self.on_fault(self.fall.reason, state.joint_pos_rad)
+        return True
+
+    def on_fault(self, reason: str, joint_pos_rad: Sequence[float]) -> None:
+        """Latch a fault until :meth:`reset`: thrust 0, the joint targets held at
+        ``joint_pos_rad`` (clipped to the limits), every command refused."""
+        if self.fault_reason:
+            return
+        self.fault_reason = reason or "fault"
+        q = np.asarray(joint_pos_rad, dtype=np.float64)
+        self._fault_target = np.clip(q, self._lower, self._upper)
+        self._joints, self._thrust, self._speed = None, None, np.zeros(4)
+
+    def fault_gauges(self) -> dict[str, float]:
+        """Health gauge ``fault`` (0/1): a fall was declared and the plant holds until a reset."""
+        return {"fault": float(bool(self.fault_reason))}
+
     def _sequence(self, topic: str, tick: int, held: int, now: int) -> bool:
         if tick > now:
             self._drops.count(topic, "future_tick", f"tick {tick} > current {now}")
@@ -243,6 +285,9 @@ class CommandInbox:
         held = self._joints.tick if self._joints is not None else -1
         if not self._sequence(CMD_JOINTS.name, cmd.tick, held, now_tick):
             return Verdict.IGNORED
+        if self.fault_reason:
+            self._drops.count(CMD_JOINTS.name, "fault", f"tick {cmd.tick}: {self.fault_reason}")
+            return Verdict.REFUSED
         if self.estop_phase is not EStopPhase.OFF and self._refuse(CMD_JOINTS.name, cmd.tick):
             return Verdict.REFUSED
         q = np.asarray(cmd.joint_pos_rad, dtype=np.float64)
@@ -259,6 +304,9 @@ class CommandInbox:
         held = self._thrust.tick if self._thrust is not None else -1
         if not self._sequence(CMD_THRUST.name, cmd.tick, held, now_tick):
             return Verdict.IGNORED
+        if self.fault_reason:
+            self._drops.count(CMD_THRUST.name, "fault", f"tick {cmd.tick}: {self.fault_reason}")
+            return Verdict.REFUSED
         if self.estop_phase is not EStopPhase.OFF and self._refuse(CMD_THRUST.name, cmd.tick):
             return Verdict.REFUSED
         thr = self._thr
@@ -345,6 +393,9 @@ class CommandInbox:
         t_age = tick - self._thrust.tick if self._thrust is not None else -1
         joint_out = j_age > self._joint_timeout
         thrust_out = t_age > self._thrust_timeout
+        if self.fault_reason:
+            self._last_target = self._fault_target
+            return Selection(self._fault_target, np.zeros(4), -1, -1, True, False, False, True)
         if self.estop_phase is not EStopPhase.OFF:
             return self._select_estop(tick, j_age, t_age, joint_out, thrust_out)
         target = self._joint_target
@@ -414,13 +465,18 @@ def plant_inbox(
     drops: DropCounter,
     due: Sequence[Due] | None,
     initial_rad: FloatArray | None = None,
+    stand_height_m: float | None = None,
 ) -> CommandInbox:
     """The one way a plant (sim, hardware, the in-process chain) builds its command inbox.
 
     Joint limits come from the robot model; ``due`` is the lockstep schedule
     (:func:`shared.ticks.schedule`), or None for a plant on the wall clock; ``initial_rad``
-    the target before any joint command (default: the stand pose).
+    the target before any joint command (default: the stand pose); ``stand_height_m``: the
+    base height of the stand pose, for the fall detector (``safety.fall``; None: none).
     """
+    fall = None
+    if stand_height_m is not None and safety.fall.enabled:
+        fall = FallDetector(safety.fall, stand_height_m, control_hz)
     return CommandInbox(
         joint_lower_rad=model.joint_lower_rad,
         joint_upper_rad=model.joint_upper_rad,
@@ -433,4 +489,5 @@ def plant_inbox(
         every_ticks=None if due is None else {d.topic: d.every_ticks for d in due},
         initial_rad=initial_rad,
         estop_rad=estop_pose(model, stand_rad, safety),
+        fall=fall,
     )

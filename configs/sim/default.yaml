@@ -36,3 +36,12 @@ safety:
   # (|roll| <= 3.3°, |pitch| <= 2.1°); a 5 cm crouch, also 20 of 20, tilts more (3.9°, 2.6°).
   estop_pose: centred        # centred | stand
   estop_crouch_m: 0.0        # [m] the e-stop pose's body this much below the stand's
+  # Fall (shared/fall.py): tilt or height beyond these on every state for hold_s: thrust 0, the
+  # joints held where they are, health fault, every command refused until a reset. The limits
+  # are the evaluations' own fall criterion (thrustwalk/metrics.py), so the plant only declares
+  # a fall the evaluations already count.
+  fall:
+    enabled: true
+    max_tilt_deg: 60.0         # |roll| or |pitch| above this [deg]
+    min_height_fraction: 0.5   # or the base below this fraction of the stand height
+    hold_s: 0.02               # [s] on every state before the fall is declared (latched)

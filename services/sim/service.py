@@ -73,6 +73,7 @@ class SimService(ServiceBase):
             control_hz=cfg.rates.control_hz,
             drops=ctx.bus.drops,
             due=self.due if cfg.lockstep.enabled else None,
+            stand_height_m=self.plant.params.stand.base_height_m,
         )
         self.barrier = TickBarrier(self.due)
         self._pub = ctx.bus.state_publisher(cfg.rates.control_per_mpc)
@@ -149,6 +150,8 @@ class SimService(ServiceBase):
         )
         if not math.isfinite(state.t_s + sum(state.base_pos_m) + sum(state.joint_pos_rad)):
             raise RuntimeError(f"the plant's state at tick {state.tick} is not finite")
+        if self.inbox.observe(state):
+            log.error("%s: thrust 0, joints held until a reset", self.inbox.fault_reason)
         ages = self._age_max
         ages[0] = max(ages[0], sel.joint_age_ticks)
         ages[1] = max(ages[1], sel.thrust_age_ticks)
@@ -257,6 +260,7 @@ class SimService(ServiceBase):
             "thrust_cmd_age_max_ticks": float(thrust_age),
             "body_ground_contacts": float(self.plant.other_contacts),
             **self.inbox.estop_gauges(),
+            **self.inbox.fault_gauges(),
             **self.plant.domain.as_gauges(),
         }
         if not self.ctx.cfg.lockstep.enabled:
@@ -278,8 +282,10 @@ class SimService(ServiceBase):
         )
 
     def health_status(self) -> tuple[Literal["ok", "degraded", "fault"], str]:
-        """Degraded while the e-stop is engaged or releasing, commands have timed out, or
-        (realtime) too many ticks missed their deadline."""
+        """Fault after a declared fall (until a reset); degraded while the e-stop is engaged or
+        releasing, commands have timed out, or (realtime) too many ticks missed their deadline."""
+        if self.inbox.fault_reason:
+            return "fault", f"{self.inbox.fault_reason}: thrust 0, joints held until a reset"
         sel = self._selection
         estop = self.inbox.estop_detail()
         if estop:

@@ -69,6 +69,21 @@ class PushLimits(Config, frozen=True, kw_only=True):
     max_lead_s: Positive = 60.0  # how far in the future a push may be scheduled
 
 
+class FallConfig(Config, frozen=True, kw_only=True):
+    """When the plant declares a fall (``shared.fall``): ``|roll|`` or ``|pitch|`` above
+    ``max_tilt_deg``, or the base below ``min_height_fraction`` of the stand height, on every
+    state for ``hold_s``. Then thrust 0, the joints held where they are, health ``fault``, every
+    command refused until a reset (``shared.inbox``). The defaults are the evaluations' fall
+    criterion (``thrustwalk.metrics``) plus the hold, so the plant never declares a fall in a
+    trial they count as recovered.
+    """
+
+    enabled: bool = True
+    max_tilt_deg: Annotated[float, msgspec.Meta(gt=0.0, le=180.0)] = 60.0
+    min_height_fraction: Annotated[float, msgspec.Meta(ge=0.0, le=1.0)] = 0.5
+    hold_s: NonNegative = 0.02
+
+
 class SafetyConfig(Config, frozen=True, kw_only=True):
     """What the plant does when commands stop or the e-stop is engaged (``shared.inbox``).
 
@@ -90,6 +105,7 @@ class SafetyConfig(Config, frozen=True, kw_only=True):
     estop_resume_s: Positive = 0.1  # released: from the stand pose to the controllers' commands
     estop_pose: Literal["stand", "centred"] = "centred"
     estop_crouch_m: NonNegative = 0.0  # the e-stop pose's body this much below the stand's
+    fall: FallConfig = FallConfig()
 
 
 class DeadlineConfig(Config, frozen=True, kw_only=True):

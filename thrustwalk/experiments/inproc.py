@@ -57,6 +57,7 @@ class Chain:
             control_hz=cfg.rates.control_hz,
             drops=self.drops,
             due=due,
+            stand_height_m=self.plant.params.stand.base_height_m,
         )
         self.gait = build_gait(cfg) if "gait" in services else None
         self.mpc = build_mpc(cfg) if "mpc" in services else None
@@ -79,12 +80,14 @@ class Chain:
         if self.gait is not None:
             self.inbox.on_joints(self.gait.on_state(state).joints, tick)
         sel = self.inbox.select(tick)
-        return self.plant.step(
+        new = self.plant.step(
             sel.joint_target_rad,
             sel.prop_speed_rad_s,
             ages=(sel.joint_age_ticks, sel.thrust_age_ticks),
             estop=sel.estop,
         )
+        self.inbox.observe(new)  # the plant's fall detection, as the sim service's step
+        return new
 
     def estop(self, engaged: bool, reason: str = "") -> None:
         """Deliver ``control/estop`` to everything that subscribes to it: the plant's inbox, the
