@@ -1,8 +1,10 @@
 """A typed publish/subscribe/query bus over one Zenoh session.
 
 Every payload is a msgspec JSON message (shared.messages) on a key from shared.topics. The bus
-decodes and validates before a handler sees anything; a payload that fails (bad JSON, wrong type
-or length, NaN/Inf, out of range) is dropped, counted per ``topic:kind`` and logged once per kind.
+decodes and validates before a handler sees anything; a payload that fails (larger than
+``MAX_PAYLOAD_BYTES``, bad JSON, wrong type or length, NaN/Inf, out of range) is dropped,
+counted per ``topic:kind`` and logged: the first of each kind, then at most one line per kind
+every ``LOG_EVERY_S`` with the count since (a flood of bad input cannot flood the log).
 A handler that raises is counted the same way: nothing raises into Zenoh's threads.
 
 Callbacks run on Zenoh threads. Handlers registered with the same ``lock`` never run
@@ -28,23 +30,42 @@ from shared.topics import ROOT, STATE, STATE_MPC, Service, Topic, liveliness_key
 M = TypeVar("M", bound=Msg)
 R = TypeVar("R", bound=Msg)
 log = logging.getLogger(__name__)
+#: Larger payloads are dropped undecoded (``too_large``): the largest message, a RobotState or a
+#: Health, is a few kB of JSON.
+MAX_PAYLOAD_BYTES = 64 * 1024
+#: After the first drop of a kind is logged, at most one line per kind this often [s].
+LOG_EVERY_S = 10.0
 
 
 class DropCounter:
-    """Thread-safe counts of dropped inputs, keyed ``"<topic>:<kind>"``; logs each key once."""
+    """Thread-safe counts of dropped inputs, keyed ``"<topic>:<kind>"``; logs the first of each
+    key, then at most one line per key every ``LOG_EVERY_S`` (with the count since)."""
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self._counts: dict[str, int] = {}
+        self._logged: dict[str, tuple[float, int]] = {}  # key -> (monotonic s, count) at its log
 
     def count(self, topic: str, kind: str, detail: str = "") -> None:
-        """Count one drop of ``kind`` on ``topic`` (log the first of each key)."""
+        """Count one drop of ``kind`` on ``topic`` (logged rate-limited, see the class)."""
         key = f"{topic}:{kind}"
         with self._lock:
             n = self._counts.get(key, 0) + 1
             self._counts[key] = n
+            if n > 1:
+                last_s, last_n = self._logged[key]
+                now = time.monotonic()
+                if now - last_s < LOG_EVERY_S:
+                    return
+                self._logged[key] = (now, n)
+            else:
+                self._logged[key] = (time.monotonic(), n)
         if n == 1:
-            log.warning("dropped %s on %s (%s); further ones are only counted", kind, topic, detail)
+            log.warning(
+                "dropped %s on %s (%s); further ones are only counted", kind, topic, detail[:200]
+            )
+        else:
+            log.warning("dropped %d more %s on %s (%s)", n - last_n, kind, topic, detail[:200])
 
     def snapshot(self) -> dict[str, int]:
         """A copy of the counters."""
@@ -163,6 +184,9 @@ class Channel(Generic[M]):
 
     def decode(self, payload: bytes) -> M | None:
         """The message in ``payload``, or None (counted in the bus's drops) if it is invalid."""
+        if len(payload) > MAX_PAYLOAD_BYTES:
+            self._drops.count(self.name, "too_large", f"{len(payload)} bytes")
+            return None
         try:
             return self._decode(payload)
         except (msgspec.DecodeError, msgspec.ValidationError, ValueError) as err:
@@ -230,8 +254,12 @@ class Bus:
         decode = msgspec.json.Decoder(msg_type).decode
 
         def on_sample(sample: Any) -> None:
+            payload = sample.payload.to_bytes()
+            if len(payload) > MAX_PAYLOAD_BYTES:
+                self.drops.count(name, "too_large", f"{len(payload)} bytes")
+                return
             try:
-                msg = decode(sample.payload.to_bytes())
+                msg = decode(payload)
             except (msgspec.DecodeError, msgspec.ValidationError, ValueError) as err:
                 self.drops.count(name, classify_decode_error(err), str(err))
                 return
@@ -304,11 +332,16 @@ class Bus:
 
         def on_query(query: Any) -> None:
             payload = query.payload
+            raw = payload.to_bytes() if payload is not None else b""
+            if len(raw) > MAX_PAYLOAD_BYTES:
+                self.drops.count(name, "too_large", f"{len(raw)} bytes")
+                query.reply_err(f"bad request: {len(raw)} bytes > {MAX_PAYLOAD_BYTES}".encode())
+                return
             try:
-                req = decode(payload.to_bytes() if payload is not None else b"")
+                req = decode(raw)
             except (msgspec.DecodeError, msgspec.ValidationError, ValueError) as err:
                 self.drops.count(name, classify_decode_error(err), str(err))
-                query.reply_err(f"bad request: {err}".encode())
+                query.reply_err(f"bad request: {str(err)[:200]}".encode())
                 return
             try:
                 if lock is None:

@@ -472,10 +472,12 @@ def plant_inbox(
     Joint limits come from the robot model; ``due`` is the lockstep schedule
     (:func:`shared.ticks.schedule`), or None for a plant on the wall clock; ``initial_rad``
     the target before any joint command (default: the stand pose); ``stand_height_m``: the
-    base height of the stand pose, for the fall detector (``safety.fall``; None: none).
+    base height of the stand pose, for the fall detector (``safety.fall``, in lockstep only
+    with ``in_lockstep``; None: none).
     """
     fall = None
-    if stand_height_m is not None and safety.fall.enabled:
+    detect = safety.fall.enabled and (due is None or safety.fall.in_lockstep)
+    if stand_height_m is not None and detect:
         fall = FallDetector(safety.fall, stand_height_m, control_hz)
     return CommandInbox(
         joint_lower_rad=model.joint_lower_rad,

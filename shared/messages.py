@@ -12,11 +12,13 @@ Conventions, fixed once here:
 * ``tick`` in a command is the tick of the RobotState it answers (DESIGN.md, ticks).
 
 Decoding validates lengths and ranges (``msgspec.Meta``) and finiteness, so a subscriber only
-ever sees well-formed messages; ``shared.bus`` counts the rest. Finiteness comes with JSON: it has
-no NaN or Infinity, msgspec encodes a non-finite float as ``null`` and refuses ``null`` (and a
-number beyond the float range) where a float is declared. Constructing a message checks nothing
-(a service's own messages are not validated again on its hot path); :func:`check_finite` checks
-one explicitly.
+ever sees well-formed messages; every string, variable-length array and map from the bus is
+bounded (``Name``: 128 characters, ``Text``: 2048, ``Series``: 1000 floats, Health's maps 256
+entries), so none can make a handler hold, log or answer an unbounded one; ``shared.bus``
+counts the rest. Finiteness comes with JSON: it has no NaN or Infinity, msgspec encodes a
+non-finite float as ``null`` and refuses ``null`` (and a number beyond the float range) where a
+float is declared. Constructing a message checks nothing (a service's own messages are not
+validated again on its hot path); :func:`check_finite` checks one explicitly.
 """
 
 from __future__ import annotations
@@ -41,6 +43,9 @@ NonNeg = Annotated[float, msgspec.Meta(ge=0.0)]
 Probability = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
 
 ControllerMode = Literal["none", "nominal", "crd"]
+Name = Annotated[str, msgspec.Meta(max_length=128)]  # ids, names, statuses
+Text = Annotated[str, msgspec.Meta(max_length=2048)]  # reasons, details
+Series = Annotated[tuple[float, ...], msgspec.Meta(max_length=1000)]  # e.g. an MPC prediction
 
 
 def check_finite(msg: msgspec.Struct) -> None:
@@ -118,7 +123,7 @@ class CrdPrediction(Msg, frozen=True, kw_only=True):
     force_body_n: Legs3x4  # F_i,NN in B (before multiplying by the contact probability)
     contact_prob: Annotated[tuple[Probability, ...], msgspec.Meta(min_length=4, max_length=4)]
     residual_ang_acc_rad_s2: Vec3  # B: I^-1 sum_i C_i (d_i x F_i)
-    model_id: str
+    model_id: Name
     infer_us: NonNeg
     # d(residual)/d(thrust_i) [rad/s^2 per N], 3x4 row-major (axis x, y, z; prop FL, FR, RL,
     # RR): how the residual moves with each leg's thrust input, so the MPC can linearise the
@@ -137,14 +142,14 @@ class MpcDiagnostics(Msg, frozen=True, kw_only=True):
     tick: Tick
     mode_requested: ControllerMode
     mode_used: ControllerMode
-    fallback_reason: str = ""  # why mode_used differs from mode_requested
-    status: str  # solver status ("solved", ...), or "skipped" in mode none
+    fallback_reason: Text = ""  # why mode_used differs from mode_requested
+    status: Name  # solver status ("solved", ...), or "skipped" in mode none
     iterations: Annotated[int, msgspec.Meta(ge=0)]
     solve_us: NonNeg
     horizon_dt_s: NonNeg
-    pred_roll_rad: tuple[float, ...]  # x_1..x_H
-    pred_pitch_rad: tuple[float, ...]
-    pred_yaw_rad: tuple[float, ...]
+    pred_roll_rad: Series  # x_1..x_H
+    pred_pitch_rad: Series
+    pred_yaw_rad: Series
     residual_ang_acc_rad_s2: Vec3  # the residual used (zeros when nominal)
     residual_age_ticks: Annotated[int, msgspec.Meta(ge=-1)] = -1  # -1: none used
     thrust_n: Props4
@@ -154,7 +159,7 @@ class GaitPhase(Msg, frozen=True, kw_only=True):
     """The gait's schedule and targets at ``tick``."""
 
     tick: Tick
-    gait: str
+    gait: Name
     phase: Annotated[
         tuple[Annotated[float, msgspec.Meta(ge=0.0, le=1.0)], ...],
         msgspec.Meta(min_length=4, max_length=4),
@@ -174,15 +179,15 @@ class Push(Msg, frozen=True, kw_only=True):
     force_world_n: Vec3
     duration_s: Annotated[float, msgspec.Meta(gt=0.0)]
     start_s: NonNeg | None = None
-    push_id: str = ""
+    push_id: Name = ""
 
 
 class PushAck(Msg, frozen=True, kw_only=True):
     """The plant's answer to a Push: accepted, or refused with the reason."""
 
-    push_id: str
+    push_id: Name
     accepted: bool
-    reason: str = ""
+    reason: Text = ""
     start_s: float = 0.0
 
 
@@ -195,7 +200,7 @@ class ModeCommand(Msg, frozen=True, kw_only=True):
 class GaitCommand(Msg, frozen=True, kw_only=True):
     """Select the gait and velocity command (``control/gait``); ``stand`` holds the feet down."""
 
-    gait: str
+    gait: Name
     vx_m_s: float = 0.0
     vy_m_s: float = 0.0
     yaw_rate_rad_s: float = 0.0
@@ -207,7 +212,7 @@ class EStop(Msg, frozen=True, kw_only=True):
     e-stop pose and holds them (``shared.inbox``); released, back through the stand pose."""
 
     engaged: bool
-    reason: str = ""
+    reason: Text = ""
 
 
 class ResetRequest(Msg, frozen=True, kw_only=True):
@@ -222,7 +227,7 @@ class ResetReply(Msg, frozen=True, kw_only=True):
 
     ok: bool
     tick: Tick = 0
-    reason: str = ""
+    reason: Text = ""
 
 
 class ArmRequest(Msg, frozen=True, kw_only=True):
@@ -233,7 +238,7 @@ class ArmRequest(Msg, frozen=True, kw_only=True):
     """
 
     arm: bool
-    reason: str = ""  # who and why, for the log
+    reason: Text = ""  # who and why, for the log
 
 
 class ArmReply(Msg, frozen=True, kw_only=True):
@@ -241,23 +246,23 @@ class ArmReply(Msg, frozen=True, kw_only=True):
 
     accepted: bool
     armed: bool
-    reason: str = ""
+    reason: Text = ""
 
 
 class Health(Msg, frozen=True, kw_only=True):
     """A service's vital signs, published at 2 Hz by the runtime."""
 
-    service: str
+    service: Name
     pid: int
     uptime_s: NonNeg
     loop_hz: NonNeg  # handled messages (or ticks) per second over the last window
     handler_us_p50: NonNeg
     handler_us_p99: NonNeg
     handled: Annotated[int, msgspec.Meta(ge=0)]
-    drops: dict[str, int]  # "<topic>:<kind>" -> count
+    drops: Annotated[dict[Name, int], msgspec.Meta(max_length=256)]  # "<topic>:<kind>" -> n
     status: Literal["ok", "degraded", "fault"] = "ok"
-    detail: str = ""
-    extra: dict[str, float] = {}  # service-specific gauges (e.g. mpc solve_us, crd age)
+    detail: Text = ""
+    extra: Annotated[dict[Name, float], msgspec.Meta(max_length=256)] = {}  # service gauges
 
 
 ALL_MESSAGES: tuple[type[Msg], ...] = (

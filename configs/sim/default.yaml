@@ -20,6 +20,8 @@ push:                  # outside these a push is refused with the reason (never 
   max_force_n: 60.0    # [N]
   max_duration_s: 2.0  # [s]
   max_lead_s: 60.0     # how far ahead a push may be scheduled [s]
+  max_pending: 8       # accepted pushes not over yet (scheduled ahead or acting)
+  max_per_s: 10        # accepted pushes in any second of sim time
 safety:
   joint_cmd_timeout_s: 0.1   # [s], then hold the last joint target (stand pose if none yet)
   thrust_cmd_timeout_s: 0.1  # [s], then thrust 0
@@ -39,9 +41,11 @@ safety:
   # Fall (shared/fall.py): tilt or height beyond these on every state for hold_s: thrust 0, the
   # joints held where they are, health fault, every command refused until a reset. The limits
   # are the evaluations' own fall criterion (thrustwalk/metrics.py), so the plant only declares
-  # a fall the evaluations already count.
+  # a fall the evaluations already count. Realtime only unless in_lockstep: lockstep episodes
+  # run on after a fall, and a fallen trial's peak roll and roll RMSE include those states.
   fall:
     enabled: true
+    in_lockstep: false         # also in lockstep runs (thrustwalk run, the evals)
     max_tilt_deg: 60.0         # |roll| or |pitch| above this [deg]
     min_height_fraction: 0.5   # or the base below this fraction of the stand height
     hold_s: 0.02               # [s] on every state before the fall is declared (latched)

@@ -4,12 +4,16 @@ A push is a constant world-frame force at the base's centre of mass (the base li
 the physics steps ``[start, start + duration)``. Times are converted to whole physics steps once,
 on acceptance, so application is exact and deterministic. A push outside the limits, in the
 past, too far ahead, or overlapping an accepted one is REFUSED with the reason (never clipped):
-the caller asked for a specific disturbance and must know it did not happen.
+the caller asked for a specific disturbance and must know it did not happen. So is one beyond
+the flood bounds (``sim.push.max_pending`` accepted pushes not over yet, ``max_per_s`` accepted
+in any second of sim time): the schedule stays short, so a flood of requests costs the plant
+only their validation, never a longer lookup per physics step.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,12 +45,15 @@ class PushSchedule:
         self.physics_hz = physics_hz
         self.pushes: list[ScheduledPush] = []
         self._counter = 0
+        self._accepted_at: deque[int] = deque()  # physics steps of the latest acceptances
+        self.refused = 0  # requests refused since the plant started
         # active_force's last answer and the steps [lo, hi) over which it holds
         self._span: tuple[int, int, tuple[float, float, float] | None] = (0, 0, None)
 
     def clear(self) -> None:
         """Forget every push (episode reset)."""
         self.pushes.clear()
+        self._accepted_at.clear()
         self._span = (0, 0, None)
 
     def request(self, push: Push, now_step: int) -> PushAck:
@@ -55,7 +62,7 @@ class PushSchedule:
         push_id = push.push_id or f"push-{self._counter}"
         now_s = now_step / self.physics_hz
         start_s = now_s if push.start_s is None else push.start_s
-        reason = self._refusal(push, start_s, now_s)
+        reason = self._refusal(push, start_s, now_s) or self._flood(now_step)
         start_step = round(start_s * self.physics_hz)
         end_step = start_step + max(1, round(push.duration_s * self.physics_hz))
         if not reason:
@@ -66,7 +73,9 @@ class PushSchedule:
             if clash is not None:
                 reason = f"overlaps accepted push {clash.push_id!r}; pushes do not stack"
         if reason:
+            self.refused += 1
             return PushAck(push_id=push_id, accepted=False, reason=reason, start_s=start_s)
+        self._accepted_at.append(now_step)
         force = (
             float(push.force_world_n[0]),
             float(push.force_world_n[1]),
@@ -75,6 +84,19 @@ class PushSchedule:
         self.pushes.append(ScheduledPush(push_id, force, start_step, end_step))
         self._span = (0, 0, None)
         return PushAck(push_id=push_id, accepted=True, start_s=start_step / self.physics_hz)
+
+    def _flood(self, now_step: int) -> str:
+        """Why the flood bounds refuse a push at ``now_step`` ("" when they do not)."""
+        lim = self.limits
+        pending = sum(p.end_step > now_step for p in self.pushes)
+        if pending >= lim.max_pending:
+            return f"{pending} pushes pending, the limit is {lim.max_pending} (sim.push)"
+        window = self._accepted_at
+        while window and window[0] <= now_step - self.physics_hz:
+            window.popleft()
+        if len(window) >= lim.max_per_s:
+            return f"{len(window)} pushes accepted in the last second, the limit is {lim.max_per_s}"
+        return ""
 
     def _refusal(self, push: Push, start_s: float, now_s: float) -> str:
         force = math.sqrt(sum(f * f for f in push.force_world_n))

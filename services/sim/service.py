@@ -103,8 +103,10 @@ class SimService(ServiceBase):
             self.barrier.arrived(CMD_THRUST.name, cmd.tick)
 
     def _on_estop(self, msg: EStop) -> None:
+        was = self.inbox.estop
         self.inbox.on_estop(msg)
-        log.warning("e-stop %s (%s)", "ENGAGED" if msg.engaged else "released", msg.reason)
+        if self.inbox.estop != was:  # repeats change nothing: not logged (a flood stays quiet)
+            log.warning("e-stop %s (%s)", "ENGAGED" if msg.engaged else "released", msg.reason)
 
     def _on_push_request(self, push: Push) -> PushAck:
         ack = self.plant.request_push(push)
@@ -259,6 +261,8 @@ class SimService(ServiceBase):
             "joint_cmd_age_max_ticks": float(joint_age),
             "thrust_cmd_age_max_ticks": float(thrust_age),
             "body_ground_contacts": float(self.plant.other_contacts),
+            "pushes_pending": float(len(self.plant.pushes.pushes)),
+            "pushes_refused": float(self.plant.pushes.refused),
             **self.inbox.estop_gauges(),
             **self.inbox.fault_gauges(),
             **self.plant.domain.as_gauges(),

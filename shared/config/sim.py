@@ -61,12 +61,17 @@ class DomainConfig(Config, frozen=True, kw_only=True):
 class PushLimits(Config, frozen=True, kw_only=True):
     """What a push on the base may be; anything outside is refused with the reason, never clipped.
 
-    60 N is 4x the paper's 15 N test push (~0.9 g on 6.7 kg); 2 s is 4x its duration.
+    60 N is 4x the paper's 15 N test push (~0.9 g on 6.7 kg); 2 s is 4x its duration. A flood
+    of requests is bounded too: at most ``max_pending`` accepted pushes not yet over (the plant
+    looks them up every physics step), and at most ``max_per_s`` accepted in any second of sim
+    time; the rest are refused (counted in the plant's Health) and cost only their validation.
     """
 
     max_force_n: Positive = 60.0
     max_duration_s: Positive = 2.0
     max_lead_s: Positive = 60.0  # how far in the future a push may be scheduled
+    max_pending: Annotated[int, msgspec.Meta(ge=1)] = 8
+    max_per_s: Annotated[int, msgspec.Meta(ge=1)] = 10
 
 
 class FallConfig(Config, frozen=True, kw_only=True):
@@ -76,9 +81,15 @@ class FallConfig(Config, frozen=True, kw_only=True):
     command refused until a reset (``shared.inbox``). The defaults are the evaluations' fall
     criterion (``thrustwalk.metrics``) plus the hold, so the plant never declares a fall in a
     trial they count as recovered.
+
+    On the wall clock (the stack as users run it) only, unless ``in_lockstep``: a lockstep
+    episode is judged by its runner's own fall criterion and runs to its end after a fall, and
+    a fallen trial's episode metrics (its peak roll, its roll RMSE) include the states after
+    it, which a plant that stops would change.
     """
 
     enabled: bool = True
+    in_lockstep: bool = False  # also in lockstep runs (``thrustwalk run``, the evaluations)
     max_tilt_deg: Annotated[float, msgspec.Meta(gt=0.0, le=180.0)] = 60.0
     min_height_fraction: Annotated[float, msgspec.Meta(ge=0.0, le=1.0)] = 0.5
     hold_s: NonNegative = 0.02

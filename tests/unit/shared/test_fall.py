@@ -148,3 +148,24 @@ def test_no_stand_height_no_detection(params: RobotParams, model: RobotModel) ->
     )
     assert inbox.fall is None
     assert not any(inbox.observe(state(k, roll=2.0)) for k in range(50))
+
+
+def test_lockstep_plants_detect_only_with_in_lockstep(
+    params: RobotParams, model: RobotModel
+) -> None:
+    from shared.ticks import Due  # noqa: PLC0415
+
+    due = [Due(service="gait", topic="cmd/joints", every_ticks=1)]
+    for in_lockstep, expect in ((False, False), (True, True)):
+        inbox = plant_inbox(
+            model,
+            stand_rad=np.array(params.stand.joint_angles_rad),
+            thruster=params.thruster,
+            safety=SafetyConfig(fall=FallConfig(hold_s=0.0, in_lockstep=in_lockstep)),
+            control_hz=HZ,
+            drops=DropCounter(),
+            due=due,
+            stand_height_m=params.stand.base_height_m,
+        )
+        assert (inbox.fall is not None) is expect
+        assert inbox.observe(state(1, roll=1.2)) is expect

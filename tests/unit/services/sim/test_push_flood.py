@@ -1,0 +1,73 @@
+"""A flood of pushes: refused beyond the bounds (``sim.push``), counted in Health, no crash,
+and the plant's schedule stays short. (Its step cost under the flood: ``thrustwalk bench --only
+push_flood``; no timing here.)"""
+
+from __future__ import annotations
+
+import msgspec
+import numpy as np
+
+from services.sim.pushes import PushSchedule
+from services.sim.service import SimService
+from shared.config import load_stack
+from shared.config.sim import PushLimits
+from shared.messages import Push, PushAck
+from shared.runtime import HealthReporter
+from shared.topics import PUSH, PUSH_REQUEST
+from tests.fuzz.harness import build
+
+FLOOD = 20_000
+
+
+def test_schedule_bounds_pending_and_rate() -> None:
+    lim = PushLimits(max_pending=3, max_per_s=5)
+    sched = PushSchedule(lim, physics_hz=1000)
+    far = [Push(force_world_n=(1.0, 0.0, 0.0), duration_s=0.01, start_s=1.0 + i) for i in range(5)]
+    acks = [sched.request(p, 0) for p in far]
+    assert [a.accepted for a in acks] == [True, True, True, False, False]
+    assert "3 pushes pending, the limit is 3" in acks[3].reason
+    assert sched.refused == 2
+    sched.clear()
+    steps = range(0, 1000, 20)  # one every 20 ms for 1 s, each over before the next
+    acks = [sched.request(Push(force_world_n=(1.0, 0, 0), duration_s=0.001), k) for k in steps]
+    assert sum(a.accepted for a in acks) == 5  # max_per_s in the second
+    assert "accepted in the last second" in next(a.reason for a in acks if not a.accepted)
+    ack = sched.request(Push(force_world_n=(1.0, 0, 0), duration_s=0.001), 1001)
+    assert ack.accepted  # the window has moved on
+
+
+def test_20000_pushes_are_refused_beyond_the_bound_and_counted() -> None:
+    cfg = load_stack(["sim.settle_s=0", "lockstep.enabled=false"])
+    sim, session, ctx = build("sim", cfg, SimService)
+    assert isinstance(sim, SimService)
+    lim = cfg.sim.push
+    key = PUSH.key(cfg.robot)
+    qkey = PUSH_REQUEST.key(cfg.robot)
+    encode = msgspec.json.encode
+    rng = np.random.default_rng(0)
+    accepted = 0
+    try:
+        for i in range(FLOOD):
+            force = tuple(rng.uniform(-80.0, 80.0, 3).tolist())
+            lead = float(rng.uniform(0.0, 70.0))
+            push = Push(force_world_n=force, duration_s=0.01, start_s=lead, push_id=f"f{i}")
+            if i % 10:
+                assert session.deliver(key, encode(push)) == 1
+            else:  # every tenth with an answer
+                (q,) = session.query(qkey, encode(push))
+                ack = msgspec.json.decode(q.replies[0], type=PushAck)
+                accepted += ack.accepted
+            if i % 100 == 0:
+                with ctx.lock:
+                    sim._step()
+            assert len(sim.plant.pushes.pushes) <= lim.max_pending
+        health = HealthReporter(ctx, sim).snapshot()
+    finally:
+        sim.close()
+    refused = sim.plant.pushes.refused
+    assert health.drops["disturbance/push:refused"] == refused
+    assert health.extra["pushes_refused"] == refused
+    assert refused >= FLOOD - lim.max_pending - lim.max_per_s * (FLOOD / 100 * 0.002 + 1) - 1
+    assert health.extra["pushes_pending"] <= lim.max_pending
+    assert "disturbance/push:handler_error" not in health.drops
+    assert health.status == "ok"
