@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
+
+import msgspec
 
 from shared.config.base import Config
 from shared.config.crd import CrdConfig
@@ -80,7 +82,8 @@ class SupervisorConfig(Config, frozen=True, kw_only=True):
 class StackConfig(Config, frozen=True, kw_only=True):
     """Everything one stack (one robot name) needs; every process loads the same one."""
 
-    robot: str = "husky"
+    # one chunk of every key (shared.topics): no '/', no key-expression wildcards or specials
+    robot: Annotated[str, msgspec.Meta(pattern=r"^[^/*$#?\s]{1,64}$")] = "husky"
     plant: Literal["sim", "hardware"] = "sim"
     services: tuple[str, ...] = ("gait", "mpc")  # started after the plant, in this order
     rates: RatesConfig = RatesConfig()

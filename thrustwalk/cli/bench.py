@@ -40,6 +40,7 @@ BENCHES: dict[str, str] = {
     "stack_realtime": "thrustwalk.benchmarks.stack:bench_realtime",
     "stack_realtime_page": "thrustwalk.benchmarks.stack:bench_realtime_page",
     "stack": "thrustwalk.benchmarks.stack:bench_stack",
+    "push_flood": "thrustwalk.benchmarks.push_flood:bench_push_flood",
 }
 #: Run only when named in ``--only``: they take minutes, need a browser, or repeat a figure of
 #: a default entry on its own.
@@ -55,6 +56,7 @@ OPT_IN = frozenset(
         "stack_realtime",
         "stack_realtime_page",
         "stack",
+        "push_flood",
     }
 )
 
