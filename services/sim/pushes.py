@@ -6,7 +6,8 @@ on acceptance, so application is exact and deterministic. A push outside the lim
 past, too far ahead, or overlapping an accepted one is REFUSED with the reason (never clipped):
 the caller asked for a specific disturbance and must know it did not happen. So is one beyond
 the flood bounds (``sim.push.max_pending`` accepted pushes not over yet, ``max_per_s`` accepted
-in any second of sim time): the schedule stays short, so a flood of requests costs the plant
+in any second of sim time; they bound what comes over the bus, not the scenario's own pushes
+from the config): the schedule stays short, so a flood of requests costs the plant
 only their validation, never a longer lookup per physics step.
 """
 
@@ -56,13 +57,18 @@ class PushSchedule:
         self._accepted_at.clear()
         self._span = (0, 0, None)
 
-    def request(self, push: Push, now_step: int) -> PushAck:
-        """Validate ``push`` at physics step ``now_step``; schedule it or say why not."""
+    def request(self, push: Push, now_step: int, *, flood_bounds: bool = True) -> PushAck:
+        """Validate ``push`` at physics step ``now_step``; schedule it or say why not.
+
+        ``flood_bounds`` False (the scenario's own pushes, from the config): only the limits of
+        one push apply, and it does not count towards ``max_per_s``."""
         self._counter += 1
         push_id = push.push_id or f"push-{self._counter}"
         now_s = now_step / self.physics_hz
         start_s = now_s if push.start_s is None else push.start_s
-        reason = self._refusal(push, start_s, now_s) or self._flood(now_step)
+        reason = self._refusal(push, start_s, now_s)
+        if not reason and flood_bounds:
+            reason = self._flood(now_step)
         start_step = round(start_s * self.physics_hz)
         end_step = start_step + max(1, round(push.duration_s * self.physics_hz))
         if not reason:
@@ -75,7 +81,8 @@ class PushSchedule:
         if reason:
             self.refused += 1
             return PushAck(push_id=push_id, accepted=False, reason=reason, start_s=start_s)
-        self._accepted_at.append(now_step)
+        if flood_bounds:
+            self._accepted_at.append(now_step)
         force = (
             float(push.force_world_n[0]),
             float(push.force_world_n[1]),
@@ -123,7 +130,7 @@ class PushSchedule:
                 start_s=spec.start_s,
                 push_id=f"scenario-{i}",
             )
-            ack = self.request(push, 0)
+            ack = self.request(push, 0, flood_bounds=False)
             if not ack.accepted:
                 raise ValueError(f"scenario.pushes[{i}] refused: {ack.reason}")
 

@@ -71,3 +71,21 @@ def test_20000_pushes_are_refused_beyond_the_bound_and_counted() -> None:
     assert health.extra["pushes_pending"] <= lim.max_pending
     assert "disturbance/push:handler_error" not in health.drops
     assert health.status == "ok"
+
+
+def test_scenario_pushes_are_not_flood_bounded() -> None:
+    """A scenario's pushes come from the config: only the limits of one push apply."""
+    sched = PushSchedule(PushLimits(max_pending=2, max_per_s=1), physics_hz=1000)
+    specs = load_stack(
+        [
+            "scenario.pushes=["
+            + ",".join(
+                f"{{start_s: {i}.0, duration_s: 0.1, force_n: [0, 5, 0]}}" for i in range(1, 6)
+            )
+            + "]"
+        ]
+    ).scenario.pushes
+    sched.schedule_scenario(specs)
+    assert len(sched.pushes) == 5
+    ack = sched.request(Push(force_world_n=(1.0, 0.0, 0.0), duration_s=0.01), 0)
+    assert not ack.accepted and "pending" in ack.reason  # the bus's pushes still are
