@@ -62,7 +62,11 @@ class DropCounter:
                 self._logged[key] = (time.monotonic(), n)
         if n == 1:
             log.warning(
-                "dropped %s on %s (%s); further ones are only counted", kind, topic, detail[:200]
+                "dropped %s on %s (%s); further ones are counted, logged every %g s at most",
+                kind,
+                topic,
+                detail[:200],
+                LOG_EVERY_S,
             )
         else:
             log.warning("dropped %d more %s on %s (%s)", n - last_n, kind, topic, detail[:200])
