@@ -69,9 +69,10 @@ class PushSchedule:
         reason = self._refusal(push, start_s, now_s)
         if not reason and flood_bounds:
             reason = self._flood(now_step)
-        start_step = round(start_s * self.physics_hz)
-        end_step = start_step + max(1, round(push.duration_s * self.physics_hz))
-        if not reason:
+        start_step = end_step = 0
+        if not reason:  # within the limits: finite, so whole steps
+            start_step = round(start_s * self.physics_hz)
+            end_step = start_step + max(1, round(push.duration_s * self.physics_hz))
             clash = next(
                 (p for p in self.pushes if start_step < p.end_step and p.start_step < end_step),
                 None,

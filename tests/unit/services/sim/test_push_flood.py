@@ -89,3 +89,16 @@ def test_scenario_pushes_are_not_flood_bounded() -> None:
     assert len(sched.pushes) == 5
     ack = sched.request(Push(force_world_n=(1.0, 0.0, 0.0), duration_s=0.01), 0)
     assert not ack.accepted and "pending" in ack.reason  # the bus's pushes still are
+
+
+def test_pushes_at_the_float_range_are_refused_not_raised() -> None:
+    """Found by the fuzzer: a start or duration near 1e308 overflowed the step conversion."""
+    sched = PushSchedule(PushLimits(), physics_hz=500)
+    for push in (
+        Push(force_world_n=(0.0, 5.0, 0.0), duration_s=1e308),
+        Push(force_world_n=(0.0, 5.0, 0.0), duration_s=0.1, start_s=1e308),
+        Push(force_world_n=(1e308, 1e308, 0.0), duration_s=0.1),
+    ):
+        ack = sched.request(push, 0)
+        assert not ack.accepted and ("limit" in ack.reason or "ahead" in ack.reason)
+    assert sched.pushes == [] and sched.refused == 3
