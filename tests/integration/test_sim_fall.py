@@ -43,6 +43,9 @@ def test_a_60n_push_with_the_legs_alone_faults_the_plant_until_reset(
         with lock:
             health.append(dhealth(payload))
 
+    def logs() -> str:
+        return "\n".join(line for c in children for line in c.tail)
+
     def last_health() -> Health | None:
         with lock:
             return health[-1] if health else None
@@ -51,7 +54,6 @@ def test_a_60n_push_with_the_legs_alone_faults_the_plant_until_reset(
         with Bus.open(ZenohConfig(router_endpoint=router_endpoint), robot) as bus:
             bus.subscribe_raw(STATE.key(robot), on_state)
             bus.subscribe_raw(HEALTH.key(robot, service="sim"), on_health)
-            logs = lambda: "\n".join(line for c in children for line in c.tail)  # noqa: E731
             assert wait_until(lambda: {"sim", "gait"} <= bus.alive_services(0.3), 60.0), logs()
             time.sleep(1.0)  # trotting
             ack = bus.request(PUSH_REQUEST, Push(force_world_n=(0.0, 60.0, 0.0), duration_s=0.5))

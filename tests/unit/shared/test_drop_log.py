@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import logging
+import time
 
 import pytest
 
-from shared import bus as bus_module
 from shared.bus import LOG_EVERY_S, DropCounter
 
 
@@ -14,7 +14,7 @@ def test_a_flood_of_drops_logs_a_line_per_key_per_period(
     caplog: pytest.LogCaptureFixture, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     now = [1000.0]
-    monkeypatch.setattr(bus_module.time, "monotonic", lambda: now[0])
+    monkeypatch.setattr(time, "monotonic", lambda: now[0])  # the clock shared.bus reads
     drops = DropCounter()
     with caplog.at_level(logging.WARNING, logger="shared.bus"):
         for _ in range(20_000):
