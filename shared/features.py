@@ -102,20 +102,32 @@ def leg_features(state: RobotState, kin: Kinematics) -> FloatArray:
     """(4, 24) per-leg features of ``state`` (legs FL, FR, RL, RR; slots in the module table).
 
     ``kin`` must be ``model.kinematics(state.joint_pos_rad)``; it supplies the foot and prop
-    positions so the features use the same FK on sim and hardware.
+    positions so the features use the same FK on sim and hardware. Built as Python rows and
+    one ``np.array``: the values are copied, only the body velocity ``R^T v`` is computed.
     """
-    out = np.empty((N_LEGS, N_FEATURES))
-    out[:, 0:3] = np.reshape(state.joint_pos_rad, (N_LEGS, 3))
-    out[:, 3:6] = np.reshape(state.joint_vel_rad_s, (N_LEGS, 3))
-    out[:, 6:9] = kin.feet_m
-    out[:, 9:12] = kin.props_m
-    out[:, 12:14] = state.base_rpy_rad[:2]
-    out[:, 14:17] = state.base_ang_vel_rad_s
     rot = quat_to_matrix(state.base_quat_xyzw)
-    out[:, 17:20] = rot.T @ np.asarray(state.base_lin_vel_m_s)
-    out[:, 20] = state.thrust_n
-    out[:, 21:24] = np.reshape(state.joint_torque_nm, (N_LEGS, 3))
-    return out
+    v_body = (rot.T @ np.asarray(state.base_lin_vel_m_s)).tolist()
+    q, dq, tau, thrust = (
+        state.joint_pos_rad,
+        state.joint_vel_rad_s,
+        state.joint_torque_nm,
+        state.thrust_n,
+    )
+    base = [*state.base_rpy_rad[:2], *state.base_ang_vel_rad_s, *v_body]
+    feet, props = kin.feet_m.tolist(), kin.props_m.tolist()
+    rows = [
+        [
+            *q[j : j + 3],
+            *dq[j : j + 3],
+            *feet[leg],
+            *props[leg],
+            *base,
+            thrust[leg],
+            *tau[j : j + 3],
+        ]
+        for leg, j in enumerate(range(0, 3 * N_LEGS, 3))
+    ]
+    return np.array(rows, dtype=np.float64)
 
 
 def unpack_leg_features(vec: FloatArray) -> dict[str, FloatArray]:
@@ -132,8 +144,13 @@ def contact_lever_arms(state: RobotState, kin: Kinematics, foot_radius_m: float)
     The contact point is the foot-sphere centre moved ``foot_radius_m`` down along WORLD z
     (flat ground), which is where a simulator's contact force acts: d_i = p_foot - c - r R^T e_z.
     """
-    rot = quat_to_matrix(state.base_quat_xyzw)
-    down_body = -rot[2, :]  # R^T (0, 0, -1)
+    x, y, z, w = state.base_quat_xyzw
+    n = x * x + y * y + z * z + w * w
+    s = 2.0 / n if n > 0.0 else 0.0
+    # R^T (0, 0, -1): minus row 2 of quat_to_matrix, from the same expressions
+    down_body = np.array(
+        [-(s * (x * z - y * w)), -(s * (y * z + x * w)), -(1 - s * (x * x + y * y))]
+    )
     return np.asarray(kin.feet_m - kin.com_m + foot_radius_m * down_body)
 
 

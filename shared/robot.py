@@ -177,22 +177,19 @@ class RobotModel:
         """Feet, props, prop axes, CoM and composite inertia from ONE kinematic pass.
 
         Uses ``pinocchio.ccrba`` (which runs forward kinematics and accumulates the composite
-        inertia), then updates only the 8 frames needed. Base frame, metres, kg·m².
+        inertia), then updates only the 8 frames needed. Base frame, metres, kg·m². Each
+        (4, 3) output is one ``np.array`` of the frames' rows (copies), not four assignments.
         """
         model, data = self._model, self._data
+        update = pin.updateFramePlacement
         with self._lock:
             q = self._q
             self._set_joints(q, q12)
             pin.ccrba(model, data, q, self._v0)
-            feet = np.empty((4, 3))
-            props = np.empty((4, 3))
-            axes = np.empty((4, 3))
-            for leg, fid in enumerate(self._foot_ids):
-                feet[leg] = pin.updateFramePlacement(model, data, fid).translation
-            for leg, fid in enumerate(self._prop_ids):
-                placement = pin.updateFramePlacement(model, data, fid)
-                props[leg] = placement.translation
-                axes[leg] = placement.rotation[:, PROP_AXIS_LOCAL]
+            feet = np.array([update(model, data, fid).translation for fid in self._foot_ids])
+            placements = [update(model, data, fid) for fid in self._prop_ids]
+            props = np.array([pl.translation for pl in placements])
+            axes = np.array([pl.rotation[:, PROP_AXIS_LOCAL] for pl in placements])
             com = np.array(data.com[0], dtype=np.float64)
             inertia = np.array(data.Ig.inertia, dtype=np.float64)
         return Kinematics(
