@@ -16,6 +16,8 @@ from shared.features import (
     unpack_leg_features,
     world_to_body,
 )
+from shared.messages import RobotState
+from shared.robot import FloatArray, Kinematics, RobotModel
 from shared.rotations import quat_to_matrix
 from tests.unit.crd_helpers import quat_from_rpy, random_state, robot
 
@@ -95,3 +97,45 @@ def test_lever_arms_reach_the_ground_contact_point() -> None:
     expected_world = rot @ (kin.feet_m - kin.com_m).T - np.array([[0.0], [0.0], [r]])
     np.testing.assert_allclose(d, (rot.T @ expected_world).T, atol=1e-12)
     np.testing.assert_allclose(world_to_body(s, expected_world.T), d, atol=1e-12)
+
+
+def _slot_features(s: RobotState, kin: Kinematics) -> FloatArray:
+    """leg_features written slot by slot with whole-array numpy (the reference)."""
+    out = np.empty((4, 24))
+    out[:, 0:3] = np.reshape(s.joint_pos_rad, (4, 3))
+    out[:, 3:6] = np.reshape(s.joint_vel_rad_s, (4, 3))
+    out[:, 6:9] = kin.feet_m
+    out[:, 9:12] = kin.props_m
+    out[:, 12:14] = s.base_rpy_rad[:2]
+    out[:, 14:17] = s.base_ang_vel_rad_s
+    out[:, 17:20] = quat_to_matrix(s.base_quat_xyzw).T @ np.asarray(s.base_lin_vel_m_s)
+    out[:, 20] = s.thrust_n
+    out[:, 21:24] = np.reshape(s.joint_torque_nm, (4, 3))
+    return out
+
+
+def _frame_kinematics(model: RobotModel, q: FloatArray) -> tuple[FloatArray, ...]:
+    """Feet, props and prop axes from the per-frame accessors (the reference)."""
+    return model.foot_positions_body(q), model.prop_positions_body(q), model.prop_axes_body(q)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_features_lever_arms_and_kinematics_equal_their_references_bit_for_bit(seed: int) -> None:
+    rng = np.random.default_rng(100 + seed)
+    s = random_state(rng)
+    model, _ = robot()
+    q = np.asarray(s.joint_pos_rad)
+    kin = model.kinematics(q)
+    for got, want in zip(
+        (kin.feet_m, kin.props_m, kin.prop_axes), _frame_kinematics(model, q), strict=True
+    ):
+        assert got.shape == (4, 3) and got.flags.c_contiguous and not got.flags.writeable
+        np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(kin.inertia_kg_m2, model.inertia_body(q))
+    feats = leg_features(s, kin)
+    assert feats.dtype == np.float64 and feats.flags.c_contiguous
+    np.testing.assert_array_equal(feats, _slot_features(s, kin))
+    radius = 0.02
+    rot = quat_to_matrix(s.base_quat_xyzw)
+    want = kin.feet_m - kin.com_m + radius * -rot[2, :]
+    np.testing.assert_array_equal(contact_lever_arms(s, kin, radius), want)
