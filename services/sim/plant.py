@@ -135,11 +135,6 @@ class Plant:
         """Sim time of the current tick [s]."""
         return self.tick / self.control_hz
 
-    def world_changed(self) -> None:
-        """Forget the readout's PyBullet answers kept for the next physics step: call after
-        changing the world directly (resetting the base or the joints, as a test does)."""
-        self._joint_states = self._prop_link_states = None
-
     def request_push(self, push: Push) -> PushAck:
         """Schedule ``push`` (start None = the next physics step) or refuse it with the reason."""
         return self.pushes.request(push, self.step_index)

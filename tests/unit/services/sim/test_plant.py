@@ -74,7 +74,6 @@ def _lift(plant: Plant, height_m: float, q12: FloatArray) -> None:
     p.resetBaseVelocity(w.robot, (0, 0, 0), (0, 0, 0), physicsClientId=w.client)
     for jid, angle in zip(w.joint_ids, q12, strict=True):
         p.resetJointState(w.robot, jid, float(angle), 0.0, physicsClientId=w.client)
-    plant.world_changed()
 
 
 # ------------------------------------------------------------------------------ standing
