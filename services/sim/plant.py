@@ -20,10 +20,7 @@ nothing here reads a clock or an unseeded random source.
 
 Cost: everything around ``stepSimulation`` runs on PyBullet's tuples and Python floats (one
 batched getter per quantity, no arrays per physics step); numpy is used once per tick for the
-two frame rotations of the readout. What the readout gets from PyBullet after a tick's last
-physics step (the joint states; the prop links' states, read in the same call as the feet's)
-is also what the next tick's first physics step needs, at the same physics state, so that
-step reuses it instead of asking again. ``tests/unit/services/sim/test_reference_states.py`` holds
+two frame rotations of the readout. ``tests/unit/services/sim/test_reference_states.py`` holds
 the states bit-identical to reference episodes.
 """
 
@@ -94,9 +91,6 @@ class Plant:
         )
         for jid, angle in zip(self.world.joint_ids, self.stand_rad, strict=True):
             p.resetJointState(self.world.robot, jid, float(angle), physicsClientId=self.client)
-        # PyBullet's answers at the current physics state, until the next stepSimulation
-        self._joint_states: tuple[tuple[float, ...], ...] | None = None
-        self._prop_link_states: tuple[tuple[tuple[float, ...], ...], ...] | None = None
         self._contacts = ContactReader(self.world)
         self.servos = ServoBank(prm.servo, dom.servo_kp_scale)
         self.thrusters = ThrusterBank(prm.thruster, 1.0 / self.physics_hz, dom.thrust_scale)
@@ -112,7 +106,6 @@ class Plant:
         self._joint_ids = list(w.joint_ids)
         self._prop_links = list(w.prop_links)
         self._foot_links = list(w.foot_links)
-        self._feet_and_props = [*self._foot_links, *self._prop_links]
         settle_ticks = round(self.cfg.sim.settle_s * self.control_hz)
         zeros = np.zeros(N_PROPS)
         forces: list[float] = [0.0] * (3 * N_LEGS)
@@ -187,9 +180,7 @@ class Plant:
         touch_any = [False] * N_LEGS
         other_max = 0
         for _ in range(self.physics_per_control):
-            states = self._joint_states
-            if states is None:
-                states = p.getJointStates(robot, joint_ids, physicsClientId=cid)
+            states = p.getJointStates(robot, joint_ids, physicsClientId=cid)
             tau = servos.torques(target, [s[0] for s in states], [s[1] for s in states])
             p.setJointMotorControlArray(
                 robot, joint_ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=cid
@@ -207,7 +198,6 @@ class Plant:
                     pos, _ = p.getBasePositionAndOrientation(robot, physicsClientId=cid)
                     p.applyExternalForce(robot, -1, push, pos, p.WORLD_FRAME, cid)
             p.stepSimulation(physicsClientId=cid)
-            self._joint_states = self._prop_link_states = None
             other = contacts.accumulate(force_sum, touch_any)
             other_max = max(other_max, other)
             if pushes:
@@ -220,11 +210,9 @@ class Plant:
         """Thrust along each hub's current axis, and the rotor drag torque, in the world frame."""
         w, cid = self.world, self.client
         robot, th = w.robot, self.thrusters
-        links = self._prop_link_states
-        if links is None:
-            links = p.getLinkStates(
-                robot, self._prop_links, computeForwardKinematics=1, physicsClientId=cid
-            )
+        links = p.getLinkStates(
+            robot, self._prop_links, computeForwardKinematics=1, physicsClientId=cid
+        )
         for link, f, drag_per_n, ls in zip(
             self._prop_links, th.thrust, th.drag_nm_per_n, links, strict=True
         ):
@@ -250,12 +238,10 @@ class Plant:
         pos, quat, rot, lin, omega = base_state(w)
         self._omega_body = omega
         states = p.getJointStates(w.robot, self._joint_ids, physicsClientId=cid)
-        links = p.getLinkStates(
-            w.robot, self._feet_and_props, computeForwardKinematics=1, physicsClientId=cid
+        feet = p.getLinkStates(
+            w.robot, self._foot_links, computeForwardKinematics=1, physicsClientId=cid
         )
-        n_feet = len(self._foot_links)
-        self._joint_states, self._prop_link_states = states, links[n_feet:]
-        feet_w = np.array([s[4] for s in links[:n_feet]], dtype=np.float64)
+        feet_w = np.array([s[4] for s in feet], dtype=np.float64)
         feet_b = (feet_w - np.asarray(pos, dtype=np.float64)) @ rot  # rows: R^T (p - p_base)
         hz = self.control_hz
         return RobotState(
