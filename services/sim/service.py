@@ -2,12 +2,9 @@
 
 * Lockstep (``lockstep.enabled``): wait until every configured service is alive (so the
   controllers AND observers such as the recorder see tick 0), then per tick: publish state(k),
-  wait for the commands ``shared.ticks.schedule`` says are due at k, apply, step. The handler
-  of the command that completes tick k steps the plant and publishes state(k+1) itself, on its
-  own thread, so a tick costs no hand-off to the loop thread. The loop thread publishes the
-  first state (and state 0 after a reset), resends state(k) every ``resend_after_s`` in case
-  a subscription was not matched yet, and raises ``LockstepTimeoutError`` after
-  ``reply_timeout_s`` without progress. After ``scenario.duration_s`` of sim time and the
+  wait for the commands ``shared.ticks.schedule`` says are due at k (resending state(k) every
+  ``resend_after_s`` in case a subscription was not matched yet; ``LockstepTimeoutError``
+  after ``reply_timeout_s``), apply, step. After ``scenario.duration_s`` of sim time and the
   final state, ``run`` returns (exit code 0).
 * Realtime: step on the wall clock at the control rate with the latest commands; a tick
   stepped more than one period late counts as an ``overrun`` (the loop catches up), and beyond
@@ -19,8 +16,7 @@
 Every state goes out through ``Bus.state_publisher``: on ``STATE`` every tick, and also on
 ``STATE_MPC`` on the MPC's ticks (crd, mpc and the dashboard read only that one).
 
-Handlers run under ``ctx.lock``; the loop holds it only while stepping or publishing, never
-while waiting.
+Handlers run under ``ctx.lock``; the loop holds it only while stepping, never while waiting.
 Health's timing statistics are the per-tick step cost (commands are too cheap to matter), so
 ``loop_hz`` is the tick rate.
 """
@@ -29,7 +25,6 @@ from __future__ import annotations
 
 import logging
 import math
-import threading
 import time
 from typing import Literal
 
@@ -52,7 +47,7 @@ from shared.ticks import LockstepTimeoutError, TickBarrier, schedule
 from shared.topics import CMD_JOINTS, CMD_THRUST, CONTROL_ESTOP, PUSH, PUSH_REQUEST, RESET
 
 log = logging.getLogger(__name__)
-_POLL_S = 0.02  # lockstep watch slice: how fast a stop or a stalled tick is noticed
+_POLL_S = 0.02  # barrier wait slice: how fast a reset or a stop is noticed while waiting
 _LINGER_S = 0.3  # after the final state, before the session closes (let it leave)
 
 
@@ -82,12 +77,6 @@ class SimService(ServiceBase):
         self.barrier = TickBarrier(self.due)
         self._pub = ctx.bus.state_publisher(cfg.rates.control_per_mpc)
         self._generation = 0  # bumped by every reset
-        # Lockstep: the state whose due commands are awaited (None: the loop publishes the
-        # plant's state first), the episode's last tick, and what the loop thread must notice.
-        self._awaiting: RobotState | None = None
-        self._end_tick = round(cfg.scenario.duration_s * cfg.rates.control_hz)
-        self._failure: BaseException | None = None
-        self._wake = threading.Event()
         self._selection: Selection | None = None
         self._ticks_stepped = 0
         self._rtf_mark = (time.monotonic(), 0)
@@ -107,12 +96,10 @@ class SimService(ServiceBase):
     def _on_joints(self, cmd: JointCommand) -> None:
         if self.inbox.on_joints(cmd, self.plant.tick) is not Verdict.IGNORED:
             self.barrier.arrived(CMD_JOINTS.name, cmd.tick)
-            self._advance_lockstep()
 
     def _on_thrust(self, cmd: ThrustCommand) -> None:
         if self.inbox.on_thrust(cmd, self.plant.tick) is not Verdict.IGNORED:
             self.barrier.arrived(CMD_THRUST.name, cmd.tick)
-            self._advance_lockstep()
 
     def _on_estop(self, msg: EStop) -> None:
         self.inbox.on_estop(msg)
@@ -137,8 +124,6 @@ class SimService(ServiceBase):
         self.inbox.reset()
         self.barrier.reset()
         self._generation += 1
-        self._awaiting = None  # lockstep: the loop publishes state 0 again
-        self._wake.set()
         log.info("reset: seed %d, xy offset %s", req.seed, req.base_xy_offset_m)
         return ResetReply(ok=True, tick=0)
 
@@ -185,68 +170,41 @@ class SimService(ServiceBase):
             )
         log.info("lockstep: %s alive, starting", ", ".join(sorted(need)))
 
-    def _advance_lockstep(self, max_ticks: int | None = None) -> int:
-        """Step while every command due at the awaited tick has arrived (at most ``max_ticks``
-        ticks), publishing each new state; the ticks stepped. Call with ``ctx.lock`` held; a
-        no-op outside lockstep or before the loop's first state. An error is kept for the loop
-        thread to raise."""
-        stepped = 0
-        try:
-            state = self._awaiting
-            while (
-                state is not None
-                and state.tick < self._end_tick
-                and (max_ticks is None or stepped < max_ticks)
-                and self._failure is None
-                and not self.ctx.stop.is_set()
-                and not self.barrier.missing(state.tick)
-            ):
-                state = self._step()
-                stepped += 1
-                self._awaiting = state
-                self._pub.put(state)
-                if state.tick >= self._end_tick:
-                    self._wake.set()
-        except Exception as err:
-            self._failure = err
-            self._wake.set()
-        return stepped
-
     def _run_lockstep(self) -> None:
-        ls, lock, stop = self.ctx.cfg.lockstep, self.ctx.lock, self.ctx.stop
+        cfg = self.ctx.cfg
+        end_tick = round(cfg.scenario.duration_s * cfg.rates.control_hz)
         self._await_services()
-        watched: tuple[int, int] | None = None  # (generation, tick) awaited at the last look
-        start = last = 0.0
-        while not stop.is_set():
-            self._wake.clear()
-            with lock:
-                if self._awaiting is None:  # the first state, or state 0 after a reset
-                    self._awaiting = self.plant.state
-                    self._pub.put(self._awaiting)
-                # ticks with nothing due, one per hold of the lock (a reset can come between)
-                stepped = self._advance_lockstep(max_ticks=1)
-                state, key = self._awaiting, (self._generation, self._awaiting.tick)
-            if self._failure is not None:
-                raise self._failure
-            if state.tick >= self._end_tick:
+        while not self.ctx.stop.is_set():
+            with self.ctx.lock:
+                state, generation = self.plant.state, self._generation
+            self._pub.put(state)
+            if state.tick >= end_tick:
                 log.info("episode done: %d ticks, %.3f s of sim time", state.tick, state.t_s)
                 time.sleep(_LINGER_S)
                 return
-            if stepped:
-                continue
+            if not self._await_tick(state, generation):
+                continue  # reset (restart from state 0) or stop
+            with self.ctx.lock:
+                if generation == self._generation:
+                    self._step()
+
+    def _await_tick(self, state: RobotState, generation: int) -> bool:
+        """Wait for the commands due at ``state.tick``; False if a reset or stop came first."""
+        ls = self.ctx.cfg.lockstep
+        start = last = time.monotonic()
+        while True:
+            missing = self.barrier.wait(state.tick, _POLL_S)
+            if not missing:
+                return True
+            if self.ctx.stop.is_set() or generation != self._generation:
+                return False
             now = time.monotonic()
-            if key != watched:
-                watched, start, last = key, now, now
-            elif now - start > ls.reply_timeout_s:
-                missing = self.barrier.missing(state.tick)
+            if now - start > ls.reply_timeout_s:
                 raise LockstepTimeoutError(state.tick, missing, ls.reply_timeout_s)
-            elif now - last >= ls.resend_after_s:
-                with lock:
-                    if self._awaiting is state:
-                        self._pub.put(state)
-                        self.counters["resends"] += 1
+            if now - last >= ls.resend_after_s:
+                self._pub.put(state)
+                self.counters["resends"] += 1
                 last = now
-            self._wake.wait(_POLL_S)
 
     def _run_realtime(self) -> None:
         cfg, stop = self.ctx.cfg, self.ctx.stop
