@@ -4,8 +4,15 @@ A recording is an MCAP file with one channel per concrete Zenoh key (``thrustwal
 message encoding ``json`` (the bus payload, verbatim) and, for every key that
 :func:`shared.topics.topic_for_key` knows, a ``jsonschema`` schema generated from the message
 type with ``msgspec.json.schema``, so Foxglove opens a file as is. Chunks are zstd-compressed
-and closed at least every ``flush_s`` seconds, so a writer killed with SIGKILL loses at most the
-chunk in progress; :func:`recover` rewrites such a footer-less file into a clean, indexed one.
+(level ``zstd_level``) and closed at least every ``flush_s`` seconds, so a writer killed with
+SIGKILL loses at most the chunk in progress; :func:`recover` rewrites such a footer-less file
+into a clean, indexed, chunked one with the same metadata records.
+
+A recording may be rotated into several files (:class:`RotatingWriter`): each message is in
+exactly one of them, every file carries the recording's metadata plus a ``recording_file``
+record (its index and the previous file's name), and a key's message sequence numbers run on
+across the files (0, 1, 2, ... over the whole recording), so a reader can check that nothing was
+lost or repeated at a boundary. ``max_total_bytes`` deletes the oldest complete files.
 
 Readers stream the file in write order (= receive order) with mcap's ``NonSeekingReader``,
 which also reads truncated files up to the last complete record.
@@ -14,27 +21,83 @@ which also reads truncated files up to the last complete record.
 from __future__ import annotations
 
 import json
+import logging
 import struct
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any, TypeVar
 
+import mcap.writer
 import msgspec
+import zstandard
 from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import NonSeekingReader
+from mcap.records import Attachment, Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
 from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 
 from shared.messages import Msg
 from shared.topics import Topic, topic_for_key
 
 M = TypeVar("M", bound=Msg)
+log = logging.getLogger(__name__)
 
 MESSAGE_ENCODING = "json"
 SCHEMA_ENCODING = "jsonschema"
 SCHEMA_PREFIX = "thrustwalk."
 LIBRARY = "thrustwalk"
+FILE_METADATA = "recording_file"  # per-file metadata record of a rotated recording
+DEFAULT_ZSTD_LEVEL = 1
+_SEQUENCE_MASK = 0xFFFFFFFF  # MCAP sequence numbers are uint32 (wraps after 99 days at 500 Hz)
+
+
+class _LeveledZstd:
+    """What ``mcap.writer`` calls for a zstd chunk (``zstandard.compress(data)``), at a level.
+
+    mcap 1.6's ``Writer`` compresses with zstd's default level 3 and takes no level. This
+    stand-in for the ``zstandard`` module inside ``mcap.writer`` compresses at ``level``
+    (one per process: the last :class:`McapFileWriter` opened sets it), with one reused
+    compressor (not thread-safe, as the writers are not).
+    """
+
+    def __init__(self) -> None:
+        self.level = DEFAULT_ZSTD_LEVEL
+        self._compressor = zstandard.ZstdCompressor(level=self.level)
+
+    def set_level(self, level: int) -> None:
+        if level != self.level:
+            self.level = level
+            self._compressor = zstandard.ZstdCompressor(level=level)
+
+    def compress(self, data: bytes) -> bytes:
+        return self._compressor.compress(data)
+
+
+_ZSTD = _LeveledZstd()
+mcap.writer.zstandard = _ZSTD  # type: ignore[attr-defined,assignment]
+
+
+class _CountingStream:
+    """A binary file that counts what was written, so the size costs no ``tell`` syscall."""
+
+    def __init__(self, raw: IO[bytes]) -> None:
+        self._raw = raw
+        self.count = 0
+
+    def write(self, data: bytes) -> int:
+        self.count += len(data)
+        return self._raw.write(data)
+
+    def tell(self) -> int:
+        return self.count
+
+    def flush(self) -> None:
+        self._raw.flush()
+
+    def close(self) -> None:
+        self._raw.close()
 
 
 class TruncatedRecordingError(McapError):
@@ -70,12 +133,16 @@ class McapFileWriter:
         *,
         chunk_size_bytes: int = 1 << 20,
         metadata: dict[str, dict[str, str]] | None = None,
+        zstd_level: int = DEFAULT_ZSTD_LEVEL,
     ) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
-        self._stream: IO[bytes] = path.open("wb")
+        _ZSTD.set_level(zstd_level)
+        self._stream = _CountingStream(path.open("wb"))
         self._writer = Writer(
-            self._stream, chunk_size=chunk_size_bytes, compression=CompressionType.ZSTD
+            self._stream,  # type: ignore[arg-type]  # write/tell/flush: all mcap calls
+            chunk_size=chunk_size_bytes,
+            compression=CompressionType.ZSTD,
         )
         self._writer.start(profile="", library=LIBRARY)
         self._channels: dict[str, int] = {}
@@ -111,13 +178,35 @@ class McapFileWriter:
         """Register a schema by name (for :func:`recover`, which copies the original ones)."""
         return self._schema_id(name, encoding, data)
 
-    def write(self, key: str, log_time_ns: int, payload: bytes) -> None:
-        """Append one message; log time and publish time are both ``log_time_ns``."""
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """Write one metadata record (closes the chunk in progress)."""
+        self._writer.add_metadata(name, data)
+
+    def add_attachment(self, attachment: Attachment) -> None:
+        """Copy one attachment record (for :func:`recover`)."""
+        self._writer.add_attachment(
+            attachment.create_time,
+            attachment.log_time,
+            attachment.name,
+            attachment.media_type,
+            attachment.data,
+        )
+
+    def write(
+        self, key: str, log_time_ns: int, payload: bytes, sequence: int | None = None
+    ) -> None:
+        """Append one message; log time and publish time are both ``log_time_ns``.
+
+        ``sequence``: the message's sequence number (default: its index on ``key`` in this file).
+        """
         cid = self._channels.get(key)
         if cid is None:
             cid = self._channel_id(key)
-        self._writer.add_message(cid, log_time_ns, payload, log_time_ns, self.counts.get(key, 0))
-        self.counts[key] = self.counts.get(key, 0) + 1
+        n = self.counts.get(key, 0)
+        self._writer.add_message(
+            cid, log_time_ns, payload, log_time_ns, n if sequence is None else sequence
+        )
+        self.counts[key] = n + 1
         self.messages += 1
         if self.first_log_time_ns is None:
             self.first_log_time_ns = log_time_ns
@@ -130,7 +219,7 @@ class McapFileWriter:
     @property
     def bytes_written(self) -> int:
         """Bytes in the file so far (completed chunks)."""
-        return self._stream.tell()
+        return self._stream.count
 
     def close(self) -> None:
         """Write the summary and footer, and close the file."""
@@ -139,11 +228,32 @@ class McapFileWriter:
         self.flushed_messages = self.messages
 
 
+def retention_victims(kept: Sequence[tuple[Path, int]], current_bytes: int, max_total: int) -> int:
+    """How many of the oldest ``kept`` files to delete so that they and the file being written
+    (``current_bytes``) total at most ``max_total`` bytes (0: no limit).
+
+    ``kept``: complete files with their sizes, oldest first. The file being written is never
+    among them, so it may exceed the limit alone.
+    """
+    if max_total <= 0:
+        return 0
+    total = current_bytes + sum(size for _, size in kept)
+    n = 0
+    while n < len(kept) and total > max_total:
+        total -= kept[n][1]
+        n += 1
+    return n
+
+
 class RotatingWriter:
     """Writes a sequence of MCAP files, starting a new one past ``rotate_bytes`` or ``rotate_s``.
 
     ``path_for(index)`` names file ``index`` (0, 1, ...). A chunk is closed every ``flush_s``
     seconds of ``clock`` time, so at most that much is lost to a SIGKILL. 0 disables a limit.
+    Rotation happens between two messages: each message is in exactly one file, and a key's
+    sequence numbers continue from one file to the next. ``max_total_bytes`` (0: off) deletes
+    the oldest complete files, ``retained`` (older recordings, oldest first) and then this
+    writer's own closed ones, while they and the current file total more.
     Not thread-safe: one thread owns it.
     """
 
@@ -156,6 +266,9 @@ class RotatingWriter:
         rotate_bytes: int = 0,
         rotate_s: float = 0.0,
         metadata: dict[str, dict[str, str]] | None = None,
+        zstd_level: int = DEFAULT_ZSTD_LEVEL,
+        max_total_bytes: int = 0,
+        retained: Iterable[Path] = (),
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.path_for = path_for
@@ -164,32 +277,52 @@ class RotatingWriter:
         self.rotate_bytes = rotate_bytes
         self.rotate_s = rotate_s
         self.metadata = metadata or {}
+        self.zstd_level = zstd_level
+        self.max_total_bytes = max_total_bytes
         self.clock = clock
         self.paths: list[Path] = []
         self.messages = 0
+        self.sequences: dict[str, int] = {}  # next sequence number per key, over all files
+        self.deleted_files = 0
+        self.deleted_bytes = 0
+        self._kept: list[tuple[Path, int]] = [(p, p.stat().st_size) for p in retained]
+        self._kept_bytes = sum(size for _, size in self._kept)
         self._file: McapFileWriter | None = None
         self._flushed_before = 0
         self._opened_at = 0.0
         self._flushed_at = 0.0
 
     def _open(self) -> McapFileWriter:
-        path = self.path_for(len(self.paths))
+        index = len(self.paths)
+        path = self.path_for(index)
         self._file = McapFileWriter(
-            path, chunk_size_bytes=self.chunk_size_bytes, metadata=self.metadata
+            path,
+            chunk_size_bytes=self.chunk_size_bytes,
+            metadata=self.metadata,
+            zstd_level=self.zstd_level,
         )
+        previous = self.paths[-1].name if self.paths else ""
+        self._file.add_metadata(FILE_METADATA, {"index": str(index), "previous": previous})
         self.paths.append(path)
         self._opened_at = self._flushed_at = self.clock()
         return self._file
 
     def write(self, key: str, log_time_ns: int, payload: bytes) -> None:
-        """Append one message, rotating first if the current file is full."""
-        f = self._file if self._file is not None else self._open()
-        f.write(key, log_time_ns, payload)
-        self.messages += 1
+        """Append one message, then apply the flush, rotation and retention policies."""
+        self.append(key, log_time_ns, payload)
         self.tick()
 
+    def append(self, key: str, log_time_ns: int, payload: bytes) -> McapFileWriter:
+        """Append one message to the current file (opened if needed), no policy applied."""
+        f = self._file if self._file is not None else self._open()
+        seq = self.sequences.get(key, 0)
+        f.write(key, log_time_ns, payload, seq & _SEQUENCE_MASK)
+        self.sequences[key] = seq + 1
+        self.messages += 1
+        return f
+
     def tick(self) -> None:
-        """Apply the flush and rotation policies (also call it when idle)."""
+        """Apply the flush, rotation and retention policies (also call it when idle)."""
         f = self._file
         if f is None:
             return
@@ -201,6 +334,37 @@ class RotatingWriter:
         elif self.flush_s and now - self._flushed_at >= self.flush_s:
             f.flush()
             self._flushed_at = now
+        if self.max_total_bytes and self._kept:
+            current = self._file.bytes_written if self._file is not None else 0
+            if current + self._kept_bytes > self.max_total_bytes:
+                self._delete_oldest(current)
+
+    def _delete_oldest(self, current_bytes: int) -> None:
+        n = retention_victims(self._kept, current_bytes, self.max_total_bytes)
+        for path, size in self._kept[:n]:
+            try:
+                path.unlink()
+            except FileNotFoundError:
+                pass  # already gone: nothing left to count
+            except OSError as err:  # kept on disk, no longer counted (never retried)
+                log.warning("retention: could not delete %s (%s)", path, err)
+                continue
+            else:
+                self.deleted_files += 1
+                self.deleted_bytes += size
+                log.info("retention: deleted %s (%d bytes)", path, size)
+        del self._kept[:n]
+        self._kept_bytes = sum(size for _, size in self._kept)
+
+    @property
+    def current_path(self) -> Path | None:
+        """The file being written (None between a rotation and the next message)."""
+        return self._file.path if self._file is not None else None
+
+    @property
+    def kept_bytes(self) -> int:
+        """Bytes of the complete files retention counts, plus the file being written."""
+        return self._kept_bytes + (self._file.bytes_written if self._file is not None else 0)
 
     @property
     def flushed_messages(self) -> int:
@@ -211,6 +375,9 @@ class RotatingWriter:
         if self._file is not None:
             self._file.close()
             self._flushed_before += self._file.messages
+            size = self._file.bytes_written
+            self._kept.append((self._file.path, size))
+            self._kept_bytes += size
             self._file = None
 
     def close(self) -> None:
@@ -308,35 +475,68 @@ def iter_typed(
 
 @dataclass(frozen=True)
 class RecoverResult:
-    """What :func:`recover` kept: messages and per-key counts, and whether input was truncated."""
+    """What :func:`recover` kept: messages and per-key counts, metadata record names, and
+    whether the input was truncated."""
 
     messages: int
     counts: dict[str, int]
     truncated: bool
+    metadata: tuple[str, ...] = ()
 
 
-def recover(src: Path, dst: Path, *, chunk_size_bytes: int = 1 << 20) -> RecoverResult:
-    """Rewrite every complete chunk of ``src`` (e.g. SIGKILLed) into a clean, indexed ``dst``.
+def recover(
+    src: Path,
+    dst: Path,
+    *,
+    chunk_size_bytes: int = 1 << 20,
+    zstd_level: int = DEFAULT_ZSTD_LEVEL,
+) -> RecoverResult:
+    """Rewrite every complete record of ``src`` (e.g. SIGKILLed) into a clean, indexed ``dst``.
 
-    Keys, schemas (copied, not regenerated), log times and payloads are kept as they were.
+    The output is chunked (``chunk_size_bytes``, zstd) like a recording. Keys, schemas (copied,
+    not regenerated), log times, sequence numbers, payloads, metadata records and attachments
+    are kept as they were, in their order; a chunk cut off by the kill is what is lost.
     """
     if src.resolve() == dst.resolve():
         raise ValueError("recover writes a new file: --out must differ from the input")
-    out = McapFileWriter(dst, chunk_size_bytes=chunk_size_bytes)
+    out = McapFileWriter(dst, chunk_size_bytes=chunk_size_bytes, zstd_level=zstd_level)
     truncated = False
-    records = iter_records(src)
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, str] = {}  # input channel id -> key (registered in ``out``)
+    metadata: list[str] = []
     try:
-        for rec in records:
-            if rec.key not in out.counts:
-                sid = (
-                    out.add_schema(rec.schema_name, rec.schema_encoding, rec.schema_data)
-                    if rec.schema_name
-                    else 0
-                )
-                out.add_channel(rec.key, sid)
-            out.write(rec.key, rec.log_time_ns, rec.payload)
-    except TruncatedRecordingError:
-        truncated = True
+        with src.open("rb") as stream:
+            records = StreamReader(stream).records
+            while True:
+                try:
+                    record = next(records)
+                except StopIteration:
+                    break
+                except (EndOfFile, McapError, struct.error):  # cut mid-record
+                    truncated = True
+                    break
+                if isinstance(record, Message):
+                    key = channels[record.channel_id]
+                    out.write(key, record.log_time, record.data, record.sequence)
+                elif isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel) and record.id not in channels:
+                    sid = 0
+                    schema = schemas.get(record.schema_id)
+                    if schema is not None:
+                        sid = out.add_schema(schema.name, schema.encoding, schema.data)
+                    out.add_channel(record.topic, sid)
+                    channels[record.id] = record.topic
+                elif isinstance(record, Metadata):
+                    out.add_metadata(record.name, dict(record.metadata))
+                    metadata.append(record.name)
+                elif isinstance(record, Attachment):
+                    out.add_attachment(record)
     finally:
         out.close()
-    return RecoverResult(messages=out.messages, counts=dict(out.counts), truncated=truncated)
+    return RecoverResult(
+        messages=out.messages,
+        counts=dict(out.counts),
+        truncated=truncated,
+        metadata=tuple(metadata),
+    )

@@ -8,6 +8,11 @@ itself is written first and verbatim, so the recording never depends on this cha
 that cannot be converted is kept without its frames and counted in ``tf_skipped``. Frames that
 arrive from the bus (``thrustwalk replay`` republishes a recording's) are not written, only
 counted in ``tf_ignored``: the states they came from are, and get their frames here, once.
+
+``tf_hz`` (> 0) thins the frames, not the states: a state gets its frames when its log time is
+at least ``1/tf_hz`` after the last state of its robot that got them (and the first state of
+every file does), so the 3D panel moves at ``tf_hz`` while every state stays recorded. Skipped
+states cost no decoding. 0 writes frames for every state.
 """
 
 from __future__ import annotations
@@ -44,8 +49,17 @@ def robot_urdf(cfg: StackConfig) -> Path:
 class FrameTransformWriter(RotatingWriter):
     """A :class:`RotatingWriter` that also writes ``thrustwalk/<robot>/tf`` for each state."""
 
-    def __init__(self, path_for: Callable[[int], Path], *, urdf_path: Path, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        path_for: Callable[[int], Path],
+        *,
+        urdf_path: Path,
+        tf_hz: float = 0.0,
+        **kwargs: Any,
+    ) -> None:
         super().__init__(path_for, **kwargs)
+        self._tf_period_ns = round(1e9 / tf_hz) if tf_hz > 0 else 0
+        self._tf_last_ns: dict[str, int] = {}  # tf key -> log time of its last frames
         self._frames = FrameTransforms(urdf_path)
         self._decode = msgspec.json.Decoder(RobotState).decode
         self._schema = schema_data()
@@ -55,11 +69,13 @@ class FrameTransformWriter(RotatingWriter):
         self.tf_written = 0
         self.tf_skipped = 0
         self.tf_ignored = 0
+        self.tf_thinned = 0  # states without frames because of tf_hz
 
     def _open(self) -> McapFileWriter:
         f = super()._open()
         self._schema_id = f.add_schema(SCHEMA_NAME, SCHEMA_ENCODING, self._schema)
         self._channels = set()
+        self._tf_last_ns = {}  # every file starts with frames
         return f
 
     def _tf_key(self, key: str) -> str | None:
@@ -69,24 +85,32 @@ class FrameTransformWriter(RotatingWriter):
         return self._tf_keys[key]
 
     def write(self, key: str, log_time_ns: int, payload: bytes) -> None:
-        """Append one message; after a state, its frames."""
+        """Append one message; after a state, its frames (in the same file); then the policies."""
         if is_tf_key(key):
             self.tf_ignored += 1
             return
-        super().write(key, log_time_ns, payload)
+        f = self.append(key, log_time_ns, payload)
         tf = self._tf_key(key)
-        if tf is None:
-            return
+        if tf is not None:
+            self._write_frames(f, tf, log_time_ns, payload)
+        self.tick()
+
+    def _write_frames(self, f: McapFileWriter, tf: str, log_time_ns: int, payload: bytes) -> None:
+        if self._tf_period_ns:
+            last = self._tf_last_ns.get(tf)
+            if last is not None and log_time_ns - last < self._tf_period_ns:
+                self.tf_thinned += 1
+                return
         try:
             frames = self._frames.encode(self._decode(payload), log_time_ns)
         except (msgspec.DecodeError, msgspec.ValidationError, ValueError) as err:
             if not self.tf_skipped:
-                log.warning("a state on %s has no frames (%s); later ones counted", key, err)
+                log.warning("a state got no frames on %s (%s); later ones counted", tf, err)
             self.tf_skipped += 1
             return
-        f = self._file if self._file is not None else self._open()
         if tf not in self._channels:
             f.add_channel(tf, self._schema_id)
             self._channels.add(tf)
-        super().write(tf, log_time_ns, frames)
+        self.append(tf, log_time_ns, frames)
+        self._tf_last_ns[tf] = log_time_ns
         self.tf_written += 1

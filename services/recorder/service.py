@@ -8,13 +8,17 @@ and counts it in Health (``drops``), never silently. On stop the buffer is drain
 finished, so every received message is in it. The payload is written verbatim: what the bus
 carried is what Foxglove and replay read, except ``STATE_MPC``, a copy of ``STATE`` on the MPC's
 ticks, which is not recorded (``thrustwalk replay`` publishes it again from the states).
-Each state is followed by the robot's frames for Foxglove's 3D panel (``services.recorder.frames``).
+States are followed by the robot's frames for Foxglove's 3D panel at ``recorder.tf_hz``
+(``services.recorder.frames``). Files rotate at ``rotate_s`` / ``rotate_bytes``; with
+``max_total_bytes`` the oldest complete recordings of the same naming scheme are deleted
+(:func:`retained_recordings` finds them at start), counted in Health (``deleted_files``).
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import re
 import socket
 import threading
 import time
@@ -27,6 +31,7 @@ import msgspec
 
 from services.recorder.frames import FrameTransformWriter, robot_urdf
 from shared.config import StackConfig
+from shared.mcap_io import is_complete
 from shared.runtime import ServiceBase, ServiceContext
 from shared.topics import ROOT, STATE_MPC
 
@@ -43,6 +48,33 @@ def recording_path(cfg: StackConfig, index: int, started: time.struct_time) -> P
     else:
         base = Path(rc.out_dir) / time.strftime(rc.name.format(robot=cfg.robot), started)
     return base if index == 0 else base.with_name(f"{base.stem}_{index}{base.suffix}")
+
+
+def name_glob(name: str, robot: str) -> str:
+    """The glob matching every file of the ``recorder.name`` scheme (rotated ones included):
+    ``{robot}_%Y%m%d_%H%M%S.mcap`` -> ``husky_*_*.mcap``."""
+    pattern = re.sub(r"%.", "*", name.replace("{robot}", robot).replace("%%", "\0"))
+    pattern = re.sub(r"\*+", "*", pattern).replace("\0", "%")
+    stem, dot, suffix = pattern.rpartition(".")
+    return f"{stem}*{dot}{suffix}" if dot and not stem.endswith("*") else pattern
+
+
+def retained_recordings(cfg: StackConfig, current: Path) -> list[Path]:
+    """Complete earlier recordings that ``max_total_bytes`` counts, oldest first.
+
+    With ``recorder.path`` set none (only this recorder's own files count); otherwise the files
+    of ``recorder.name``'s scheme in the recording's directory. Files without a footer (a killed recorder's,
+    waiting for ``thrustwalk recover``) are neither counted nor deleted.
+    """
+    rc = cfg.recorder
+    if rc.path or not rc.max_total_bytes:
+        return []
+    found = []
+    for p in current.parent.glob(name_glob(Path(rc.name).name, cfg.robot)):
+        if p == current or not p.is_file() or not is_complete(p):
+            continue
+        found.append((p.stat().st_mtime, p.name, p))
+    return [p for _, _, p in sorted(found)]
 
 
 def recording_metadata(cfg: StackConfig) -> dict[str, dict[str, str]]:
@@ -69,11 +101,15 @@ class RecorderService(ServiceBase):
         self._writer = FrameTransformWriter(  # a RotatingWriter that adds the Foxglove frames
             lambda i: recording_path(ctx.cfg, i, started),
             urdf_path=robot_urdf(ctx.cfg),
+            tf_hz=rc.tf_hz,
             chunk_size_bytes=rc.chunk_size_bytes,
             flush_s=rc.flush_s,
             rotate_bytes=rc.rotate_bytes,
             rotate_s=rc.rotate_s,
             metadata=recording_metadata(ctx.cfg),
+            zstd_level=rc.zstd_level,
+            max_total_bytes=rc.max_total_bytes,
+            retained=retained_recordings(ctx.cfg, recording_path(ctx.cfg, 0, started)),
         )
         self._buffer: deque[Item] = deque()  # appends and pops are atomic in CPython
         self._capacity = rc.queue_size
@@ -144,12 +180,17 @@ class RecorderService(ServiceBase):
     # -- runtime hooks ----------------------------------------------------------------------------
 
     def health_extra(self) -> dict[str, float]:
-        """Messages written and safely flushed, queue depth, files so far."""
+        """Messages written and safely flushed, queue depth, files so far, retention."""
+        w = self._writer
         return {
-            "written": float(self._writer.messages),
-            "flushed": float(self._writer.flushed_messages),
+            "written": float(w.messages),
+            "flushed": float(w.flushed_messages),
             "queue_depth": float(len(self._buffer)),
-            "files": float(len(self._writer.paths)),
+            "files": float(len(w.paths)),
+            "tf_written": float(w.tf_written),
+            "kept_bytes": float(w.kept_bytes),
+            "deleted_files": float(w.deleted_files),
+            "deleted_bytes": float(w.deleted_bytes),
         }
 
     def health_status(self) -> tuple[Literal["ok", "degraded", "fault"], str]:

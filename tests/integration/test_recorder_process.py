@@ -1,4 +1,5 @@
-"""The recorder as a real process on a real router: a 10 s run, exact counts, SIGKILL + recover.
+"""The recorder as a real process on a real router: a 10 s run, exact counts, rotation across
+files with nothing lost or repeated, retention, SIGKILL + recover (metadata kept).
 
 The test process plays the stack: it publishes every topic at the default rates (state, joints
 and gait phase at 500 Hz; the MPC-rate state copy, thrust, CRD and MPC at 100 Hz; health at
@@ -22,12 +23,21 @@ import msgspec
 import pytest
 import zenoh
 from mcap.reader import make_reader
+from mcap.records import Message, Metadata
+from mcap.stream_reader import StreamReader
 
 from shared.bus import Bus
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import ProcessGroup, wait_until
-from shared.mcap_io import TruncatedRecordingError, iter_messages, iter_typed, schema_for
-from shared.messages import Health
+from shared.mcap_io import (
+    FILE_METADATA,
+    TruncatedRecordingError,
+    is_complete,
+    iter_messages,
+    iter_typed,
+    schema_for,
+)
+from shared.messages import Health, RobotState
 from shared.topics import (
     ALL_TOPICS,
     CMD_JOINTS,
@@ -202,6 +212,14 @@ def test_sigkill_then_recover_keeps_all_but_the_last_chunk(
 
     with pytest.raises(TruncatedRecordingError):
         list(iter_messages(path))
+    meta: dict[str, dict[str, str]] = {}
+    with path.open("rb") as f:  # the metadata records lead the file: whole even when cut
+        for record in StreamReader(f).records:
+            if isinstance(record, Message):
+                break
+            if isinstance(record, Metadata):
+                meta[record.name] = dict(record.metadata)
+    assert set(meta) == {"thrustwalk", "stack_config", FILE_METADATA}
     out = tmp_path / "fixed.mcap"
     cli = [sys.executable, "-m", "thrustwalk.cli.main", "recover", str(path), "--out", str(out)]
     done = subprocess.run(cli, capture_output=True, text=True, timeout=60, check=False)
@@ -209,8 +227,11 @@ def test_sigkill_then_recover_keeps_all_but_the_last_chunk(
     assert "truncated" in done.stdout
 
     with out.open("rb") as f:
-        summary = make_reader(f).get_summary()
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert {m.name: m.metadata for m in reader.iter_metadata()} == meta, "metadata kept"
     assert summary is not None and summary.statistics is not None
+    assert len(summary.chunk_indexes) > 1, "the output is chunked"
     kept = summary.statistics.message_count
     assert kept >= flushed_seen, "recover lost messages that were in complete chunks"
     state_key = STATE.key(ROBOT)
@@ -220,3 +241,101 @@ def test_sigkill_then_recover_keeps_all_but_the_last_chunk(
     # what is lost is at most the chunk in progress: flush_s (0.5 s) plus the Health period
     lost_s = (sent_at_kill - len(kept_states)) / CONTROL_HZ
     assert lost_s < 0.5 + 0.5 + 0.5, f"lost {lost_s:.2f} s of state"
+
+
+def _official(path: Path) -> tuple[Any, list[tuple[str, int, bytes]], dict[str, dict[str, str]]]:
+    """mcap's own seeking reader on a complete file: summary, messages, metadata."""
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        messages = [
+            (ch.topic, m.sequence, m.data)
+            for _, ch, m in reader.iter_messages(log_time_order=False)
+        ]
+        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    return summary, messages, meta
+
+
+def test_rotation_loses_and_repeats_nothing_across_files(
+    bus: Bus, router_endpoint: str, tmp_path: Path
+) -> None:
+    path = tmp_path / "rot.mcap"
+    group = ProcessGroup(out=None)
+    _start_recorder(group, router_endpoint, path, "--set", "recorder.rotate_s=1.0")
+    try:
+        _wait_alive(bus, "recorder")
+        stack = FakeStack(bus)
+        stack.wait_matched()
+        stack.start()
+        time.sleep(5.0)
+        stack.stop()
+        time.sleep(1.0)
+    finally:
+        group.stop()
+    assert group.children["recorder"].proc.returncode == 0, list(group.children["recorder"].tail)
+    files = sorted(tmp_path.glob("rot*.mcap"), key=lambda p: int("0" + p.stem[4:]))
+    assert files[0] == path and len(files) >= 5, files
+    recorded: dict[str, list[bytes]] = {}
+    next_seq: dict[str, int] = {}
+    for i, f in enumerate(files):
+        assert is_complete(f), f
+        summary, messages, meta = _official(f)
+        assert summary is not None and summary.statistics is not None
+        assert summary.statistics.message_count == len(messages) > 0
+        assert meta[FILE_METADATA] == {"index": str(i), "previous": files[i - 1].name if i else ""}
+        assert "stack_config" in meta and "thrustwalk" in meta
+        for key, seq, payload in messages:
+            assert seq == next_seq.get(key, 0), f"{f.name}: {key} sequence {seq}"
+            next_seq[key] = seq + 1
+            recorded.setdefault(key, []).append(payload)
+    stack.sent.pop(STATE_MPC.key(ROBOT))
+    for key, payloads in stack.sent.items():
+        assert recorded[key] == payloads, f"{key}: {len(recorded[key])} of {len(payloads)}"
+    decode = msgspec.json.Decoder(RobotState).decode
+    ticks = [decode(p).tick for p in recorded[STATE.key(ROBOT)]]
+    assert ticks == list(range(len(ticks))), "the states' ticks run on across the files"
+    assert len(ticks) == stack.ticks
+
+
+def test_retention_deletes_oldest_first_and_counts_in_health(
+    bus: Bus, router_endpoint: str, tmp_path: Path
+) -> None:
+    old = tmp_path / f"{ROBOT}_20000101_000000.mcap"  # an earlier recording of the scheme
+    group0 = ProcessGroup(out=None)  # a short first recording makes it
+    _start_recorder(group0, router_endpoint, old)
+    try:
+        _wait_alive(bus, "recorder")
+        time.sleep(1.5)
+    finally:
+        group0.stop()
+    assert is_complete(old)
+    os.utime(old, (time.time() - 3600, time.time() - 3600))
+    other = tmp_path / "notes.mcap"  # not of the scheme: never touched
+    other.write_bytes(old.read_bytes())
+
+    health: list[Health] = []
+    bus.subscribe(HEALTH, health.append, service="recorder")
+    group = ProcessGroup(out=None)
+    args = ["--set", f"zenoh.router_endpoint={router_endpoint}", "--set", f"robot={ROBOT}"]
+    args += ["--set", f"recorder.out_dir={tmp_path}", "--set", "recorder.rotate_s=0.5"]
+    args += ["--set", "recorder.max_total_bytes=1"]  # every complete file goes
+    group.start_service("recorder", args)
+    try:
+        _wait_alive(bus, "recorder")
+        stack = FakeStack(bus)
+        stack.wait_matched()
+        stack.start()
+        assert wait_until(lambda: bool(health) and health[-1].extra["deleted_files"] >= 4, 30.0)
+        stack.stop()
+        time.sleep(1.0)
+        last = health[-1]
+    finally:
+        group.stop()
+    assert group.children["recorder"].proc.returncode == 0
+    assert not old.exists(), "the oldest complete recording goes first"
+    assert other.exists()
+    left = sorted(p for p in tmp_path.glob(f"{ROBOT}_*.mcap"))
+    assert len(left) == 1 and is_complete(left[0]), "only the file written last is left"
+    assert last.extra["files"] + 1 >= last.extra["deleted_files"] >= 4  # + the old one
+    assert last.extra["deleted_bytes"] > 0
+    assert last.extra["kept_bytes"] < 4 * left[0].stat().st_size + 1_000_000

@@ -2,7 +2,8 @@
 
 A recorder killed with SIGKILL leaves a file without summary and footer, which most readers
 (Foxglove, ``mcap``'s seeking reader) refuse. Every complete chunk is still there: this command
-streams them and rewrites them, with their original keys, schemas and log times.
+streams them and rewrites them into a chunked, indexed file, with their original keys, schemas,
+log times, sequence numbers and metadata records (the stack config, the recording file index).
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
         return 1
     state = "truncated; complete chunks kept" if result.truncated else "complete"
     print(f"{src} ({state}) -> {dst}: {result.messages} messages on {len(result.counts)} channels")
+    print(f"  metadata: {', '.join(result.metadata) or 'none'}")
     for key, n in sorted(result.counts.items()):
         print(f"  {n:>8}  {key}")
     return 0

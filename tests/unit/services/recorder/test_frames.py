@@ -102,3 +102,36 @@ def test_a_bad_state_is_kept_without_frames_and_bus_frames_are_not_doubled(
     assert keys[0] == (STATE.key(ROBOT), bad)
     assert [k for k, _ in keys] == [STATE.key(ROBOT), STATE.key(ROBOT), tf_key(ROBOT)]
     assert (writer.tf_written, writer.tf_skipped, writer.tf_ignored) == (1, 1, 1)
+
+
+def test_tf_hz_thins_the_frames_not_the_states(tmp_path: Path) -> None:
+    path = tmp_path / "thin.mcap"
+    writer = FrameTransformWriter(
+        [path, *(path.with_name(f"thin_{i}.mcap") for i in range(1, 50))].__getitem__,
+        urdf_path=robot_urdf(load_stack([])),
+        tf_hz=50.0,
+        rotate_bytes=60_000,
+        chunk_size_bytes=4096,
+    )
+    stream = _stream(1000)  # 2 s of states, 2 ms apart
+    for item in stream:
+        writer.write(*item)
+    writer.close()
+    assert len(writer.paths) > 2
+    recorded = [m for p in writer.paths for m in iter_messages(p)]
+    assert [r for r in recorded if r[0] != tf_key(ROBOT)] == stream, "every state is kept"
+    tf_times = [t for k, t, _ in recorded if k == tf_key(ROBOT)]
+    # every 10th state (20 ms), plus the first state of each rotated file
+    state = STATE.key(ROBOT)
+    firsts = [next(t for k, t, _ in iter_messages(p) if k == state) for p in writer.paths]
+    assert set(firsts) <= set(tf_times)
+    gaps = [b - a for a, b in itertools.pairwise(tf_times)]
+    assert all(g >= 20_000_000 for g, t in zip(gaps, tf_times[1:], strict=True) if t not in firsts)
+    assert sum(g == 20_000_000 for g in gaps) >= 0.9 * len(gaps)
+    assert len(writer.paths) + 99 >= len(tf_times) >= 100
+    assert writer.tf_written == len(tf_times)
+    assert writer.tf_written + writer.tf_thinned == 1000
+    for path in writer.paths:  # in each file, the first state has its frames
+        keys = [k for k, _, _ in iter_messages(path)]
+        first = keys.index(STATE.key(ROBOT))
+        assert keys[first + 1] == tf_key(ROBOT), path

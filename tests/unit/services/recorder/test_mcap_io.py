@@ -5,15 +5,20 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
+from typing import Any
 
 import msgspec
 import pytest
+import zstandard
 from mcap.reader import make_reader
+from mcap.records import Chunk
+from mcap.stream_reader import StreamReader
 
 from services.recorder.service import recording_path
 from shared.config import StackConfig
 from shared.config.recorder import RecorderConfig
 from shared.mcap_io import (
+    FILE_METADATA,
     McapFileWriter,
     RotatingWriter,
     TruncatedRecordingError,
@@ -21,6 +26,7 @@ from shared.mcap_io import (
     iter_messages,
     iter_typed,
     recover,
+    retention_victims,
     schema_for,
 )
 from shared.messages import Msg, RobotState
@@ -206,3 +212,144 @@ def test_schema_accepts_the_sample(msg: Msg) -> None:
     payload = msgspec.json.decode(msgspec.json.encode(msg))
     assert set(doc["required"]) <= set(payload)
     assert set(payload) <= set(doc["properties"])
+
+
+def _official(path: Path) -> tuple[Any, list[tuple[str, int]], dict[str, dict[str, str]]]:
+    """mcap's own seeking reader: summary, (key, sequence) of every message, metadata."""
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        seqs = [(ch.topic, m.sequence) for _, ch, m in reader.iter_messages(log_time_order=False)]
+        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    return summary, seqs, meta
+
+
+def test_rotation_continues_sequences_and_names_the_previous_file(tmp_path: Path) -> None:
+    stream = _sample_stream(500)
+    clock = FakeClock()
+    meta = {"thrustwalk": {"robot": ROBOT}}
+    w = RotatingWriter(
+        lambda i: tmp_path / f"s_{i}.mcap", rotate_s=1.0, flush_s=0.3, metadata=meta, clock=clock
+    )
+    for k, (key, t, payload) in enumerate(stream):
+        clock.now = k * 5.0 / len(stream)  # 5 s -> 5 files
+        w.write(key, t, payload)
+    w.close()
+    assert len(w.paths) == 5
+    next_seq: dict[str, int] = {}
+    total: dict[str, int] = {}
+    for i, path in enumerate(w.paths):
+        summary, seqs, file_meta = _official(path)
+        assert summary is not None and summary.statistics is not None
+        assert summary.statistics.message_count == len(seqs) > 0
+        assert file_meta["thrustwalk"] == {"robot": ROBOT}
+        previous = w.paths[i - 1].name if i else ""
+        assert file_meta[FILE_METADATA] == {"index": str(i), "previous": previous}
+        for key, seq in seqs:
+            assert seq == next_seq.get(key, 0), f"{path.name}: {key} sequence {seq}"
+            next_seq[key] = seq + 1
+            total[key] = total.get(key, 0) + 1
+    expected: dict[str, int] = {}
+    for key, _, _ in stream:
+        expected[key] = expected.get(key, 0) + 1
+    assert total == expected
+    assert [m for p in w.paths for m in iter_messages(p)] == stream
+
+
+def test_retention_victims_oldest_first_never_the_current_file() -> None:
+    kept = [(Path("a"), 100), (Path("b"), 100), (Path("c"), 100)]
+    assert retention_victims(kept, 50, 0) == 0  # no limit
+    assert retention_victims(kept, 50, 350) == 0
+    assert retention_victims(kept, 51, 350) == 1
+    assert retention_victims(kept, 50, 150) == 2
+    assert retention_victims(kept, 1000, 10) == 3  # the current file alone is over: kept
+    assert retention_victims([], 1000, 10) == 0
+
+
+def test_retention_deletes_the_oldest_complete_files(tmp_path: Path) -> None:
+    old = []
+    for i in range(3):
+        p = tmp_path / f"old_{i}.mcap"
+        _write(p, _sample_stream(200))
+        old.append(p)
+    size = old[0].stat().st_size
+    limit = int(3.5 * size)
+    clock = FakeClock()
+    w = RotatingWriter(
+        lambda i: tmp_path / f"new_{i}.mcap",
+        rotate_s=1.0,
+        flush_s=0.1,
+        max_total_bytes=limit,
+        retained=old,
+        clock=clock,
+    )
+    stream = _sample_stream(2000)
+    for k, (key, t, payload) in enumerate(stream):
+        clock.now = k * 6.0 / len(stream)
+        w.write(key, t, payload)
+        being_written = w.current_path
+        assert being_written is None or being_written.exists(), "never the file being written"
+        complete = [p for p in [*old, *w.paths] if p.exists() and p != being_written]
+        assert w.kept_bytes <= limit or not complete, "over the limit with files to delete"
+    w.close()
+    survivors = [p for p in [*old, *w.paths] if p.exists()]
+    gone = [p for p in [*old, *w.paths] if not p.exists()]
+    order = [*old, *w.paths]
+    assert gone == order[: len(gone)], "the oldest go first"
+    assert survivors == order[len(gone) :]
+    assert w.deleted_files == len(gone) >= 4
+    assert w.deleted_bytes >= 3 * size
+    assert sum(p.stat().st_size for p in survivors[:-1]) <= limit
+
+
+def test_recover_keeps_metadata_sequences_and_chunks(tmp_path: Path) -> None:
+    stream = _sample_stream(3000)
+    meta = {"thrustwalk": {"robot": ROBOT}, "stack_config": {"json": '{"robot":"husky"}'}}
+    clock = FakeClock()
+    w = RotatingWriter(
+        lambda i: tmp_path / f"m_{i}.mcap",
+        chunk_size_bytes=32_768,
+        rotate_s=1.0,
+        flush_s=0.0,
+        metadata=meta,
+        clock=clock,
+    )
+    for k, (key, t, payload) in enumerate(stream):
+        clock.now = k * 1.5 / len(stream)  # two files; the second is cut below
+        w.write(key, t, payload)
+    w.close()
+    second = w.paths[1]
+    _, want_seqs, want_meta = _official(second)
+    cut = tmp_path / "cut.mcap"
+    data = second.read_bytes()
+    cut.write_bytes(data[: int(len(data) * 0.7)])
+    fixed = tmp_path / "fixed.mcap"
+    result = recover(cut, fixed, chunk_size_bytes=16_384)
+    assert result.truncated and result.metadata == ("thrustwalk", "stack_config", FILE_METADATA)
+    summary, seqs, got_meta = _official(fixed)
+    assert got_meta == want_meta == {**meta, FILE_METADATA: {"index": "1", "previous": "m_0.mcap"}}
+    assert seqs == want_seqs[: len(seqs)] and len(seqs) > 0.3 * len(want_seqs)
+    assert seqs[0][1] > 0, "sequence numbers are the recording's, not restarted"
+    assert summary is not None and len(summary.chunk_indexes) > 1
+    assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+    # a complete file comes out the same: every message, every metadata record
+    again = tmp_path / "again.mcap"
+    full = recover(second, again)
+    assert not full.truncated
+    assert _official(again)[1:] == (want_seqs, want_meta)
+
+
+@pytest.mark.parametrize("level", [1, 3, 9])
+def test_zstd_level_is_the_configured_one(tmp_path: Path, level: int) -> None:
+    stream = _sample_stream(400)
+    path = tmp_path / f"z{level}.mcap"
+    w = McapFileWriter(path, zstd_level=level)
+    for item in stream:
+        w.write(*item)
+    w.close()
+    assert list(iter_messages(path)) == stream
+    with path.open("rb") as f:
+        chunks = [r for r in StreamReader(f, emit_chunks=True).records if isinstance(r, Chunk)]
+    assert len(chunks) == 1 and chunks[0].compression == "zstd"
+    raw = zstandard.ZstdDecompressor().decompress(chunks[0].data)
+    assert zstandard.ZstdCompressor(level=level).compress(raw) == chunks[0].data
