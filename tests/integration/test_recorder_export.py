@@ -17,6 +17,7 @@ import jsonschema
 import numpy as np
 import pytest
 
+from shared.config.recorder import RecorderConfig
 from shared.foxglove import SCHEMA_NAME, schema_data, tf_key
 from shared.layout import FOOT_LINKS, JOINT_NAMES, LEGS
 from shared.mcap_io import iter_records, iter_typed
@@ -59,7 +60,7 @@ def exported(recording: Path) -> Path:
     return out
 
 
-def test_the_recording_has_valid_foxglove_frames_for_every_state(
+def test_the_recording_has_valid_foxglove_frames_at_tf_hz(
     recording: Path, states: list[tuple[int, RobotState]]
 ) -> None:
     validator = jsonschema.Draft202012Validator(json.loads(schema_data()))
@@ -70,14 +71,23 @@ def test_the_recording_has_valid_foxglove_frames_for_every_state(
             message = json.loads(rec.payload)
             validator.validate(message)
             frames[rec.log_time_ns] = message
-    assert len(frames) == len(states) > 1000
+    # every state is recorded; a state gets frames once 1/tf_hz of log time has passed
+    period_ns = round(1e9 / RecorderConfig().tf_hz)
+    assert set(frames) <= {t for t, _ in states} and len(states) > 1000
+    last = None
     for t_ns, state in states:
+        if t_ns not in frames:
+            assert last is not None and t_ns - last < period_ns, "a state due for frames"
+            continue
+        assert last is None or t_ns - last >= period_ns
+        last = t_ns
         # the links placed by the frames are where the simulator put the feet
         message = frames[t_ns]
         feet = np.array([in_base(message, f)[:3, 3] for f in FOOT_LINKS])
         np.testing.assert_allclose(
             feet, np.reshape(state.foot_pos_body_m, (4, 3)), rtol=0, atol=1e-6
         )
+    assert len(frames) > 50
 
 
 def test_rerun_verifies_the_exported_file(exported: Path) -> None:
