@@ -285,7 +285,12 @@ class RotatingWriter:
         self.sequences: dict[str, int] = {}  # next sequence number per key, over all files
         self.deleted_files = 0
         self.deleted_bytes = 0
-        self._kept: list[tuple[Path, int]] = [(p, p.stat().st_size) for p in retained]
+        self._kept: list[tuple[Path, int]] = []  # complete files retention counts, oldest first
+        for p in retained:
+            try:
+                self._kept.append((p, p.stat().st_size))
+            except FileNotFoundError:
+                continue  # gone since it was listed
         self._kept_bytes = sum(size for _, size in self._kept)
         self._file: McapFileWriter | None = None
         self._flushed_before = 0

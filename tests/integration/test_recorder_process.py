@@ -334,8 +334,9 @@ def test_retention_deletes_oldest_first_and_counts_in_health(
     assert group.children["recorder"].proc.returncode == 0
     assert not old.exists(), "the oldest complete recording goes first"
     assert other.exists()
+    # at most the file written last is left (none if a rotation closed it just before the stop)
     left = sorted(p for p in tmp_path.glob(f"{ROBOT}_*.mcap"))
-    assert len(left) == 1 and is_complete(left[0]), "only the file written last is left"
+    assert len(left) <= 1 and all(is_complete(p) for p in left), left
     assert last.extra["files"] + 1 >= last.extra["deleted_files"] >= 4  # + the old one
     assert last.extra["deleted_bytes"] > 0
-    assert last.extra["kept_bytes"] < 4 * left[0].stat().st_size + 1_000_000
+    assert last.extra["kept_bytes"] < 1_000_000  # the file being written, alone
