@@ -13,8 +13,14 @@ x-service: &service
   volumes:
     - ./configs:/app/configs:ro
   restart: unless-stopped
-  environment:
+  ulimits:  # what the image's user needs for configs/stack.yaml's `scheduling` (else it says so)
+    rtprio: 99  # SCHED_FIFO for the control chain
+    nice: 25    # nice down to -5 (20 - 25), its fallback
+  environment: &env
     THRUSTWALK_SET: "lockstep.enabled=false;zenoh.router_endpoint=tcp/router:7447;zenoh.mode=client"
+    OPENBLAS_NUM_THREADS: "1"  # as the launcher sets it (shared/launcher.py)
+    OMP_NUM_THREADS: "1"
+    MKL_NUM_THREADS: "1"
 
 x-health: &health
   interval: 10s
@@ -28,6 +34,7 @@ services:
     depends_on: {}
     command: [router]
     environment:
+      <<: *env
       THRUSTWALK_SET: "zenoh.router_endpoint=tcp/0.0.0.0:7447"
     healthcheck:
       <<: *health
@@ -75,6 +82,7 @@ services:
     <<: *service
     command: [dashboard]
     environment:
+      <<: *env
       THRUSTWALK_SET: "lockstep.enabled=false;zenoh.router_endpoint=tcp/router:7447;zenoh.mode=client;dashboard.host=0.0.0.0"
     ports:
       - "127.0.0.1:8080:8080"

@@ -26,3 +26,12 @@ supervisor:              # what `thrustwalk up` does when a process exits
   window_s: 60.0         # [s]
   backoff_initial_s: 0.5 # [s] doubling per restart within the window
   backoff_max_s: 8.0     # [s]
+scheduling:              # realtime only: how the OS schedules each process (shared/scheduling.py)
+  enabled: true
+  rt_watchdog_s: 1.0     # [s] a real-time thread running this long without blocking: SIGXCPU
+  processes:             # the control chain before everything else; others keep the default
+    sim: {policy: fifo, priority: 50, nice: -5}       # nice: the fallback without CAP_SYS_NICE
+    hardware: {policy: fifo, priority: 50, nice: -5}
+    gait: {policy: fifo, priority: 48, nice: -5}
+    mpc: {policy: fifo, priority: 46, nice: -5}
+    crd: {policy: fifo, priority: 44, nice: -5}

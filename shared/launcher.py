@@ -21,6 +21,11 @@ from typing import TextIO
 
 from shared.parent import PARENT_ENV
 
+#: Every child's math libraries run on the calling thread: a BLAS worker pool (OpenBLAS starts
+#: one thread per further core) only competes with the stack's other processes, whose matrices
+#: are far too small to gain from it. An environment that sets these itself wins.
+SINGLE_THREADED_MATH = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
 #: Where each process's code lives: ``python -m MODULE``. Everything else is ``services.NAME``.
 MODULES: dict[str, str] = {"dashboard": "web", "rerun": "web.rerun_bridge"}
 
@@ -96,6 +101,7 @@ class ProcessGroup:
     def __init__(self, out: TextIO | None = sys.stdout, env: dict[str, str] | None = None) -> None:
         self._out = out
         self._env = {
+            **SINGLE_THREADED_MATH,
             **os.environ,
             "PYTHONUNBUFFERED": "1",
             PARENT_ENV: str(os.getpid()),

@@ -2,8 +2,9 @@
 
 A service is a class built from a ``ServiceContext`` (everything injected). Callback-driven
 services just register handlers in ``__init__``; a service with its own loop (the plant)
-overrides ``run``. ``service_main`` does the rest: SIGINT/SIGTERM set ``ctx.stop``; the Zenoh
-session is always released; an exception from ``run`` is logged, reported in Health as a fault,
+overrides ``run``. ``service_main`` does the rest: SIGINT/SIGTERM set ``ctx.stop``; once built,
+the service's threads get their scheduling (``shared.scheduling``); the Zenoh session is always
+released; an exception from ``run`` is logged, reported in Health as a fault,
 and gives exit code 1.
 """
 
@@ -25,6 +26,7 @@ from shared.bus import Bus
 from shared.config import ConfigError, StackConfig
 from shared.messages import Health
 from shared.parent import watch_parent
+from shared.scheduling import schedule_service
 from shared.stats import HandlerStats
 from shared.topics import HEALTH
 
@@ -168,6 +170,7 @@ def run_service(name: str, cfg: StackConfig, build: Callable[[ServiceContext], S
         except Exception as err:
             log.error("startup failed: %s", err)
             return 1
+        schedule_service(name, cfg)
         reporter = HealthReporter(ctx, service)
         reporter.start()
         bus.declare_alive(name)

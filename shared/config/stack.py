@@ -14,6 +14,7 @@ from shared.config.loader import load
 from shared.config.mpc import MpcConfig
 from shared.config.recorder import RecorderConfig
 from shared.config.scenario import ScenarioConfig
+from shared.config.scheduling import SchedulingConfig
 from shared.config.sim import SimConfig
 from shared.config.zenoh import ZenohConfig
 
@@ -86,6 +87,7 @@ class StackConfig(Config, frozen=True, kw_only=True):
     rates: RatesConfig = RatesConfig()
     lockstep: LockstepConfig = LockstepConfig()
     supervisor: SupervisorConfig = SupervisorConfig()
+    scheduling: SchedulingConfig = SchedulingConfig()
     zenoh: ZenohConfig = ZenohConfig()
     robot_model: str = "robot/husky_beta.yaml"  # relative to configs_dir
     sim: SimConfig = SimConfig()

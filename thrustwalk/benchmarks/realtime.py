@@ -14,31 +14,42 @@ time:
   to nominal, and why (``missing``: no prediction; ``late``: older than ``mpc.crd.max_age_ticks``);
 * CPU per process, ``utime + stime`` of each process group from ``/proc`` (``cpu_percent``,
   100 = one core busy), their sum, this harness's own, and the whole machine's;
-* each service's handler p50/p99 from its last Health (its last 2000 handled messages).
+* each service's handler p50/p99 from its last Health (its last 2000 handled messages);
+* how the OS schedules each process's threads (``scheduling``: ``{"SCHED_FIFO 50": 18}``, from
+  the stack's ``scheduling`` config, ``shared.scheduling``).
 
 ``with_page``: after the closed window, a headless Chromium opens the dashboard, and once the
 dashboard counts it as a client and a short settle has passed, the same measurement runs again
-(``stack_realtime_page``), with the browser's CPU (every Chromium process) beside it.
+(``stack_realtime_page``), with the browser's CPU (every Chromium process) beside it. The
+browser runs at ``browser_nice`` (10 by default, reported as ``browser_nice``), below the
+real-time control chain and the stack's other processes, as a user's browser on the robot's
+computer would be.
 """
 
 from __future__ import annotations
 
 import os
+import shlex
+import shutil
+import tempfile
 import threading
 import time
 from collections import Counter
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from shared.launcher import wait_until
 from shared.messages import Health, MpcDiagnostics, RobotState
+from shared.scheduling import thread_scheduling
 from shared.topics import HEALTH, MPC_DIAGNOSTICS, STATE
 from thrustwalk.benchmarks.procstat import (
     CpuMeter,
     ProcStat,
+    all_stats,
     group_members,
     tree_members,
 )
@@ -49,6 +60,7 @@ from thrustwalk.experiments.live_stack import LiveStack, health_delta
 TROT_CRD = ("scenario=scenarios/trot.yaml", "mpc.mode=crd", "scenario.duration_s=100000")
 PAGE_SETTLE_S = 5.0
 PAGE_TIMEOUT_MS = 180_000
+BROWSER_NICE = 10
 
 
 def fallback_kind(reason: str) -> str:
@@ -66,6 +78,10 @@ def _ages(values: list[int]) -> dict[str, float | int]:
         return {"p50": -1.0, "p99": -1.0, "max": -1, "n": 0}
     p50, p99 = np.percentile(arr, [50, 99]).tolist()
     return {"p50": float(p50), "p99": float(p99), "max": int(arr.max()), "n": int(arr.size)}
+
+
+#: Every Chromium process this harness started (through Playwright's driver).
+_BROWSER = tree_members(os.getpid(), lambda s: "chrom" in s.comm.lower())
 
 
 def _machine_ticks() -> tuple[int, int]:
@@ -141,6 +157,13 @@ def _reason_key(reason: str) -> str:
     return " ".join("#" if any(c.isdigit() for c in w) else w for w in reason.split())
 
 
+def _merged(counts: Iterable[dict[str, int]]) -> dict[str, int]:
+    out: Counter[str] = Counter()
+    for c in counts:
+        out.update(c)
+    return dict(out)
+
+
 def _cpu_sets(
     stack: LiveStack, browser: bool
 ) -> dict[str, Callable[[list[ProcStat]], list[ProcStat]]]:
@@ -150,17 +173,24 @@ def _cpu_sets(
     me = os.getpid()
     sets["harness"] = lambda stats: [s for s in stats if s.pid == me]
     if browser:
-        sets["browser"] = tree_members(me, lambda s: "chrom" in s.comm.lower())
+        sets["browser"] = _BROWSER
         sets["playwright_driver"] = tree_members(me, lambda s: s.comm == "node")
     return sets
 
 
 def measure_window(
-    stack: LiveStack, probe: Probe, window_s: float, *, browser: bool = False
+    stack: LiveStack,
+    probe: Probe,
+    window_s: float,
+    *,
+    browser: bool = False,
+    page_renders: Callable[[], int] | None = None,
 ) -> dict[str, Any]:
-    """One measured window on the running stack (see the module docstring)."""
+    """One measured window on the running stack (see the module docstring); ``page_renders``:
+    how many times the page has drawn its 3D scene so far."""
     cfg = stack.cfg
     meter = CpuMeter(_cpu_sets(stack, browser))
+    renders0 = page_renders() if page_renders is not None else 0
     probe.reset()
     h0 = probe.health_snapshot()
     m0 = _machine_ticks()
@@ -172,6 +202,7 @@ def measure_window(
         time.sleep(min(0.5, max(0.0, window_s - (time.monotonic() - t0))))
     probe.recording = False
     cpu = meter.stop(time.monotonic())
+    renders = page_renders() - renders0 if page_renders is not None else None
     m1 = _machine_ticks()
     time.sleep(0.6)  # one more Health period: the counters of the window's end
     h1 = probe.health_snapshot()
@@ -217,11 +248,15 @@ def measure_window(
     if browser:
         out["browser_cpu_percent"] = cpu["browser"]
         out["playwright_driver_cpu_percent"] = cpu["playwright_driver"]
+        if renders is not None:
+            out["page_renders_per_s"] = round(renders / meter.wall_s, 1)
+        out["browser_scheduling"] = _merged(thread_scheduling(s.pid) for s in _BROWSER(all_stats()))
     busy, total = m1[0] - m0[0], m1[1] - m0[1]
     ncpu = os.cpu_count() or 1
     out["machine_cpu_percent"] = round(100.0 * ncpu * busy / total, 1) if total > 0 else None
     out["cpus"] = ncpu
     out["load1"] = round(os.getloadavg()[0], 2)
+    out["scheduling"] = {name: thread_scheduling(pid) for name, pid in stack.pids().items()}
     out["handler_us"] = {
         name: {"p50": h.handler_us_p50, "p99": h.handler_us_p99, "loop_hz": round(h.loop_hz, 1)}
         for name, h in sorted(h1.items())
@@ -245,16 +280,32 @@ def _wait_warm(stack: LiveStack, probe: Probe, warmup_s: float) -> None:
         raise RuntimeError(f"no Health from {needed - set(probe.health_snapshot())}")
 
 
+def niced_executable(executable: Path, nice: int, folder: Path) -> Path:
+    """A script in ``folder`` that runs ``executable`` (with its arguments) at ``nice``, as a
+    user's program: without CAP_SYS_NICE (``setpriv``), so it cannot raise its threads'
+    priority again (Chromium, run as root, resets its threads to nice 0 and its compositor
+    to -8)."""
+    script = folder / f"{executable.name}-nice{nice}"
+    setpriv = shutil.which("setpriv")
+    drop = f"{shlex.quote(setpriv)} --bounding-set -sys_nice " if setpriv else ""
+    target = shlex.quote(str(executable))
+    script.write_text(f'#!/bin/sh\nexec nice -n {nice} {drop}{target} "$@"\n')
+    script.chmod(0o755)
+    return script
+
+
 @contextmanager
-def dashboard_page(stack: LiveStack, probe: Probe) -> Iterator[Any]:
-    """A headless Chromium page on the dashboard, once the dashboard counts it as a client."""
+def dashboard_page(stack: LiveStack, probe: Probe, nice: int = BROWSER_NICE) -> Iterator[Any]:
+    """A headless Chromium page (every process of it at ``nice``) on the dashboard, once the
+    dashboard counts it as a client."""
     from playwright.sync_api import sync_playwright  # noqa: PLC0415 (dev dependency)
 
     from thrustwalk.browser import CHROMIUM, CHROMIUM_ARGS, require_chromium  # noqa: PLC0415
 
     require_chromium()
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+    with tempfile.TemporaryDirectory(prefix="thrustwalk-browser-") as tmp, sync_playwright() as pw:
+        executable = niced_executable(CHROMIUM, nice, Path(tmp)) if nice else CHROMIUM
+        browser = pw.chromium.launch(executable_path=str(executable), args=CHROMIUM_ARGS)
         try:
             page = browser.new_page(viewport={"width": 1280, "height": 800})
             page.set_default_timeout(PAGE_TIMEOUT_MS)
@@ -273,12 +324,21 @@ def dashboard_page(stack: LiveStack, probe: Probe) -> Iterator[Any]:
             browser.close()
 
 
+#: three.js's count of scene renders in the page (viser exposes its renderer's ``info``).
+RENDERS_JS = "() => window.__viserTestpoints?.rendererInfo?.render?.frame ?? -1"
+
+
+def _renders(page: Any) -> int:
+    return int(page.evaluate(RENDERS_JS))
+
+
 def run_realtime(
     *,
     window_s: float,
     warmup_s: float,
     with_page: bool,
     overrides: tuple[str, ...] = (),
+    browser_nice: int = BROWSER_NICE,
     log_out: Any = None,
 ) -> dict[str, Any]:
     """``stack_realtime`` (and ``stack_realtime_page`` when ``with_page``) on one stack."""
@@ -289,10 +349,16 @@ def run_realtime(
         closed = measure_window(stack, probe, window_s)
         out["stack_realtime"] = {"warmup_s": warmup_s, **closed}
         if with_page:
-            with dashboard_page(stack, probe):
+            with dashboard_page(stack, probe, browser_nice) as page:
                 time.sleep(PAGE_SETTLE_S)
-                opened = measure_window(stack, probe, window_s, browser=True)
-            out["stack_realtime_page"] = {"settle_s": PAGE_SETTLE_S, **opened}
+                opened = measure_window(
+                    stack, probe, window_s, browser=True, page_renders=lambda: _renders(page)
+                )
+            out["stack_realtime_page"] = {
+                "settle_s": PAGE_SETTLE_S,
+                "browser_nice": browser_nice,
+                **opened,
+            }
         pids = stack.pids()
     out["stack_realtime"]["processes"] = sorted(pids)
     return out

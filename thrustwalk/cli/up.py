@@ -15,6 +15,7 @@ from shared.bus import Bus
 from shared.config import ConfigError, StackConfig
 from shared.launcher import ProcessGroup, wait_for_tcp
 from shared.messages import Health
+from shared.parent import watch_parent
 from shared.runtime import HEALTH_PERIOD_S
 from shared.topics import HEALTH
 from thrustwalk.supervisor import RestartPolicy
@@ -113,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    watch_parent(stop)  # started by a launcher (a bench, a test): stop with it
     group = ProcessGroup()
     code = 0
     try:

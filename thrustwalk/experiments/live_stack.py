@@ -29,6 +29,7 @@ from shared.bus import Bus
 from shared.config import CONFIGS_DIR, StackConfig, load_stack
 from shared.launcher import MODULES, free_port, signal_group, wait_for_tcp
 from shared.messages import Health
+from shared.parent import PARENT_ENV
 from thrustwalk.benchmarks.procstat import all_stats, children, cmdline
 
 #: ``python -m MODULE`` -> process name (the launcher's table, inverted).
@@ -131,7 +132,7 @@ class LiveStack:
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
-            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+            env={**os.environ, "PYTHONUNBUFFERED": "1", PARENT_ENV: str(os.getpid())},
             start_new_session=True,
         )
         self._pump = threading.Thread(target=self._read_output, daemon=True)
