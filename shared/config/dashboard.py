@@ -20,6 +20,12 @@ class DashboardConfig(Config, frozen=True, kw_only=True):
     that (a plant slower than real time is drawn at its own pace). ``history_s`` bounds the chart
     ring buffers and the largest time window. The rerun bridge serves gRPC on ``rerun_grpc_port``
     and its web viewer on ``rerun_web_port``, both on ``host``.
+
+    These rates bound what the dashboard sends, not what the browser draws: viser's page draws
+    every animation frame for 250 ms after each scene update, so at any ``render_hz`` above
+    4 Hz it draws as often as it can (without a GPU, 70-80 ms of CPU per frame on a 2-core
+    VM). What keeps a browser from slowing the controllers is its priority below theirs
+    (``scheduling``).
     """
 
     host: str = "127.0.0.1"

@@ -20,7 +20,8 @@ time:
 
 ``with_page``: after the closed window, a headless Chromium opens the dashboard, and once the
 dashboard counts it as a client and a short settle has passed, the same measurement runs again
-(``stack_realtime_page``), with the browser's CPU (every Chromium process) beside it. The
+(``stack_realtime_page``), with the browser's CPU (every Chromium process) and how often the
+page drew its 3D scene (``page_renders_per_s``, three.js's render count) beside it. The
 browser runs at ``browser_nice`` (10 by default, reported as ``browser_nice``), below the
 real-time control chain and the stack's other processes, as a user's browser on the robot's
 computer would be.
