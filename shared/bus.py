@@ -188,7 +188,7 @@ class Bus:
     @contextmanager
     def open(cls, cfg: ZenohConfig, robot: str) -> Iterator[Bus]:
         """Open a session from ``cfg`` and yield a Bus; the session is closed on exit."""
-        bus = cls(zenoh.open(cfg.to_zenoh()), robot)
+        bus = cls(cfg.open_session(), robot)
         try:
             yield bus
         finally:

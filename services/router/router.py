@@ -1,4 +1,9 @@
-"""Run a Zenoh router from ``configs/zenoh/router.json5`` on the stack's router endpoint."""
+"""Run a Zenoh router from ``configs/zenoh/router.json5`` on the stack's router endpoint.
+
+With ``zenoh.auth`` (the default) the router authenticates every link against the credentials
+file and enforces each role's rights (shared.config.zenoh_auth.router_acl): it is where a
+client that is not allowed to command the robot is refused.
+"""
 
 from __future__ import annotations
 
@@ -13,19 +18,36 @@ import zenoh
 
 from shared.args import add_config_args, load_from_args, setup_logging
 from shared.config import ConfigError, StackConfig
+from shared.config.zenoh import private_dictionary
+from shared.config.zenoh_auth import CredentialsError, router_acl
 from shared.parent import watch_parent
 from shared.topics import liveliness_key
 
 log = logging.getLogger("router")
 
 
-def router_config(cfg: StackConfig) -> Any:
-    """The router's zenoh.Config: the json5 file, with ``listen`` from ``zenoh.router_endpoint``."""
+def router_config(cfg: StackConfig, dictionary_file: str | None = None) -> Any:
+    """The router's zenoh.Config: the json5 file, with ``listen`` from ``zenoh.router_endpoint``;
+    with ``zenoh.auth``, ``dictionary_file`` holds the users it accepts and the access rules
+    come from their roles."""
     conf = zenoh.Config.from_file(str(cfg.path(cfg.zenoh.router_config)))
     conf.insert_json5("mode", '"router"')
     conf.insert_json5("listen/endpoints", json.dumps([cfg.zenoh.router_endpoint]))
     cfg.zenoh.apply_transport(conf)
+    if cfg.zenoh.auth:
+        if dictionary_file is None:
+            raise ValueError("a router with zenoh.auth needs its usrpwd dictionary file")
+        conf.insert_json5("transport/auth/usrpwd", json.dumps({"dictionary_file": dictionary_file}))
+        conf.insert_json5("access_control", json.dumps(router_acl(cfg.zenoh.load_credentials())))
     return conf
+
+
+def open_router(cfg: StackConfig) -> zenoh.Session:
+    """Open the router's session (authenticating and enforcing the rules with ``zenoh.auth``)."""
+    if not cfg.zenoh.auth:
+        return zenoh.open(router_config(cfg))
+    with private_dictionary(cfg.zenoh.load_credentials()) as path:
+        return zenoh.open(router_config(cfg, path))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -43,10 +65,18 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     watch_parent(stop)
-    session = zenoh.open(router_config(cfg))
+    try:
+        session = open_router(cfg)
+    except CredentialsError as err:
+        log.error("%s", err)
+        return 2
     try:
         token = session.liveliness().declare_token(liveliness_key(cfg.robot, "router"))
-        log.info("listening on %s", cfg.zenoh.router_endpoint)
+        log.info(
+            "listening on %s (%s)",
+            cfg.zenoh.router_endpoint,
+            "authentication and access control on" if cfg.zenoh.auth else "open to anyone",
+        )
         stop.wait()
         token.undeclare()  # type: ignore[no-untyped-call]
     finally:

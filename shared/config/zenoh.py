@@ -1,13 +1,43 @@
-"""How a process joins the Zenoh network: one place for mode, endpoints and scouting."""
+"""How a process joins the Zenoh network: one place for mode, endpoints, scouting and who it is."""
 
 from __future__ import annotations
 
 import json
+import logging
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 from typing import Any, Literal
 
+import msgspec
 import zenoh
 
 from shared.config.base import Config
+from shared.config.zenoh_auth import (
+    Credentials,
+    credentials_path,
+    load_credentials,
+    peer_acl,
+    readable_by_others,
+)
+
+log = logging.getLogger(__name__)
+_WARNED: set[Path] = set()
+
+
+@contextmanager
+def private_dictionary(creds: Credentials) -> Iterator[str]:
+    """Zenoh's ``usrpwd`` dictionary in a temporary file only this user can read, removed on
+    exit (Zenoh reads it once, when the session opens)."""
+    fd, path = tempfile.mkstemp(prefix="thrustwalk-zenoh-", suffix=".txt")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(creds.dictionary())
+        yield path
+    finally:
+        Path(path).unlink(missing_ok=True)
 
 
 class ZenohConfig(Config, frozen=True, kw_only=True):
@@ -34,6 +64,16 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
     # second link and both links close: the route is lost (docs/architecture.md "Transport",
     # ``python -m thrustwalk.benchmarks.peer_routes``), so lowlatency peers need "greater-zid".
     peer_autoconnect: Literal["always", "greater-zid"] = "greater-zid"
+    # Authentication (Zenoh usrpwd) and access control (docs/security.md). On: every process
+    # logs in as ``user`` with its password from the credentials file, the router enforces
+    # each role's rights, and every peer refuses links from identified non-service users.
+    auth: bool = True
+    user: str = "service"  # this process's user in the credentials file
+    # The user the command-line tools that command the robot (push, estop, arm) log in as.
+    operator_user: str = "operator"
+    # The credentials file (outside the repository); "" = $THRUSTWALK_ZENOH_CREDENTIALS, else
+    # ~/.config/thrustwalk/zenoh_credentials.yaml (shared.config.zenoh_auth).
+    credentials: str = ""
 
     def __post_init__(self) -> None:
         if self.lowlatency and self.mode == "peer" and self.peer_autoconnect != "greater-zid":
@@ -52,12 +92,59 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
             strategy = {"peer": {"to_router": "always", "to_peer": self.peer_autoconnect}}
             conf.insert_json5("scouting/gossip/autoconnect_strategy", json.dumps(strategy))
 
-    def to_zenoh(self) -> Any:
-        """A ``zenoh.Config`` for a service process."""
+    def as_operator(self) -> ZenohConfig:
+        """This config for a command-line tool that commands the robot: a client of the
+        router, logged in as ``operator_user``."""
+        return msgspec.structs.replace(self, mode="client", user=self.operator_user)
+
+    def load_credentials(self) -> Credentials:
+        """The credentials file's users (CredentialsError when missing or invalid)."""
+        path = credentials_path(self.credentials)
+        creds = load_credentials(path)
+        if path not in _WARNED and readable_by_others(path):
+            _WARNED.add(path)
+            log.warning("%s is readable by other users: chmod 600 it", path)
+        return creds
+
+    def apply_auth(
+        self,
+        conf: Any,
+        creds: Credentials,
+        dictionary_file: str | None,
+        acl: dict[str, Any] | None,
+    ) -> None:
+        """Log in as ``user``; a node that accepts links also checks them against
+        ``dictionary_file`` and enforces ``acl``."""
+        usrpwd: dict[str, str] = {"user": self.user, "password": creds.user(self.user).password}
+        if dictionary_file is not None:
+            usrpwd["dictionary_file"] = dictionary_file
+        conf.insert_json5("transport/auth/usrpwd", json.dumps(usrpwd))
+        if acl is not None:
+            conf.insert_json5("access_control", json.dumps(acl))
+
+    def to_zenoh(self, dictionary_file: str | None = None) -> Any:
+        """A ``zenoh.Config`` for a service process. With ``auth`` a peer, which accepts
+        links, needs the ``usrpwd`` dictionary in ``dictionary_file`` (``open_session``
+        writes one)."""
         conf = zenoh.Config()
         conf.insert_json5("mode", json.dumps(self.mode))
         conf.insert_json5("connect/endpoints", json.dumps([self.router_endpoint]))
         if self.mode == "peer":
             conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
         self.apply_transport(conf)
+        if self.auth:
+            creds = self.load_credentials()
+            if self.mode == "peer":
+                if dictionary_file is None:
+                    raise ValueError("a peer with zenoh.auth needs its usrpwd dictionary file")
+                self.apply_auth(conf, creds, dictionary_file, peer_acl(creds))
+            else:
+                self.apply_auth(conf, creds, None, None)
         return conf
+
+    def open_session(self) -> Any:
+        """Open this process's Zenoh session (``zenoh.ZError`` when the router refuses it)."""
+        if not (self.auth and self.mode == "peer"):
+            return zenoh.open(self.to_zenoh())
+        with private_dictionary(self.load_credentials()) as path:
+            return zenoh.open(self.to_zenoh(path))

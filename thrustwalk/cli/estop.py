@@ -14,11 +14,11 @@ import argparse
 import queue
 import time
 
-import msgspec
 import zenoh
 
 from shared.args import add_config_args, load_from_args
 from shared.bus import Bus
+from shared.config.zenoh_auth import CredentialsError
 from shared.inbox import ESTOP_PHASES, EStopPhase
 from shared.messages import EStop, Health
 from shared.topics import CONTROL_ESTOP, HEALTH
@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     reports: queue.Queue[Health] = queue.Queue()
     confirmed = False
     try:
-        with Bus.open(msgspec.structs.replace(cfg.zenoh, mode="client"), robot) as bus:
+        with Bus.open(cfg.zenoh.as_operator(), robot) as bus:
             bus.subscribe(HEALTH, reports.put, service="*")
             pub = bus.publisher(CONTROL_ESTOP)
             print(f"e-stop: {what} sent to {robot}", flush=True)
@@ -90,7 +90,13 @@ def run(args: argparse.Namespace) -> int:
                     return 0
                 previous = seen[1]
     except zenoh.ZError as err:
-        print(f"estop: cannot reach the Zenoh router at {cfg.zenoh.router_endpoint}: {err}")
+        print(
+            f"estop: cannot reach the Zenoh router at {cfg.zenoh.router_endpoint} (or it "
+            f"refused user {cfg.zenoh.operator_user!r}, docs/security.md): {err}"
+        )
+        return 1
+    except CredentialsError as err:
+        print(f"estop: {err}")
         return 1
     if confirmed:
         print(f"estop: the plant took the {what}, not settled within {args.timeout} s")

@@ -14,6 +14,7 @@ import zenoh
 
 from shared.args import add_config_args, load_from_args
 from shared.bus import Bus
+from shared.config.zenoh_auth import CredentialsError
 from shared.messages import Push
 from shared.topics import PUSH_REQUEST
 
@@ -64,13 +65,19 @@ def run(args: argparse.Namespace) -> int:
         print(f"push: invalid push: {err}")
         return 1
     try:
-        with Bus.open(msgspec.structs.replace(cfg.zenoh, mode="client"), robot) as bus:
+        with Bus.open(cfg.zenoh.as_operator(), robot) as bus:
             ack = bus.request(PUSH_REQUEST, push, timeout_s=args.timeout)
     except (TimeoutError, RuntimeError) as err:
         print(f"push: {err}")
         return 1
     except zenoh.ZError as err:
-        print(f"push: cannot reach the Zenoh router at {cfg.zenoh.router_endpoint}: {err}")
+        print(
+            f"push: cannot reach the Zenoh router at {cfg.zenoh.router_endpoint} (or it "
+            f"refused user {cfg.zenoh.operator_user!r}, docs/security.md): {err}"
+        )
+        return 1
+    except CredentialsError as err:
+        print(f"push: {err}")
         return 1
     fx, fy, fz = push.force_world_n
     what = f"({fx:g}, {fy:g}, {fz:g}) N for {push.duration_s:g} s on {robot}"

@@ -15,7 +15,7 @@ def test_lowlatency_peers_that_may_dial_each_other_at_once_are_refused() -> None
 
 
 def test_the_default_is_lowlatency_with_one_dialer_per_pair_of_peers() -> None:
-    conf = ZenohConfig().to_zenoh()
+    conf = ZenohConfig(auth=False).to_zenoh()
     assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
     assert json.loads(conf.get_json("transport/unicast/lowlatency")) is True
     assert json.loads(conf.get_json("transport/unicast/qos/enabled")) is False
@@ -25,7 +25,7 @@ def test_the_default_is_lowlatency_with_one_dialer_per_pair_of_peers() -> None:
 
 
 def test_zenohs_own_defaults_set_nothing_but_multicast_off() -> None:
-    conf = ZenohConfig(lowlatency=False, peer_autoconnect="always").to_zenoh()
+    conf = ZenohConfig(lowlatency=False, peer_autoconnect="always", auth=False).to_zenoh()
     assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
     assert json.loads(conf.get_json("transport/unicast/lowlatency")) is False
     assert json.loads(conf.get_json("transport/unicast/qos/enabled")) is True
