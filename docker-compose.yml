@@ -1,7 +1,8 @@
 # The stack in containers: the router plus one container per process of configs/stack.yaml
 # (the plant, then `services`). One image, the same configs mounted read-only. Containers are
 # Zenoh clients of the router over the compose network; only the dashboard is published, and
-# only on the host's loopback. tests/unit/shared/test_compose.py keeps this file in step with the stack;
+# only on the host's loopback. Every process logs in to the router with the Zenoh credentials
+# file (the secret below; docs/security.md), and the router enforces each role's rights. tests/unit/shared/test_compose.py keeps this file in step with the stack;
 # tests/integration/test_compose_topology.py runs it, without an engine, as namespaces on one bridge.
 x-service: &service
   image: thrustwalk:latest
@@ -12,6 +13,7 @@ x-service: &service
       condition: service_healthy
   volumes:
     - ./configs:/app/configs:ro
+  secrets: [thrustwalk_zenoh_credentials]  # at /run/secrets/, where shared.config.zenoh_auth looks
   restart: unless-stopped
   environment:
     THRUSTWALK_SET: "lockstep.enabled=false;zenoh.router_endpoint=tcp/router:7447;zenoh.mode=client"
@@ -81,3 +83,7 @@ services:
     healthcheck:
       <<: *health
       test: ["CMD", "thrustwalk", "status", "--only", "dashboard"]
+
+secrets:
+  thrustwalk_zenoh_credentials:  # readable by the image's user (docs/security.md)
+    file: ${THRUSTWALK_ZENOH_CREDENTIALS:-~/.config/thrustwalk/zenoh_credentials.yaml}

@@ -10,8 +10,8 @@ one role, and Zenoh's access control gives each role its rights:
   ``disturbance/**``, published or queried) and observe everything.
 * ``viewer``: observe only (subscribe, liveliness).
 
-The credentials live in a YAML file outside the repository (``CREDENTIALS_ENV``, else
-``default_credentials_path()``), never in ``configs/``; ``./dev setup`` generates a private one
+The credentials live in a YAML file outside the repository (``credentials_path``), never in
+``configs/``; ``./dev setup`` generates a private one
 (``python -m services.router.credentials``). The router enforces an allow list per role; every
 peer, which accepts connections too, refuses identified non-service users outright (they go
 through the router). docs/security.md has the threat model and what each rule stops.
@@ -36,6 +36,8 @@ Role = Literal["service", "operator", "viewer"]
 ROLES: tuple[Role, ...] = ("service", "operator", "viewer")
 #: The environment variable naming the credentials file (it wins over the default path).
 CREDENTIALS_ENV = "THRUSTWALK_ZENOH_CREDENTIALS"
+#: Where a container finds the file (docker-compose.yml's secret), used when it exists.
+CONTAINER_SECRET = Path("/run/secrets/thrustwalk_zenoh_credentials")
 #: The users a fresh credentials file holds: one per role, named after it.
 DEFAULT_USERS: dict[str, Role] = {"service": "service", "operator": "operator", "viewer": "viewer"}
 
@@ -115,9 +117,11 @@ def default_credentials_path() -> Path:
 
 def credentials_path(explicit: str = "") -> Path:
     """The credentials file: ``explicit``, else ``$THRUSTWALK_ZENOH_CREDENTIALS``, else the
-    default path."""
+    container's secret when it exists, else the default path."""
     chosen = explicit or os.environ.get(CREDENTIALS_ENV, "")
-    return Path(chosen).expanduser() if chosen else default_credentials_path()
+    if chosen:
+        return Path(chosen).expanduser()
+    return CONTAINER_SECRET if CONTAINER_SECRET.exists() else default_credentials_path()
 
 
 def load_credentials(path: Path) -> Credentials:

@@ -24,6 +24,7 @@ from typing import Any
 #: Imported only when selected, so one bench's heavy dependencies never slow another.
 BENCHES: dict[str, str] = {
     "transport": "thrustwalk.benchmarks.transport:bench_transport",
+    "auth": "thrustwalk.benchmarks.auth:bench_auth",
     "sim": "thrustwalk.benchmarks.sim:bench_sim",
     "crd": "thrustwalk.benchmarks.crd:bench_crd",
     "mpc": "thrustwalk.benchmarks.mpc:bench_mpc",
