@@ -61,8 +61,9 @@ def peer(endpoint: str, index: int, n: int, timing: tuple[float, float], variant
     """One peer: publish to every other peer for ``timing[0]`` s, then report whom it heard in
     the last ``timing[1]`` s."""
     secs, window = timing
-    conf = ZenohConfig(router_endpoint=endpoint, lowlatency=False, peer_autoconnect="always")
-    conf = conf.to_zenoh()
+    conf = ZenohConfig(
+        router_endpoint=endpoint, lowlatency=False, peer_autoconnect="always", auth=False
+    ).to_zenoh()  # the transport's topology only: no credentials
     for key, value in VARIANTS[variant][1].items():
         conf.insert_json5(key, value)
     heard: dict[int, float] = {}
@@ -95,7 +96,7 @@ def trial(n: int, secs: float, window: float, variant: str) -> list[tuple[int, i
     """One router and ``n`` peers started at once; the routes (i, j) that were lost."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     group = ProcessGroup(out=None)
-    fields = {**VARIANTS[variant][0], "router_endpoint": endpoint}
+    fields = {**VARIANTS[variant][0], "router_endpoint": endpoint, "auth": False}
     sets = [x for k, v in fields.items() for x in ("--set", f"zenoh.{k}={json.dumps(v)}")]
     try:
         group.start_service("router", sets)
