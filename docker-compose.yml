@@ -86,4 +86,4 @@ services:
 
 secrets:
   thrustwalk_zenoh_credentials:  # readable by the image's user (docs/security.md)
-    file: ${THRUSTWALK_ZENOH_CREDENTIALS:-~/.config/thrustwalk/zenoh_credentials.yaml}
+    file: ${THRUSTWALK_ZENOH_CREDENTIALS:-~/.config/thrustwalk/zenoh_credentials.yml}

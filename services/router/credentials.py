@@ -8,7 +8,7 @@
     export NAME --out PATH     a file holding only that user, for another machine
 
 The file is the one every process reads (``--file``, else ``$THRUSTWALK_ZENOH_CREDENTIALS``,
-else ``~/.config/thrustwalk/zenoh_credentials.yaml``); it is written atomically, mode 0600.
+else ``~/.config/thrustwalk/zenoh_credentials.yml``); it is written atomically, mode 0600.
 Restart the router and the stack after a change: Zenoh reads users and rules when a session
 opens. docs/security.md explains the roles.
 """

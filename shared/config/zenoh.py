@@ -72,7 +72,7 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
     # The user the command-line tools that command the robot (push, estop, arm) log in as.
     operator_user: str = "operator"
     # The credentials file (outside the repository); "" = $THRUSTWALK_ZENOH_CREDENTIALS, else
-    # ~/.config/thrustwalk/zenoh_credentials.yaml (shared.config.zenoh_auth).
+    # ~/.config/thrustwalk/zenoh_credentials.yml (shared.config.zenoh_auth).
     credentials: str = ""
 
     def __post_init__(self) -> None:

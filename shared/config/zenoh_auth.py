@@ -110,9 +110,12 @@ class Credentials(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fiel
 
 
 def default_credentials_path() -> Path:
-    """``$XDG_CONFIG_HOME/thrustwalk/zenoh_credentials.yaml`` (``~/.config`` without it)."""
+    """``$XDG_CONFIG_HOME/thrustwalk/zenoh_credentials.yml`` (``~/.config`` without it).
+
+    ``.yml``, not ``.yaml``: a ``--set`` value ending in ``.yaml`` is read as a config include
+    (shared.config.loader), so ``--set zenoh.credentials=PATH.yaml`` would not be a path."""
     base = os.environ.get("XDG_CONFIG_HOME") or str(Path.home() / ".config")
-    return Path(base) / "thrustwalk" / "zenoh_credentials.yaml"
+    return Path(base) / "thrustwalk" / "zenoh_credentials.yml"
 
 
 def credentials_path(explicit: str = "") -> Path:

@@ -64,7 +64,7 @@ def test_the_path_comes_from_the_config_then_the_environment(
     assert credentials_path(str(tmp_path / "cfg.yaml")) == tmp_path / "cfg.yaml"
     monkeypatch.delenv(CREDENTIALS_ENV)
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path))
-    assert credentials_path("") == tmp_path / "thrustwalk" / "zenoh_credentials.yaml"
+    assert credentials_path("") == tmp_path / "thrustwalk" / "zenoh_credentials.yml"
 
 
 def test_the_router_denies_by_default_and_gives_each_role_its_rules() -> None:
