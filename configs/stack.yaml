@@ -14,6 +14,8 @@ zenoh:
   router_endpoint: tcp/127.0.0.1:7447
   lowlatency: true               # docs/architecture.md "Transport": measured, and why it is safe
   peer_autoconnect: greater-zid  # only with this may lowlatency peers run (one dialer per pair)
+  auth: true                     # docs/security.md: every process logs in, each role has its rights
+  user: service                  # who the stack's processes are (passwords: the credentials file)
 gait: gaits/service.yaml
 mpc: mpc/default.yaml
 crd: crd/default.yaml

@@ -45,7 +45,8 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
 
     Services are peers that connect to the router's endpoint and listen on an ephemeral
     loopback port, so after discovery through the router they talk to each other directly.
-    Multicast scouting is off: every endpoint is explicit.
+    Multicast scouting is off: every endpoint is explicit. With ``auth`` every node logs in
+    (usrpwd) and every node that accepts links enforces access rules (docs/security.md).
     """
 
     router_endpoint: str = "tcp/127.0.0.1:7447"
