@@ -24,6 +24,7 @@ from typing import Any, Literal
 from shared.args import add_config_args, load_from_args, setup_logging
 from shared.bus import Bus
 from shared.config import ConfigError, StackConfig
+from shared.config.zenoh_auth import CredentialsError
 from shared.messages import Health
 from shared.parent import watch_parent
 from shared.scheduling import schedule_service
@@ -163,6 +164,12 @@ def run_service(name: str, cfg: StackConfig, build: Callable[[ServiceContext], S
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     watch_parent(stop)
+    if cfg.zenoh.auth:
+        try:
+            cfg.zenoh.load_credentials()
+        except CredentialsError as err:  # before the session, so it is one line, not a trace
+            log.error("%s", err)
+            return 2
     with Bus.open(cfg.zenoh, cfg.robot) as bus:
         ctx = ServiceContext(name=name, cfg=cfg, bus=bus, stop=stop)
         try:

@@ -6,6 +6,8 @@ Parametrized over ``configs/stack.yaml`` (plant + services), so it grows with th
 from __future__ import annotations
 
 import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -68,3 +70,18 @@ def test_service_starts_ticks_and_stops(name: str, router_endpoint: str) -> None
         assert code == 0, "\n".join(child.tail)
         assert time.monotonic() - t0 < 10.0
         assert wait_until(lambda: name not in bus.alive_services(1.0), 10.0)
+
+
+@pytest.mark.parametrize("command", [["-m", "services.gait"], ["-m", "thrustwalk.cli.main", "up"]])
+def test_missing_credentials_are_one_clear_line_and_exit_2(command: list[str]) -> None:
+    done = subprocess.run(
+        [sys.executable, *command, "--set", "zenoh.credentials=/nonexistent/credentials.yml"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert done.returncode == 2, done.stdout + done.stderr
+    out = done.stdout + done.stderr
+    assert "Traceback" not in out, out
+    assert "no Zenoh credentials at /nonexistent/credentials.yml" in out

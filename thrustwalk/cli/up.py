@@ -13,6 +13,7 @@ from typing import Any
 from shared.args import add_config_args, config_args, load_from_args, setup_logging
 from shared.bus import Bus
 from shared.config import ConfigError, StackConfig
+from shared.config.zenoh_auth import CredentialsError
 from shared.launcher import ProcessGroup, wait_for_tcp
 from shared.messages import Health
 from shared.parent import watch_parent
@@ -107,6 +108,12 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as err:
         log.error("%s", err)
         return 2
+    if cfg.zenoh.auth:
+        try:
+            cfg.zenoh.load_credentials()
+        except CredentialsError as err:
+            log.error("%s", err)
+            return 2
     stop = threading.Event()
 
     def on_signal(_signum: int, _frame: Any) -> None:
