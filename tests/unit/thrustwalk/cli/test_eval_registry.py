@@ -23,7 +23,7 @@ DIAGNOSTICS = (
 def test_every_diagnostic_is_an_eval_subcommand_outside_the_suite() -> None:
     assert set(DIAGNOSTICS) <= set(EVALS)
     assert not set(DIAGNOSTICS) & set(SUITE)
-    on_demand = {"live-push", "estop"}  # checks of the live stack and the e-stop, run by hand
+    on_demand = {"live-push", "estop", "kill"}  # checks of the live stack and its safety, by hand
     assert set(SUITE) | {"all", *on_demand, *DIAGNOSTICS} == set(EVALS)
     parser = build_parser()
     args = parser.parse_args(["eval", "sweep-paired", "a.json:crd", "b.json:nominal"])
