@@ -31,7 +31,7 @@ import msgspec
 from shared.config.robot import load_robot_params
 from shared.messages import Health, RobotState
 from shared.topics import HEALTH, STATE_MPC
-from thrustwalk.benchmarks.procstat import all_stats, children, cmdline
+from thrustwalk.benchmarks.procstat import all_stats, children, cmdline, read_stat
 from thrustwalk.experiments.live_stack import LiveStack, process_name
 
 #: The order of the kills: the controllers first, the plant and the router last.
@@ -209,19 +209,11 @@ def kill_up(stack: LiveStack, timeout_s: float = 30.0) -> float | None:
     os.kill(stack.up_pid, signal.SIGKILL)
     start = time.monotonic()
     while time.monotonic() - start < timeout_s:
-        alive = {p for p in pids if os.path.exists(f"/proc/{p}") and not _zombie(p)}
+        alive = {p for p in pids if (s := read_stat(p)) is not None and s.state != "Z"}
         if not alive:
             return round(time.monotonic() - start, 3)
         time.sleep(0.05)
     return None
-
-
-def _zombie(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] == "Z"
-    except OSError:
-        return False
 
 
 def run_kill(

@@ -26,6 +26,7 @@ def test_parse_stat_reads_times_even_when_the_name_has_spaces_and_parentheses() 
         42,
         127,
     )
+    assert stat.state == "S"
     assert stat.cpu_s == 127 / CLK_TCK
 
 
