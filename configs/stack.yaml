@@ -12,8 +12,8 @@ lockstep:
   reply_timeout_s: 10.0   # wall-clock wait for a service's reply to one tick [s]
 zenoh:
   router_endpoint: tcp/127.0.0.1:7447
-  lowlatency: true               # docs/architecture.md "Transport": measured, and why it is safe
-  peer_autoconnect: greater-zid  # only with this may lowlatency peers run (one dialer per pair)
+  lowlatency: false              # docs/architecture.md "Transport": joins deadlock with it on
+  peer_autoconnect: greater-zid  # one dialer per pair of peers (lowlatency peers need it)
   auth: true                     # docs/security.md: every process logs in, each role has its rights
   user: service                  # who the stack's processes are (passwords: the credentials file)
 gait: gaits/service.yaml
@@ -22,12 +22,14 @@ crd: crd/default.yaml
 sim: sim/default.yaml
 scenario: scenarios/stand.yaml
 hardware: hardware/default.yaml
-supervisor:              # what `thrustwalk up` does when a process exits
+supervisor:              # what `thrustwalk up` does when a process exits or hangs
   restart: true
   max_restarts: 5        # per process within window_s; then it stays down (health/up: fault)
   window_s: 60.0         # [s]
   backoff_initial_s: 0.5 # [s] doubling per restart within the window
   backoff_max_s: 8.0     # [s]
+  start_timeout_s: 30.0  # [s] no Health this long after its start: hung, killed and restarted
+  silent_timeout_s: 10.0 # [s] no Health this long after its last one: the same
 scheduling:              # realtime only: how the OS schedules each process (shared/scheduling.py)
   enabled: true
   rt_watchdog_s: 1.0     # [s] a real-time thread running this long without blocking: SIGXCPU

@@ -233,7 +233,10 @@ class Bus:
             except Exception:  # the session may already be going down
                 log.debug("undeclare failed", exc_info=True)
         self._keep.clear()
-        self.session.close()
+        try:
+            self.session.close()
+        except zenoh.ZError as err:  # Zenoh gives up on a link after its close timeout
+            log.warning("Zenoh session close: %s", err)
 
     # -- publish ---------------------------------------------------------------------------
 

@@ -104,6 +104,7 @@ class ProcessGroup:
             **SINGLE_THREADED_MATH,
             **os.environ,
             "PYTHONUNBUFFERED": "1",
+            "PYTHONFAULTHANDLER": "1",  # SIGABRT (the supervisor's, for a hung one): its stacks
             PARENT_ENV: str(os.getpid()),
             **(env or {}),
         }

@@ -1,10 +1,14 @@
-"""What ``thrustwalk up`` does when one of its processes exits: the restart policy (pure, no I/O).
+"""What ``thrustwalk up`` does when one of its processes exits or hangs (pure, no I/O).
 
 A process that exits is started again after a backoff that doubles with each restart inside a
 sliding window (``supervisor.backoff_initial_s`` up to ``backoff_max_s``); after
 ``max_restarts`` restarts inside ``window_s`` it stays down and the supervisor reports a fault.
 Restarts are counted per process and reported in the supervisor's Health (``health/up``), so
 ``thrustwalk status`` and the dashboard show them. Times are the caller's monotonic seconds.
+
+A process that runs but does not report (no Health within ``start_timeout_s`` of its start, or
+none for ``silent_timeout_s`` after its last) is hung: deadlocked, frozen, starved. The
+``Watchdog`` names it once; ``up`` kills it, and its exit then goes through the restart policy.
 """
 
 from __future__ import annotations
@@ -77,3 +81,47 @@ class RestartPolicy:
                 f"{n} x{r.total} (last exit {r.last_code})" for n, r in sorted(recent.items())
             )
         return "ok", ""
+
+
+class Watchdog:
+    """Which running processes have stopped reporting Health (by PID, so a replacement starts
+    with a clean slate and an old process's last reports do not count for it)."""
+
+    def __init__(self, cfg: SupervisorConfig) -> None:
+        self.cfg = cfg
+        self._started: dict[int, tuple[str, float]] = {}  # pid -> (name, start time)
+        self._last: dict[int, float] = {}  # pid -> time of its last report
+        self._named: set[int] = set()
+
+    def started(self, name: str, pid: int, now_s: float) -> None:
+        """``name`` runs as ``pid`` since ``now_s``."""
+        self._started[pid] = (name, now_s)
+
+    def reported(self, pid: int, now_s: float) -> None:
+        """A Health report from ``pid`` (ignored for a PID not started here)."""
+        if pid in self._started:
+            self._last[pid] = now_s
+
+    def exited(self, pid: int) -> None:
+        """``pid`` is gone: forget it."""
+        self._started.pop(pid, None)
+        self._last.pop(pid, None)
+
+    def reporting(self) -> set[str]:
+        """The processes whose current PID has reported at least once."""
+        return {self._started[pid][0] for pid in self._last}
+
+    def hung(self, now_s: float) -> list[tuple[str, int, str]]:
+        """(name, pid, why) for each process newly found silent; each PID is named once."""
+        out = []
+        for pid, (name, since) in self._started.items():
+            if pid in self._named:
+                continue
+            last = self._last.get(pid)
+            limit = self.cfg.start_timeout_s if last is None else self.cfg.silent_timeout_s
+            quiet = now_s - (since if last is None else last)
+            if limit > 0 and quiet > limit:
+                self._named.add(pid)
+                what = "no Health since its start" if last is None else "no Health"
+                out.append((name, pid, f"{what} for {quiet:.0f} s"))
+        return out

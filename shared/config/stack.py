@@ -65,19 +65,27 @@ class LockstepConfig(Config, frozen=True, kw_only=True):
 
 
 class SupervisorConfig(Config, frozen=True, kw_only=True):
-    """How ``thrustwalk up`` treats a process that exits: restart it, with backoff, up to a limit."""
+    """How ``thrustwalk up`` treats a process that exits or hangs: restart it, with backoff, up to
+    a limit."""
 
     restart: bool = True
     max_restarts: int = 5  # per process within window_s; then it stays down (status: fault)
     window_s: float = 60.0  # [s] restarts older than this no longer count
     backoff_initial_s: float = 0.5  # [s] wait before the first restart
     backoff_max_s: float = 8.0  # [s] the wait doubles per restart within the window, up to this
+    # A process that runs but reports no Health (2 Hz) is hung and is killed, then restarted as
+    # an exit: none within start_timeout_s of its start, or none for silent_timeout_s since its
+    # last report. 0 turns the check off.
+    start_timeout_s: float = 30.0  # [s] covers the slowest start (imports, model loads)
+    silent_timeout_s: float = 10.0  # [s]
 
     def __post_init__(self) -> None:
         if self.max_restarts < 0 or self.window_s <= 0 or self.backoff_initial_s < 0:
             raise ValueError("supervisor: max_restarts >= 0, window_s > 0, backoff_initial_s >= 0")
         if self.backoff_max_s < self.backoff_initial_s:
             raise ValueError("supervisor: backoff_max_s must be >= backoff_initial_s")
+        if self.start_timeout_s < 0 or self.silent_timeout_s < 0:
+            raise ValueError("supervisor: start_timeout_s and silent_timeout_s >= 0 (0: off)")
 
 
 class StackConfig(Config, frozen=True, kw_only=True):

@@ -56,9 +56,10 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
     # Zenoh's low-latency unicast transport (no batching thread; QoS off, which it needs). It
     # holds one link per pair of nodes and is negotiated per link (a link to a node without it
     # is a default one), so every process of one network should agree, the router included.
-    # On: lower round trip and fewer missed ticks in the measured stack (docs/architecture.md
-    # "Transport").
-    lowlatency: bool = True
+    # Off: with it, a process joining a running stack deadlocks inside Zenoh about once in 70
+    # joins (a gossip reply sent while the routing tables are locked), for ~25 us less round
+    # trip (docs/architecture.md "Transport", ``python -m thrustwalk.benchmarks.peer_joins``).
+    lowlatency: bool = False
     # Which of two peers that learn of each other through the router's gossip dials the other:
     # "always" (Zenoh's default: both, possibly at once) or "greater-zid" (only the one with the
     # greater Zenoh id). With lowlatency, two simultaneous dials make each side refuse the

@@ -1,4 +1,5 @@
-"""``thrustwalk up`` restarts what dies: a killed service and a killed router come back, counted."""
+"""``thrustwalk up`` restarts what dies or hangs: a killed service and a killed router come back,
+counted, and so does a frozen service, killed once it stopped reporting."""
 
 from __future__ import annotations
 
@@ -87,3 +88,31 @@ def test_killed_service_and_router_are_restarted_and_counted() -> None:
     assert wait_until(
         lambda: not any(_pids(m, endpoint) for m in ("services.router", "services.sim")), 30.0
     )
+
+
+def test_a_frozen_service_is_killed_once_silent_and_restarted(tmp_path: Path) -> None:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    sets = ["--set", f"zenoh.router_endpoint={endpoint}", "--set", "services=[gait]"]
+    sets += ["--set", "supervisor.backoff_initial_s=0.2", "--set", "supervisor.silent_timeout_s=2"]
+    log_path = tmp_path / "up.log"
+    with log_path.open("w") as log:
+        up = subprocess.Popen(
+            [*CLI, "up", *sets], stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+        )
+    try:
+        assert wait_until(lambda: "all alive" in log_path.read_text(), 180.0)
+        (gait,) = _pids("services.gait", endpoint)
+        os.kill(gait, signal.SIGSTOP)
+        assert wait_until(lambda: _pids("services.gait", endpoint) not in ([], [gait]), 60.0)
+        assert wait_until(lambda: _status(sets).get("gait", {}).get("alive"), 120.0, 1.0)
+        text = log_path.read_text()
+        assert f"gait (pid {gait}) hung: no Health for" in text, text[-3000:]
+        assert _status(sets)["up"]["extra"]["restarts.gait"] == 1.0
+    finally:
+        up.send_signal(signal.SIGINT)
+        try:
+            up.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(up.pid, signal.SIGKILL)
+    modules = ("services.router", "services.sim", "services.gait")
+    assert wait_until(lambda: not any(_pids(m, endpoint) for m in modules), 30.0)

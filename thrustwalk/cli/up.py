@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import os
 import signal
@@ -19,7 +20,7 @@ from shared.messages import Health
 from shared.parent import watch_parent
 from shared.runtime import HEALTH_PERIOD_S
 from shared.topics import HEALTH
-from thrustwalk.supervisor import RestartPolicy
+from thrustwalk.supervisor import RestartPolicy, Watchdog
 
 log = logging.getLogger("up")
 
@@ -48,24 +49,61 @@ def start_stack(
         group.start_service(name, argv)
 
 
+_KILL_GRACE_S = 2.0  # [s] between SIGABRT (a hung process prints its stacks) and SIGKILL
+
+
 def supervise(
-    group: ProcessGroup, cfg: StackConfig, argv: list[str], bus: Bus, stop: threading.Event
+    group: ProcessGroup,
+    cfg: StackConfig,
+    argv: list[str],
+    bus: Bus,
+    stop: threading.Event,
+    *,
+    alive_timeout_s: float,
 ) -> bool:
-    """Until ``stop``: restart exited processes by the policy, publish ``health/up`` at 2 Hz.
+    """Until ``stop``: restart exited processes by the policy, kill hung ones (their exit then
+    restarts them), publish ``health/up`` at 2 Hz; log once when every process reports.
 
     True when every process is still up (or restarting) at the end.
     """
-    policy = RestartPolicy(cfg.supervisor)
-    handled: set[int] = set()  # PIDs whose exit was seen
-    health = bus.publisher(HEALTH, service="up")
+    policy, watchdog = RestartPolicy(cfg.supervisor), Watchdog(cfg.supervisor)
     t0 = next_health = time.monotonic()
+    watched = set(cfg.processes)  # the services; the router reports no Health
+    for name, child in group.children.items():
+        if name in watched:
+            watchdog.started(name, child.proc.pid, t0)
+    bus.subscribe(HEALTH, lambda h: watchdog.reported(h.pid, time.monotonic()), service="*")
+    handled: set[int] = set()  # PIDs whose exit was seen
+    killing: dict[int, float] = {}  # PID -> when it was sent SIGABRT
+    health = bus.publisher(HEALTH, service="up")
+    waiting = set(watched)
     while not stop.wait(0.1):
         now = time.monotonic()
+        if waiting:
+            waiting -= watchdog.reporting()
+            if not waiting:
+                log.info("all alive: %s", ", ".join(cfg.processes))
+                _log_addresses(cfg)
+            elif now - t0 > alive_timeout_s:
+                log.error("not alive after %.0f s: %s", alive_timeout_s, ", ".join(sorted(waiting)))
+                waiting = set()
+        for name, pid, why in watchdog.hung(now):
+            log.error("%s (pid %d) hung: %s; killing it", name, pid, why)
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGABRT)  # PYTHONFAULTHANDLER: its threads' stacks first
+            killing[pid] = now
+        for pid, since in list(killing.items()):
+            if now - since > _KILL_GRACE_S:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGKILL)
+                del killing[pid]
         for name, child in list(group.children.items()):
             code = child.proc.poll()
             if code is None or child.proc.pid in handled:
                 continue
             handled.add(child.proc.pid)
+            watchdog.exited(child.proc.pid)
+            killing.pop(child.proc.pid, None)
             at = policy.on_exit(name, code, now)
             if at is None:
                 log.error("%s exited with code %s; not restarting it", name, code)
@@ -73,7 +111,9 @@ def supervise(
                 log.error("%s exited with code %s; restarting in %.1f s", name, code, at - now)
         for name in policy.due(now):
             log.info("restarting %s", name)
-            group.start_service(name, argv)
+            pid = group.start_service(name, argv).proc.pid
+            if name in watched:
+                watchdog.started(name, pid, now)
         if now >= next_health:
             next_health = now + HEALTH_PERIOD_S
             status, detail = policy.health(now)
@@ -93,6 +133,14 @@ def supervise(
                 )
             )
     return policy.health(time.monotonic())[0] != "fault"
+
+
+def _log_addresses(cfg: StackConfig) -> None:
+    d = cfg.dashboard
+    if "dashboard" in cfg.processes:
+        log.info("dashboard at http://%s:%d", d.host, d.port)
+    if "rerun" in cfg.processes:
+        log.info("rerun viewer at http://%s:%d", d.host, d.rerun_web_port)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -127,22 +175,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         start_stack(group, cfg, config_args(args), router=not args.no_router)
         with Bus.open(cfg.zenoh, cfg.robot) as bus:
-            missing = bus.wait_alive(
-                set(cfg.processes), args.alive_timeout, abort=lambda: bool(group.exited())
-            )
-            if missing:
-                log.error(
-                    "not alive after %.0f s: %s", args.alive_timeout, ", ".join(sorted(missing))
-                )
-            else:
-                log.info("all alive: %s", ", ".join(cfg.processes))
-                if "dashboard" in cfg.processes:
-                    d = cfg.dashboard
-                    log.info("dashboard at http://%s:%d", d.host, d.port)
-                if "rerun" in cfg.processes:
-                    d = cfg.dashboard
-                    log.info("rerun viewer at http://%s:%d", d.host, d.rerun_web_port)
-            if not supervise(group, cfg, config_args(args), bus, stop):
+            if not supervise(
+                group, cfg, config_args(args), bus, stop, alive_timeout_s=args.alive_timeout
+            ):
                 code = 1
     except TimeoutError as err:
         log.error("%s", err)

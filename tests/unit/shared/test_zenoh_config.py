@@ -1,4 +1,4 @@
-"""The transport settings: low-latency peers need the greater-zid gossip autoconnect."""
+"""The transport settings: the defaults, and low-latency peers need the greater-zid autoconnect."""
 
 from __future__ import annotations
 
@@ -14,13 +14,18 @@ def test_lowlatency_peers_that_may_dial_each_other_at_once_are_refused() -> None
         ZenohConfig(mode="peer", lowlatency=True, peer_autoconnect="always")
 
 
-def test_the_default_is_lowlatency_with_one_dialer_per_pair_of_peers() -> None:
+def test_the_default_is_the_batching_transport_with_one_dialer_per_pair_of_peers() -> None:
     conf = ZenohConfig(auth=False).to_zenoh()
     assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
-    assert json.loads(conf.get_json("transport/unicast/lowlatency")) is True
-    assert json.loads(conf.get_json("transport/unicast/qos/enabled")) is False
+    assert json.loads(conf.get_json("transport/unicast/lowlatency")) is False
     strategy = json.loads(conf.get_json("scouting/gossip/autoconnect_strategy"))
     assert strategy == {"peer": {"to_router": "always", "to_peer": "greater-zid"}}
+
+
+def test_lowlatency_turns_qos_off() -> None:
+    conf = ZenohConfig(lowlatency=True, auth=False).to_zenoh()
+    assert json.loads(conf.get_json("transport/unicast/lowlatency")) is True
+    assert json.loads(conf.get_json("transport/unicast/qos/enabled")) is False
     assert ZenohConfig(mode="client", lowlatency=True, peer_autoconnect="always").lowlatency
 
 
