@@ -85,7 +85,8 @@ services:
     command: [dashboard]
     environment:
       <<: *env
-      THRUSTWALK_SET: "lockstep.enabled=false;zenoh.router_endpoint=tcp/router:7447;zenoh.mode=client;dashboard.host=0.0.0.0"
+      # every interface of the container, published on the host's loopback only: controls on
+      THRUSTWALK_SET: "lockstep.enabled=false;zenoh.router_endpoint=tcp/router:7447;zenoh.mode=client;dashboard.host=0.0.0.0;dashboard.controls=on"
     ports:
       - "127.0.0.1:8080:8080"
     healthcheck:

@@ -22,8 +22,10 @@ command yet ⇒ the initial pose (the stand pose in the sim); none within ``join
 speed 0. Controllers that commanded and then fell silent for ``controller_lost_s`` (killed, or
 the bus between them and the plant gone) get the e-stop's controlled stop, engaged by the inbox
 itself (``controller_lost``); the next joint command in sequence releases it, and the targets
-come back as after an operator's release. An operator's e-stop in the meantime takes it over:
-then only an operator's release ends it.
+come back as after an operator's release. A plant that has lost its Zenoh router, through
+which operators reach it, gets the same stop (``on_router``, ``router_lost``) until the router
+is back. An operator's e-stop in the meantime takes either over: then only an operator's
+release ends it.
 
 The e-stop is a controlled stop (``sim.safety``, :class:`EStopPhase`): on engagement thrust is
 0 at once and every command held is forgotten; the joint targets ramp from the targets at
@@ -196,6 +198,8 @@ class CommandInbox:
         self.estop = False  # the e-stop is engaged (the operator's, or ``controller_lost``)
         self.controller_lost = False  # engaged by the inbox: the controllers fell silent
         self.controller_lost_stops = 0  # how often, since the plant started
+        self.router_lost = False  # engaged by the inbox: no router, so no operator reaches us
+        self.router_lost_stops = 0
         self.estop_phase = EStopPhase.OFF
         self._ramp: _Ramp | None = None
         # released: commands for earlier ticks answered an e-stop state (None: all of them, until
@@ -235,12 +239,14 @@ class CommandInbox:
 
     def estop_gauges(self) -> dict[str, float]:
         """Health gauges: ``estop_engaged`` (0/1), ``estop_phase`` (index in :class:`EStopPhase`),
-        ``controller_lost`` (0/1: the engagement is the inbox's own), ``controller_lost_stops``
-        (how many such engagements since the plant started)."""
+        ``controller_lost`` / ``router_lost`` (0/1: the engagement is the inbox's own, and why),
+        ``controller_lost_stops`` / ``router_lost_stops`` (such engagements since the start)."""
         return {
             "estop_engaged": float(self.estop),
             "controller_lost": float(self.controller_lost),
             "controller_lost_stops": float(self.controller_lost_stops),
+            "router_lost": float(self.router_lost),
+            "router_lost_stops": float(self.router_lost_stops),
             "estop_phase": float(ESTOP_PHASES.index(self.estop_phase)),
         }
 
@@ -352,12 +358,23 @@ class CommandInbox:
         """Engage (thrust 0, ramp to the e-stop pose) or release (back through the stand pose)."""
         if msg.engaged:
             self.estop_reason = msg.reason or "engaged"
-            was_engaged, self.controller_lost = self.estop, False
+            was_engaged, self.controller_lost, self.router_lost = self.estop, False, False
             if was_engaged:
                 return
             self._engage()
             return
         self._release()
+
+    def on_router(self, connected: bool) -> None:
+        """The plant lost its router (the controlled stop, unless one is engaged already) or has
+        one again (released, if the stop was for the router)."""
+        if not connected and not self.estop:
+            self.estop_reason = "router lost: no operator can reach the robot"
+            self._engage()
+            self.router_lost = True
+            self.router_lost_stops += 1
+        elif connected and self.router_lost:
+            self._release()
 
     def _engage(self) -> None:
         """Thrust 0, every command forgotten, the targets to the e-stop pose."""
@@ -372,7 +389,7 @@ class CommandInbox:
         if not self.estop:
             return
         self.estop, self.estop_reason, self._resume_tick = False, "", None
-        self.controller_lost = False
+        self.controller_lost = self.router_lost = False
         ramp = self._ramp
         heading_home = (
             ramp is not None and ramp.end is not None and np.array_equal(ramp.end, self._stand)

@@ -23,6 +23,7 @@ from typing import Any
 
 import viser
 
+from shared.config.dashboard import controls_shown
 from shared.config.robot import load_robot_params
 from shared.robot import RobotModel
 from shared.runtime import ServiceBase, ServiceContext
@@ -34,6 +35,10 @@ from web.signals import IDLE_DRAIN_S, Signals
 
 log = logging.getLogger(__name__)
 HEALTH_PANEL_PERIOD_S = 0.5
+VIEW_ONLY = (
+    "**Watch only.** This page is served beyond loopback without authentication, so it has no "
+    "controls (`dashboard.controls`); use `thrustwalk estop` or `push` with operator credentials."
+)
 CHART_PANEL_WIDTH_PX = 480
 
 
@@ -87,7 +92,12 @@ class DashboardService(ServiceBase):
             )
             follow = gui.add_checkbox("camera follows the robot", initial_value=True)
             follow.on_update(lambda _e: setattr(self.scene, "follow", bool(follow.value)))
-            self.controls = Controls(gui, ctx.bus, cfg)
+            self.controls: Controls | None = None
+            if controls_shown(d):
+                self.controls = Controls(gui, ctx.bus, cfg)
+            else:
+                gui.add_markdown(VIEW_ONLY)
+                log.warning("controls off: served on %s without page authentication", d.host)
             self.health = HealthPanel(gui, self.signals)
             panel = gui.add_panel()
             with panel.add_tab("Charts"):
@@ -167,5 +177,6 @@ class DashboardService(ServiceBase):
 
     def close(self) -> None:
         """Stop the web server and the query worker."""
-        self.controls.close()
+        if self.controls is not None:
+            self.controls.close()
         self.server.stop()

@@ -39,6 +39,7 @@ from shared.messages import (
     ThrustCommand,
 )
 from shared.robot import RobotModel
+from shared.router_watch import RouterWatch
 from shared.runtime import ServiceBase, ServiceContext
 from shared.topics import (
     ARM,
@@ -99,6 +100,8 @@ class HardwareService(ServiceBase):
         bus.subscribe(PUSH, self._on_push, lock=lock)
         bus.serve(PUSH_REQUEST, self._refuse_push, lock=lock)
         bus.serve(RESET, self._refuse_reset, lock=lock)
+        lost_s = cfg.hardware.safety.commands.router_lost_s
+        self.router = RouterWatch(bus.session, lost_s, self._on_router, ctx.stop)
         bus.serve(ARM, self._on_arm)  # not under ctx.lock: it waits for the FC
 
     # -- handlers -------------------------------------------------------------------------
@@ -115,6 +118,13 @@ class HardwareService(ServiceBase):
             self.plant.supervisor.disarm(f"e-stop: {msg.reason or 'engaged'}")
             self.devices.fc.disarm()
         log.warning("e-stop %s (%s)", "ENGAGED" if msg.engaged else "released", msg.reason)
+
+    def _on_router(self, connected: bool) -> None:
+        with self.ctx.lock:
+            self.plant.inbox.on_router(connected)
+        log.warning(
+            "router %s", "back" if connected else "lost: the controlled stop until it is back"
+        )
 
     def _refuse_push(self, push: Push) -> PushAck:
         self.ctx.bus.drops.count(PUSH.name, "refused", NO_PUSH)
@@ -177,6 +187,7 @@ class HardwareService(ServiceBase):
 
     def run(self) -> None:
         """Tick until stopped, then the shutdown sequence."""
+        self.router.start()
         self._step()
         self._tick_until(self.ctx.stop.is_set)
         self._shutdown(settle=True)

@@ -41,6 +41,7 @@ from shared.messages import (
     ThrustCommand,
 )
 from shared.robot import RobotModel
+from shared.router_watch import RouterWatch
 from shared.runtime import ServiceBase, ServiceContext
 from shared.stats import MissWindow
 from shared.ticks import LockstepTimeoutError, TickBarrier, schedule
@@ -91,6 +92,9 @@ class SimService(ServiceBase):
         bus.subscribe(CONTROL_ESTOP, self._on_estop, lock=lock)
         bus.serve(PUSH_REQUEST, self._on_push_request, lock=lock)
         bus.serve(RESET, self._on_reset, lock=lock)
+        self.router = RouterWatch(
+            bus.session, cfg.sim.safety.router_lost_s, self._on_router, ctx.stop
+        )
 
     # ------------------------------------------------------------------------------ handlers
 
@@ -107,6 +111,13 @@ class SimService(ServiceBase):
         self.inbox.on_estop(msg)
         if self.inbox.estop != was:  # repeats change nothing: not logged (a flood stays quiet)
             log.warning("e-stop %s (%s)", "ENGAGED" if msg.engaged else "released", msg.reason)
+
+    def _on_router(self, connected: bool) -> None:
+        with self.ctx.lock:
+            self.inbox.on_router(connected)
+        log.warning(
+            "router %s", "back" if connected else "lost: the controlled stop until it is back"
+        )
 
     def _on_push_request(self, push: Push) -> PushAck:
         ack = self.plant.request_push(push)
@@ -134,6 +145,7 @@ class SimService(ServiceBase):
 
     def run(self) -> None:
         """Run the plant on the configured clock until the episode ends or stop is set."""
+        self.router.start()
         if self.ctx.cfg.lockstep.enabled:
             self._run_lockstep()
         else:

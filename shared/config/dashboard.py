@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+import ipaddress
+from typing import Annotated, Literal
 
 import msgspec
 
@@ -29,6 +30,9 @@ class DashboardConfig(Config, frozen=True, kw_only=True):
     """
 
     host: str = "127.0.0.1"
+    # Whether the page offers Push, E-STOP and Control. The page has no login, so "auto" shows
+    # them only on a loopback host; true (YAML on) or false (off) decides for any host.
+    controls: bool | Literal["auto"] = "auto"
     port: Port = 8080
     render_hz: Hz = 20.0
     chart_hz: Hz = 5.0
@@ -41,3 +45,20 @@ class DashboardConfig(Config, frozen=True, kw_only=True):
     rerun_grpc_port: Port = 9876
     rerun_web_port: Port = 9090
     rerun_hz: Hz = 50.0
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (an address or ``localhost``) is served to this machine only."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:  # a name other than localhost: it may resolve to anything
+        return False
+
+
+def controls_shown(cfg: DashboardConfig) -> bool:
+    """Whether the page offers its controls (see ``DashboardConfig.controls``)."""
+    if cfg.controls == "auto":
+        return is_loopback(cfg.host)
+    return cfg.controls

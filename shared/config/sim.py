@@ -108,7 +108,9 @@ class SafetyConfig(Config, frozen=True, kw_only=True):
     the CoM, where the gait's footprint puts them, so a stop from a trot does not drag the
     stance feet; either lowered by ``estop_crouch_m`` (a crouch). A controller that stops
     commanding (killed, or the bus between it and the plant gone) gets the same stop after
-    ``controller_lost_s``; its next joint command releases it.
+    ``controller_lost_s``; its next joint command releases it. A plant without a Zenoh router
+    for ``router_lost_s`` of wall time (the operators' way to it, e-stop included) gets it too,
+    until the router is back (``shared.router_watch``).
     """
 
     joint_cmd_timeout_s: Positive = 0.1  # then hold the last target (stand pose if none yet)
@@ -116,6 +118,7 @@ class SafetyConfig(Config, frozen=True, kw_only=True):
     # (as the e-stop), and back as from a release when joint commands come again [s]
     controller_lost_s: Positive = 0.2
     thrust_cmd_timeout_s: Positive = 0.1  # then thrust target 0
+    router_lost_s: NonNegative = 0.5  # wall clock without a router: the controlled stop (0: off)
     estop_ramp_s: Positive = 0.3  # engaged: to the e-stop pose; released: back to the stand pose
     estop_max_joint_speed_rad_s: Positive = 2.0  # peak target speed of those ramps
     estop_resume_s: Positive = 0.1  # released: from the stand pose to the controllers' commands

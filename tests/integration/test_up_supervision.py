@@ -1,5 +1,6 @@
 """``thrustwalk up`` restarts what dies or hangs: a killed service and a killed router come back,
-counted, and so does a frozen service, killed once it stopped reporting."""
+counted (the plant makes its controlled stop while the router is gone), and so does a frozen
+service, killed once it stopped reporting."""
 
 from __future__ import annotations
 
@@ -79,6 +80,12 @@ def test_killed_service_and_router_are_restarted_and_counted() -> None:
         assert wait_until(lambda: _pids("services.router", endpoint) not in ([], [router]), 60.0)
         assert wait_until(all_alive, 180.0, period_s=1.0)  # the peers rejoined the new router
         assert _status(sets)["up"]["extra"]["restarts.router"] == 1.0
+
+        def released_after_router_stop() -> bool:  # the plant stopped without it, then resumed
+            extra = _status(sets).get("sim", {}).get("extra", {})
+            return bool(extra.get("router_lost_stops") == 1.0 and extra["estop_engaged"] == 0.0)
+
+        assert wait_until(released_after_router_stop, 30.0, period_s=1.0), _status(sets)["sim"]
     finally:
         up.send_signal(signal.SIGINT)
         try:

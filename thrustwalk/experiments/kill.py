@@ -11,7 +11,8 @@ trial then watches, for ``watch_s`` after the kill:
   and |roll|, |pitch| below ``max_tilt_deg`` (the e-stop eval's criterion). A killed sim takes
   its world with it: its trial is judged from the replacement's first state on;
 * ``lost_stops``: how many controlled stops the plant made because its controllers fell silent
-  (its ``controller_lost_stops`` gauge), and whether it was back under them at the end.
+  or its router was gone (its ``controller_lost_stops`` and ``router_lost_stops`` gauges), and
+  whether it was back under them at the end.
 
 Last, ``up`` itself gets SIGKILL: ``left_after_s`` is how long until no process of the stack
 remains (the services watch their parent).
@@ -150,14 +151,15 @@ def judge_states(
 
 
 def _lost_stops(before: Health | None, health: Sequence[tuple[float, Health]], plant: str) -> int:
-    """How much the plant's ``controller_lost_stops`` grew from ``before`` over ``health``
-    (a restarted plant counts from 0 again)."""
-    key = "controller_lost_stops"
-    counts = [h.extra.get(key, 0.0) for _, h in health if h.service == plant]
-    if not counts:
-        return 0
-    base = before.extra.get(key, 0.0) if before is not None else 0.0
-    return int(max(counts) - min(base, *counts))
+    """How much the plant's ``controller_lost_stops`` and ``router_lost_stops`` grew from
+    ``before`` over ``health`` (a restarted plant counts from 0 again)."""
+    grown = 0
+    for key in ("controller_lost_stops", "router_lost_stops"):
+        counts = [h.extra.get(key, 0.0) for _, h in health if h.service == plant]
+        if counts:
+            base = before.extra.get(key, 0.0) if before is not None else 0.0
+            grown += int(max(counts) - min(base, *counts))
+    return grown
 
 
 def run_trial(

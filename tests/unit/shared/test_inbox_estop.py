@@ -276,7 +276,7 @@ def test_gauges_name_the_phase(
 ) -> None:
     inbox = _inbox(params, model, pose)
     off = {"estop_engaged": 0.0, "estop_phase": 0.0, "controller_lost": 0.0}
-    off["controller_lost_stops"] = 0.0
+    off |= {"controller_lost_stops": 0.0, "router_lost": 0.0, "router_lost_stops": 0.0}
     assert inbox.estop_gauges() == off
     inbox, _, _ = _engaged(params, model, stand, pose)
     assert inbox.estop_gauges() == {**off, "estop_engaged": 1.0, "estop_phase": 1.0}
@@ -363,3 +363,44 @@ def test_a_plant_never_commanded_is_not_stopped_for_silence(
         sel = inbox.select(tick)
         assert not sel.estop
     assert not inbox.controller_lost and _phase(inbox) is EStopPhase.OFF
+
+
+def test_a_lost_router_stops_the_robot_though_the_controllers_command_and_its_return_releases(
+    params: RobotParams, model: RobotModel, stand: FloatArray, pose: FloatArray
+) -> None:
+    inbox = _inbox(params, model, pose)
+    q = _mid_stride(stand)
+    for tick in range(10):
+        _tick(inbox, params, tick, q)
+    inbox.on_router(False)
+    assert inbox.estop and inbox.router_lost and not inbox.controller_lost
+    assert inbox.estop_detail().startswith("e-stop engaged (router lost: no operator can reach")
+    for tick in range(10, 10 + RAMP + 10):  # the peers' commands still come: refused
+        sel, vj, vt = _tick(inbox, params, tick, q)
+        assert vj is Verdict.REFUSED and vt in {Verdict.REFUSED, None} and sel.estop
+        assert not sel.prop_speed_rad_s.any()
+    np.testing.assert_array_equal(sel.joint_target_rad, pose)
+    inbox.on_router(False)  # a repeat changes nothing
+    assert inbox.estop_gauges()["router_lost_stops"] == 1.0
+    inbox.on_router(True)
+    assert not inbox.estop and not inbox.router_lost and _phase(inbox) is EStopPhase.RETURNING
+    back = 20 + RAMP
+    for tick in range(back, back + 2 * RAMP + RESUME):
+        sel, vj, _ = _tick(inbox, params, tick, stand + 0.05)
+    assert _phase(inbox) is EStopPhase.OFF and vj is Verdict.ACCEPTED
+    np.testing.assert_array_equal(sel.joint_target_rad, stand + 0.05)
+
+
+def test_the_router_coming_back_does_not_release_an_operators_estop(
+    params: RobotParams, model: RobotModel, stand: FloatArray, pose: FloatArray
+) -> None:
+    inbox = _inbox(params, model, pose)
+    _tick(inbox, params, 0, stand)
+    inbox.on_router(False)
+    inbox.on_estop(EStop(engaged=True, reason="operator"))
+    assert not inbox.router_lost
+    inbox.on_router(True)
+    assert inbox.estop and inbox.estop_detail().startswith("e-stop engaged (operator)")
+    inbox.on_estop(EStop(engaged=True, reason="operator"))
+    inbox.on_router(False)  # engaged already: the operator's stop stays the operator's
+    assert not inbox.router_lost and inbox.estop_gauges()["router_lost_stops"] == 1.0
