@@ -2,9 +2,11 @@
 
 Why not ``viser.extras.ViserUrdf.update_cfg``: it recomputes yourdfpy's scene graph and converts
 every joint's matrix with ``SO3.from_matrix``, about 9 ms per call here (18 % of a core at
-20 Hz on a 2-core machine that also runs the controllers). The geometry is loaded the same way
-(yourdfpy + trimesh, one mesh per visual), but each joint gets its own viser frame whose rotation
-is the joint origin's quaternion times the axis-angle of q: twelve small quaternion products.
+20 Hz on a 2-core machine that also runs the controllers). Here each joint gets its own viser
+frame whose rotation is the joint origin's quaternion times the axis-angle of q: twelve small
+quaternion products. The URDF is read with Pinocchio, which the stack loads anyway (yourdfpy
+with trimesh costs ~0.5 s of import at every dashboard start), and its visuals, primitives
+(box, cylinder, sphere), become viser's primitives; a mesh visual is refused by name.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yourdfpy
+import pinocchio as pin
 
 Quat = tuple[float, float, float, float]  # w, x, y, z (viser's order)
 _Q_EPS_RAD = 1e-4  # joint angle change below which a frame is not re-sent
@@ -59,68 +61,92 @@ def matrix_to_quat(rot: Any) -> Quat:
     return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
 
 
-def _add_mesh(scene: Any, name: str, mesh: Any) -> None:
-    """A mesh with its URDF colour; translucent materials (the propeller discs) stay translucent
-    (``add_mesh_trimesh`` drops the alpha)."""
-    rgba = getattr(mesh.visual, "main_color", None)
-    if rgba is not None and int(rgba[3]) < 255:
-        color = (int(rgba[0]), int(rgba[1]), int(rgba[2]))
-        scene.add_mesh_simple(
-            name,
-            mesh.vertices,
-            mesh.faces,
-            color=color,
-            opacity=int(rgba[3]) / 255.0,
-            side="double",
-            cast_shadow=False,
-        )
-    else:
-        scene.add_mesh_trimesh(name, mesh)
+def _shape(geometry: Any, where: str) -> tuple[str, dict[str, Any]]:
+    """A URDF primitive (as Pinocchio's collision library holds it) as a viser ``add_*`` call."""
+    kind = type(geometry).__name__
+    if kind == "Box":
+        return "add_box", {"dimensions": tuple(2.0 * np.asarray(geometry.halfSide))}
+    if kind == "Cylinder":
+        return "add_cylinder", {"radius": geometry.radius, "height": 2.0 * geometry.halfLength}
+    if kind == "Sphere":
+        return "add_icosphere", {"radius": geometry.radius}
+    raise ValueError(f"{where}: visual geometry {kind} is not drawn (box, cylinder, sphere)")
+
+
+def _add_visual(scene: Any, name: str, obj: Any) -> None:
+    """One visual at its placement in its joint's frame, with its URDF colour; translucent
+    materials (the propeller discs) stay translucent, drawn from both sides, casting no shadow."""
+    add, size = _shape(obj.geometry, name)
+    rgba = [round(255.0 * float(c)) for c in obj.meshColor]
+    look: dict[str, Any] = {}
+    if rgba[3] < 255:
+        look = {"opacity": rgba[3] / 255.0, "side": "double", "cast_shadow": False}
+    getattr(scene, add)(
+        name,
+        color=(rgba[0], rgba[1], rgba[2]),
+        position=tuple(float(v) for v in obj.placement.translation),
+        wxyz=matrix_to_quat(obj.placement.rotation),
+        **size,
+        **look,
+    )
+
+
+def _revolute_axis(model: Any, joint_id: int) -> tuple[float, float, float] | None:
+    """The unit axis of a one-DoF revolute joint in its origin frame (its rotation after a unit
+    velocity for one second, whatever Pinocchio's joint type); None for any other joint."""
+    joint = model.joints[joint_id]
+    if joint.nv != 1:
+        return None
+    data = model.createData()
+    v = np.zeros(model.nv)
+    v[joint.idx_v] = 1.0
+    q = pin.integrate(model, pin.neutral(model), v)
+    pin.forwardKinematics(model, data, q)
+    rel = model.jointPlacements[joint_id].rotation.T @ data.liMi[joint_id].rotation
+    axis = pin.log3(rel)
+    if abs(float(np.linalg.norm(axis)) - 1.0) > 1e-6:  # prismatic: no rotation
+        return None
+    return (float(axis[0]), float(axis[1]), float(axis[2]))
 
 
 @dataclass
 class _Joint:
-    frame: Any  # viser FrameHandle of the child link
+    frame: Any  # viser FrameHandle of the joint's child link
     origin: Quat
     axis: tuple[float, float, float]
     last_q: float = math.nan
 
 
 class RobotView:
-    """A URDF under ``root`` in a viser scene; ``set_pose`` moves the base and the joints."""
+    """A URDF under ``root`` in a viser scene; ``set_pose`` moves the base and the joints.
+
+    Pinocchio reads the URDF (fixed base: joint 0 is the base link, with the links fixed to it
+    merged in, as each moving joint's links are) and its visual primitives with their
+    placements in their joint's frame and their colours.
+    """
 
     def __init__(self, scene: Any, urdf_path: Path, joint_names: Sequence[str], root: str) -> None:
-        urdf = yourdfpy.URDF.load(str(urdf_path))
+        model = pin.buildModelFromUrdf(str(urdf_path))
+        visuals = pin.buildGeomFromUrdf(model, str(urdf_path), pin.GeometryType.VISUAL)
         self.root = scene.add_frame(root, show_axes=False)
-        paths: dict[str, str] = {urdf.base_link: root}
+        paths = [root]
         joints: dict[str, _Joint] = {}
-        pending = list(urdf.robot.joints)
-        while pending:  # URDF joint order need not be parent-first
-            ready = [j for j in pending if j.parent in paths]
-            if not ready:
-                raise ValueError(f"{urdf_path}: joints not connected to the base: {pending}")
-            for j in ready:
-                pending.remove(j)
-                paths[j.child] = f"{paths[j.parent]}/{j.child}"
-                origin = np.eye(4) if j.origin is None else np.asarray(j.origin)
-                q0 = matrix_to_quat(origin[:3, :3])
-                frame = scene.add_frame(
-                    paths[j.child], show_axes=False, position=tuple(origin[:3, 3]), wxyz=q0
-                )
-                if j.type in ("revolute", "continuous"):
-                    ax = np.asarray(j.axis, dtype=np.float64)
-                    ax /= np.linalg.norm(ax)
-                    joints[j.name] = _Joint(frame, q0, (float(ax[0]), float(ax[1]), float(ax[2])))
+        for i in range(1, model.njoints):  # a parent always comes before its children
+            name, origin = model.names[i], model.jointPlacements[i]
+            paths.append(f"{paths[model.parents[i]]}/{name}")
+            q0 = matrix_to_quat(origin.rotation)
+            frame = scene.add_frame(
+                paths[i], show_axes=False, position=tuple(origin.translation), wxyz=q0
+            )
+            axis = _revolute_axis(model, i)
+            if axis is not None:
+                joints[name] = _Joint(frame, q0, axis)
         missing = [n for n in joint_names if n not in joints]
         if missing:
             raise ValueError(f"{urdf_path}: no revolute joints named {missing}")
         self._joints = [joints[n] for n in joint_names]
-        graph = urdf.scene.graph
-        for name, mesh in urdf.scene.geometry.items():
-            link = graph.transforms.parents[name]
-            placed = mesh.copy()
-            placed.apply_transform(graph.get(frame_to=name, frame_from=link)[0])
-            _add_mesh(scene, f"{paths[link]}/{name}", placed)
+        for obj in visuals.geometryObjects:
+            _add_visual(scene, f"{paths[obj.parentJoint]}/{obj.name}", obj)
 
     def set_pose(
         self, base_pos_m: Sequence[float], base_quat_xyzw: Sequence[float], q: Sequence[float]
