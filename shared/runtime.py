@@ -79,7 +79,8 @@ class ServiceBase:
 
 
 class HealthReporter:
-    """Publishes a service's Health every ``HEALTH_PERIOD_S`` on its own thread."""
+    """Publishes a service's Health on start and then every ``HEALTH_PERIOD_S``, on its own
+    thread (the first report at once: a restarted process counts as back from it)."""
 
     def __init__(self, ctx: ServiceContext, service: ServiceBase) -> None:
         self._ctx = ctx
@@ -126,6 +127,7 @@ class HealthReporter:
             log.exception("health publish failed")
 
     def _loop(self) -> None:
+        self.publish_now()
         while not self._done.wait(HEALTH_PERIOD_S):
             self.publish_now()
 
