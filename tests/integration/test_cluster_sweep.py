@@ -102,20 +102,25 @@ def _kill(client: Client, addr: str, keys: list[str], killed: dict[str, Any]) ->
 
 
 def _kill_one_mid_episode(address: str, killed: dict[str, Any]) -> None:
-    """SIGKILL the process of a worker that has run an episode for a second; note what it ran
-    and how many worker deaths the scheduler counts against those tasks."""
+    """SIGKILL the process of a worker seen running the same episode at two looks 0.3 s apart
+    (mid-episode, not at its start); note what it ran and how many worker deaths the scheduler
+    counts against those tasks. A look that fails (a worker still starting does not answer the
+    broadcast in time on a loaded machine) is retried."""
     with connect(address) as client:
         deadline = time.monotonic() + 90.0
         while time.monotonic() < deadline:
-            running = {a: k for a, k in client.run(_executing).items() if k}
-            if running:
-                time.sleep(1.0)
-                still = {a: k for a, k in client.run(_executing).items() if k}
-                victims = [a for a in still if set(still[a]) & set(running.get(a, []))]
-                if victims:
-                    _kill(client, victims[0], still[victims[0]], killed)
-                    return
-            time.sleep(0.1)
+            try:
+                running = {a: k for a, k in client.run(_executing).items() if k}
+                if running:
+                    time.sleep(0.3)
+                    still = {a: k for a, k in client.run(_executing).items() if k}
+                    victims = [a for a in still if set(still[a]) & set(running.get(a, []))]
+                    if victims:
+                        _kill(client, victims[0], still[victims[0]], killed)
+                        return
+            except (OSError, TimeoutError):
+                pass
+            time.sleep(0.05)
 
 
 def test_a_worker_killed_mid_episode_has_its_episode_rerun_exactly_once(
