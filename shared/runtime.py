@@ -166,12 +166,11 @@ def run_service(name: str, cfg: StackConfig, build: Callable[[ServiceContext], S
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     watch_parent(stop)
-    if cfg.zenoh.auth:
-        try:
-            cfg.zenoh.load_credentials()
-        except CredentialsError as err:  # before the session, so it is one line, not a trace
-            log.error("%s", err)
-            return 2
+    try:
+        cfg.zenoh.check_credentials()
+    except CredentialsError as err:  # before the session, so it is one line, not a trace
+        log.error("%s", err)
+        return 2
     with Bus.open(cfg.zenoh, cfg.robot) as bus:
         ctx = ServiceContext(name=name, cfg=cfg, bus=bus, stop=stop)
         try:

@@ -108,6 +108,12 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
             log.warning("%s is readable by other users: chmod 600 it", path)
         return creds
 
+    def check_credentials(self) -> None:
+        """Before any session: with ``auth``, the credentials file loads and holds ``user``
+        (CredentialsError, a one-line reason, otherwise)."""
+        if self.auth:
+            self.load_credentials().user(self.user)
+
     def apply_auth(
         self,
         conf: Any,

@@ -156,12 +156,11 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as err:
         log.error("%s", err)
         return 2
-    if cfg.zenoh.auth:
-        try:
-            cfg.zenoh.load_credentials()
-        except CredentialsError as err:
-            log.error("%s", err)
-            return 2
+    try:
+        cfg.zenoh.check_credentials()
+    except CredentialsError as err:  # before the session, so it is one line, not a trace
+        log.error("%s", err)
+        return 2
     stop = threading.Event()
 
     def on_signal(_signum: int, _frame: Any) -> None:

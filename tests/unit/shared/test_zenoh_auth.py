@@ -125,3 +125,12 @@ def test_every_node_logs_in_and_a_peer_checks_its_links(tmp_path: Path) -> None:
 def test_command_line_tools_log_in_as_the_operator() -> None:
     cfg = msgspec.convert({"operator_user": "alice"}, ZenohConfig).as_operator()
     assert cfg.mode == "client" and cfg.user == "alice"
+
+
+def test_the_check_before_a_session_names_a_user_the_file_lacks(tmp_path: Path) -> None:
+    path = tmp_path / "c.yml"
+    write_credentials(path, generate_credentials({"operator": "operator"}))
+    ZenohConfig(credentials=str(path), user="operator").check_credentials()
+    with pytest.raises(CredentialsError, match="no user 'service'"):
+        ZenohConfig(credentials=str(path)).check_credentials()
+    ZenohConfig(credentials=str(tmp_path / "none.yml"), auth=False).check_credentials()
