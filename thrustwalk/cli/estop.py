@@ -19,7 +19,7 @@ import zenoh
 from shared.args import add_config_args, load_from_args
 from shared.bus import Bus
 from shared.config.zenoh_auth import CredentialsError
-from shared.inbox import ESTOP_PHASES, EStopPhase
+from shared.estop import ESTOP_PHASES, EStopPhase
 from shared.messages import EStop, Health
 from shared.topics import CONTROL_ESTOP, HEALTH
 

@@ -15,16 +15,8 @@ import pytest
 from shared.bus import DropCounter
 from shared.config.robot import RobotParams, load_robot_params
 from shared.config.sim import SafetyConfig
-from shared.inbox import (
-    CommandInbox,
-    EStopPhase,
-    Selection,
-    Verdict,
-    estop_pose,
-    ramp_ticks,
-    smoothstep,
-    speed_for_thrust,
-)
+from shared.estop import EStopPhase, estop_pose, ramp_ticks, smoothstep
+from shared.inbox import CommandInbox, Selection, Verdict, speed_for_thrust
 from shared.messages import EStop, JointCommand, ThrustCommand
 from shared.robot import RobotModel
 
