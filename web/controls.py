@@ -144,3 +144,26 @@ class Controls:
     def close(self) -> None:
         """Stop the query worker."""
         self._pool.shutdown(wait=False, cancel_futures=True)
+
+
+class EngageOnlyEStop:
+    """The watch-only page's one control: an E-STOP that engages and never releases.
+
+    Stopping the robot is everyone's right (a wireless e-stop in an observer's hand); releasing
+    it is an operator's, with credentials (``thrustwalk estop --release``), which this page,
+    served without authentication, cannot check.
+    """
+
+    def __init__(self, gui: Any, bus: Bus) -> None:
+        self._pub = bus.publisher(CONTROL_ESTOP)
+        with gui.add_folder("Stop"):
+            self.button = gui.add_button("E-STOP", color="red")
+            self.status = gui.add_markdown("")
+        self.button.on_click(lambda _e: self.engage())
+
+    def engage(self) -> None:
+        """Engage the emergency stop (repeats change nothing)."""
+        self._pub.put(EStop(engaged=True, reason="dashboard (watch-only page)"))
+        self.status.content = (
+            "**E-STOP engaged.** An operator releases it: `thrustwalk estop --release`."
+        )

@@ -28,7 +28,7 @@ from shared.config.robot import load_robot_params
 from shared.robot import RobotModel
 from shared.runtime import ServiceBase, ServiceContext
 from web.charts import Charts
-from web.controls import Controls
+from web.controls import Controls, EngageOnlyEStop
 from web.health_panel import HealthPanel
 from web.scene import DashboardScene
 from web.signals import IDLE_DRAIN_S, Signals
@@ -36,8 +36,9 @@ from web.signals import IDLE_DRAIN_S, Signals
 log = logging.getLogger(__name__)
 HEALTH_PANEL_PERIOD_S = 0.5
 VIEW_ONLY = (
-    "**Watch only.** This page is served beyond loopback without authentication, so it has no "
-    "controls (`dashboard.controls`); use `thrustwalk estop` or `push` with operator credentials."
+    "**Watch only.** This page is served beyond loopback without authentication, so its only "
+    "control is the E-STOP, which engages (`dashboard.controls`); release it, push or command "
+    "with operator credentials (`thrustwalk estop --release`, `thrustwalk push`)."
 )
 CHART_PANEL_WIDTH_PX = 480
 
@@ -93,10 +94,12 @@ class DashboardService(ServiceBase):
             follow = gui.add_checkbox("camera follows the robot", initial_value=True)
             follow.on_update(lambda _e: setattr(self.scene, "follow", bool(follow.value)))
             self.controls: Controls | None = None
+            self.estop_only: EngageOnlyEStop | None = None
             if controls_shown(d):
                 self.controls = Controls(gui, ctx.bus, cfg)
             else:
                 gui.add_markdown(VIEW_ONLY)
+                self.estop_only = EngageOnlyEStop(gui, ctx.bus)
                 log.warning("controls off: served on %s without page authentication", d.host)
             self.health = HealthPanel(gui, self.signals)
             panel = gui.add_panel()
