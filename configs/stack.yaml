@@ -15,7 +15,7 @@ zenoh:
   lowlatency: false              # docs/architecture.md "Transport": joins deadlock with it on
   peer_autoconnect: greater-zid  # one dialer per pair of peers (lowlatency peers need it)
   auth: true                     # docs/security.md: every process logs in, each role has its rights
-  user: service                  # who the stack's processes are (passwords: the credentials file)
+  user: ""  # "": each process its role's user (sim: plant, gait: gait, ...), a tool "service"
 gait: gaits/service.yaml
 mpc: mpc/default.yaml
 crd: crd/default.yaml

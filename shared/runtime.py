@@ -167,11 +167,11 @@ def run_service(name: str, cfg: StackConfig, build: Callable[[ServiceContext], S
     signal.signal(signal.SIGTERM, on_signal)
     watch_parent(stop)
     try:
-        cfg.zenoh.check_credentials()
+        cfg.zenoh.for_process(name).check_credentials()
     except CredentialsError as err:  # before the session, so it is one line, not a trace
         log.error("%s", err)
         return 2
-    with Bus.open(cfg.zenoh, cfg.robot) as bus:
+    with Bus.open(cfg.zenoh.for_process(name), cfg.robot) as bus:
         ctx = ServiceContext(name=name, cfg=cfg, bus=bus, stop=stop)
         try:
             service = build(ctx)

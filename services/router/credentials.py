@@ -1,7 +1,8 @@
 """``python -m services.router.credentials``: create and edit the Zenoh credentials file.
 
-    init [--force]             a file with one user per role (service, operator, viewer) and
-                               random passwords, unless a valid one exists (``./dev setup``)
+    init [--force]             a file with one user per role, named after it, and random
+                               passwords, unless a valid one exists (``./dev setup``); an
+                               existing file gains the default users it lacks
     add NAME --role ROLE       add (or replace) a user with a random password, printed once
     remove NAME                remove a user
     list                       every user and its role (never a password)
@@ -20,6 +21,7 @@ import sys
 from pathlib import Path
 
 from shared.config.zenoh_auth import (
+    DEFAULT_USERS,
     ROLES,
     Credentials,
     CredentialsError,
@@ -33,13 +35,20 @@ from shared.config.zenoh_auth import (
 
 
 def init(path: Path, force: bool) -> int:
-    """Create the file unless a valid one exists (or ``force``)."""
+    """Create the file unless a valid one exists (or ``force``); a kept file gains the default
+    users it lacks (one per role), with fresh passwords, its own users unchanged."""
     if path.exists() and not force:
-        load_credentials(path)  # raises if it is invalid: never overwrite silently
-        print(f"zenoh credentials: {path} (kept)")
+        creds = load_credentials(path)  # raises if it is invalid: never overwrite silently
+        missing = {n: r for n, r in DEFAULT_USERS.items() if n not in creds.users}
+        if not missing:
+            print(f"zenoh credentials: {path} (kept)")
+            return 0
+        users = {**creds.users, **generate_credentials(missing).users}
+        write_credentials(path, Credentials(users=users))
+        print(f"zenoh credentials: {path} (kept; added users {', '.join(sorted(missing))})")
         return 0
     write_credentials(path, generate_credentials())
-    print(f"zenoh credentials: {path} (new: users service, operator, viewer)")
+    print(f"zenoh credentials: {path} (new: users {', '.join(sorted(DEFAULT_USERS))})")
     return 0
 
 

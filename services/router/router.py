@@ -1,7 +1,7 @@
 """Run a Zenoh router from ``configs/zenoh/router.json5`` on the stack's router endpoint.
 
 With ``zenoh.auth`` (the default) the router authenticates every link against the credentials
-file and enforces each role's rights (shared.config.zenoh_auth.router_acl): it is where a
+file and enforces each role's rights (shared.config.zenoh_acl.router_acl): it is where a
 client that is not allowed to command the robot is refused.
 """
 
@@ -19,7 +19,8 @@ import zenoh
 from shared.args import add_config_args, load_from_args, setup_logging
 from shared.config import ConfigError, StackConfig
 from shared.config.zenoh import private_dictionary
-from shared.config.zenoh_auth import CredentialsError, router_acl
+from shared.config.zenoh_acl import router_acl
+from shared.config.zenoh_auth import CredentialsError
 from shared.parent import watch_parent
 from shared.topics import liveliness_key
 

@@ -15,11 +15,11 @@ import msgspec
 import zenoh
 
 from shared.config.base import Config
+from shared.config.zenoh_acl import PROCESS_ROLES, peer_acl
 from shared.config.zenoh_auth import (
     Credentials,
     credentials_path,
     load_credentials,
-    peer_acl,
     readable_by_others,
 )
 
@@ -70,7 +70,10 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
     # logs in as ``user`` with its password from the credentials file, the router enforces
     # each role's rights, and every peer refuses links from identified non-service users.
     auth: bool = True
-    user: str = "service"  # this process's user in the credentials file
+    # This process's user in the credentials file; "" = its own: each of the stack's processes
+    # logs in as its role's user (shared.config.zenoh_acl.PROCESS_ROLES: sim and hardware as
+    # "plant", gait as "gait", ...), any other program as "service".
+    user: str = ""
     # The user the command-line tools that command the robot (push, estop, arm) log in as.
     operator_user: str = "operator"
     # The credentials file (outside the repository); "" = $THRUSTWALK_ZENOH_CREDENTIALS, else
@@ -94,6 +97,18 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
             strategy = {"peer": {"to_router": "always", "to_peer": self.peer_autoconnect}}
             conf.insert_json5("scouting/gossip/autoconnect_strategy", json.dumps(strategy))
 
+    @property
+    def login(self) -> str:
+        """The user this config logs in as (``user``, else ``service``)."""
+        return self.user or "service"
+
+    def for_process(self, name: str) -> ZenohConfig:
+        """This config for the stack's process ``name``: its role's user unless ``user`` says
+        otherwise."""
+        if self.user or name not in PROCESS_ROLES:
+            return self
+        return msgspec.structs.replace(self, user=PROCESS_ROLES[name])
+
     def as_operator(self) -> ZenohConfig:
         """This config for a command-line tool that commands the robot: a client of the
         router, logged in as ``operator_user``."""
@@ -112,7 +127,7 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
         """Before any session: with ``auth``, the credentials file loads and holds ``user``
         (CredentialsError, a one-line reason, otherwise)."""
         if self.auth:
-            self.load_credentials().user(self.user)
+            self.load_credentials().user(self.login)
 
     def apply_auth(
         self,
@@ -123,7 +138,7 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
     ) -> None:
         """Log in as ``user``; a node that accepts links also checks them against
         ``dictionary_file`` and enforces ``acl``."""
-        usrpwd: dict[str, str] = {"user": self.user, "password": creds.user(self.user).password}
+        usrpwd = {"user": self.login, "password": creds.user(self.login).password}
         if dictionary_file is not None:
             usrpwd["dictionary_file"] = dictionary_file
         conf.insert_json5("transport/auth/usrpwd", json.dumps(usrpwd))

@@ -4,8 +4,9 @@
 services are) listening on LISTEN_ENDPOINT, subscribed to every key under ``thrustwalk/ROBOT``,
 serving every queryable of shared.topics (answering each with a valid reply) and watching
 liveliness. Prints ``READY`` once declared; on each ``report`` line on stdin prints
-``COUNTS {"put": {key: n}, "query": {key: n}, "alive": [names]}``, on each ``publish`` line
-publishes 5 samples on ``state`` and prints ``PUBLISHED``; exits when stdin closes.
+``COUNTS {"put": {key: n}, "query": {key: n}, "alive": {name: tokens declared}}``, on each
+``publish`` line publishes 5 samples on ``state`` and prints ``PUBLISHED``; exits when stdin
+closes.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from collections import Counter
 from typing import Any
 
 import msgspec
+import zenoh
 
 from shared.bus import Bus
 from shared.config.zenoh import ZenohConfig
@@ -36,7 +38,7 @@ def main(router: str, listen: str, robot: str) -> None:
     lock = threading.Lock()
     puts: Counter[str] = Counter()
     queries: Counter[str] = Counter()
-    alive: set[str] = set()
+    alive: Counter[str] = Counter()
     with Bus.open(cfg, robot) as bus:
 
         def on_put(key: str, _payload: bytes) -> None:
@@ -58,15 +60,16 @@ def main(router: str, listen: str, robot: str) -> None:
         prefix = liveliness_key(robot, "")
 
         def on_alive(sample: Any) -> None:
-            with lock:
-                alive.add(str(sample.key_expr).removeprefix(prefix))
+            if sample.kind == zenoh.SampleKind.PUT:  # a token declared (DELETE: undeclared)
+                with lock:
+                    alive[str(sample.key_expr).removeprefix(prefix)] += 1
 
         keep.append(bus.session.liveliness().declare_subscriber(prefix + "**", on_alive))
         print("READY", flush=True)
         for line in sys.stdin:
             if line.strip() == "report":
                 with lock:
-                    out = {"put": dict(puts), "query": dict(queries), "alive": sorted(alive)}
+                    out = {"put": dict(puts), "query": dict(queries), "alive": dict(alive)}
                 print(f"COUNTS {json.dumps(out)}", flush=True)
             elif line.strip() == "publish":
                 with lock:  # its own samples reach its own subscriber: not counted

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from itertools import pairwise
 from pathlib import Path
 
 import jsonschema
@@ -87,7 +88,11 @@ def test_the_recording_has_valid_foxglove_frames_at_tf_hz(
         np.testing.assert_allclose(
             feet, np.reshape(state.foot_pos_body_m, (4, 3)), rtol=0, atol=1e-6
         )
-    assert len(frames) > 50
+    # frames are at most one period plus one state's gap apart, in log (wall) time, which
+    # lockstep may run faster than real
+    span_ns = states[-1][0] - states[0][0]
+    gap_ns = max(b - a for (a, _), (b, _) in pairwise(states))
+    assert len(frames) > 10 and len(frames) >= span_ns // (period_ns + gap_ns)
 
 
 def test_rerun_verifies_the_exported_file(exported: Path) -> None:

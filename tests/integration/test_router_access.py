@@ -5,8 +5,9 @@ of the robot, serves every queryable and watches liveliness. Clients without cre
 a wrong password, with an unknown user or with the viewer role then put every key of the topic
 table (every command and health key), query every queryable and declare a liveliness token,
 through the router and directly on the spy's own port: nothing reaches the spy. The operator
-reaches exactly the commands, the service role everything; ``thrustwalk push`` is answered for
-the operator and not for the viewer.
+reaches exactly the commands, each role of the stack's processes exactly its own keys, the
+service role everything; ``thrustwalk push`` is answered for the operator and not for the
+viewer.
 """
 
 from __future__ import annotations
@@ -121,7 +122,7 @@ class Net:
 def net(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Net]:
     tmp = tmp_path_factory.mktemp("acl")
     creds = tmp / "credentials.yaml"
-    good = generate_credentials({"service": "service", "operator": "operator", "viewer": "viewer"})
+    good = generate_credentials()  # one user per role
     write_credentials(creds, good)
     wrong = tmp / "wrong.yaml"  # the same users with other passwords, and one unknown user
     users = {n: User(password="x" * 32, role=u.role) for n, u in good.users.items()}
@@ -195,7 +196,8 @@ def attempt(net: Net, cfg: ZenohConfig) -> Attempt:
         for k, n in after["query"].items()
         if n > before["query"].get(k, 0)
     }
-    result.alive = [a for a in after["alive"] if a == "intruder"]
+    declared = after["alive"].get("intruder", 0) - before["alive"].get("intruder", 0)
+    result.alive = ["intruder"] if declared > 0 else []
     return result
 
 
@@ -249,6 +251,30 @@ def test_the_service_role_reaches_everything(net: Net) -> None:
         assert sorted(got.puts) == KEYS
         assert sorted(got.answered) == QUERY_KEYS
         assert got.alive == ["intruder"] and got.received == 5
+
+
+#: What each role of the stack's processes may put, of the topic table's keys.
+OWN_PUTS = {
+    "plant": ("state", "state/mpc_rate", "control/estop", "health/sim"),
+    "gait": ("cmd/joints", "gait/phase", "control/estop", "health/gait"),
+    "crd": ("crd/prediction", "control/estop", "health/crd"),
+    "mpc": ("cmd/thrust", "mpc/diagnostics", "control/estop", "health/mpc"),
+    "recorder": ("control/estop",),
+    "dashboard": tuple(k.removeprefix(f"thrustwalk/{ROBOT}/") for k in COMMAND_KEYS),
+}
+
+
+@pytest.mark.parametrize("direct", [False, True], ids=["via-router", "direct-to-service"])
+@pytest.mark.parametrize("role", sorted(OWN_PUTS))
+def test_each_process_role_reaches_only_its_own_keys(net: Net, role: str, direct: bool) -> None:
+    got = attempt(net, client(net, role, direct=direct))
+    assert not got.refused
+    assert sorted(got.puts) == sorted(f"thrustwalk/{ROBOT}/{k}" for k in OWN_PUTS[role])
+    want_queries = QUERY_KEYS if role == "dashboard" else []
+    assert sorted(got.queries) == want_queries and sorted(got.answered) == want_queries
+    assert got.received == 5  # every role of the stack observes
+    if not direct:  # a peer refuses the keys the stack uses; alive/intruder is the router's
+        assert got.alive == []
 
 
 def _push(net: Net, user: str) -> subprocess.CompletedProcess[str]:

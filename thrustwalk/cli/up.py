@@ -157,7 +157,8 @@ def run(args: argparse.Namespace) -> int:
         log.error("%s", err)
         return 2
     try:
-        cfg.zenoh.check_credentials()
+        for zenoh_cfg in {cfg.zenoh, *(cfg.zenoh.for_process(p) for p in cfg.processes)}:
+            zenoh_cfg.check_credentials()
     except CredentialsError as err:  # before the session, so it is one line, not a trace
         log.error("%s", err)
         return 2

@@ -12,14 +12,13 @@ import pytest
 from shared.config.zenoh import ZenohConfig, private_dictionary
 from shared.config.zenoh_auth import (
     CREDENTIALS_ENV,
+    ROLES,
     Credentials,
     CredentialsError,
     User,
     credentials_path,
     generate_credentials,
     load_credentials,
-    peer_acl,
-    router_acl,
     write_credentials,
 )
 
@@ -52,8 +51,9 @@ def test_the_file_is_written_private_and_reads_back(tmp_path: Path) -> None:
     write_credentials(path, creds)
     assert stat.S_IMODE(path.stat().st_mode) == 0o600
     assert load_credentials(path) == creds
-    assert sorted(creds.users) == ["operator", "service", "viewer"]
-    assert len({u.password for u in creds.users.values()}) == 3
+    assert sorted(creds.users) == sorted(ROLES)
+    assert all(u.role == n for n, u in creds.users.items())
+    assert len({u.password for u in creds.users.values()}) == len(ROLES)
 
 
 def test_the_path_comes_from_the_config_then_the_environment(
@@ -65,39 +65,6 @@ def test_the_path_comes_from_the_config_then_the_environment(
     monkeypatch.delenv(CREDENTIALS_ENV)
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path))
     assert credentials_path("") == tmp_path / "thrustwalk" / "zenoh_credentials.yml"
-
-
-def test_the_router_denies_by_default_and_gives_each_role_its_rules() -> None:
-    creds = generate_credentials({"svc": "service", "op": "operator", "v1": "viewer"})
-    acl = router_acl(creds)
-    assert acl["enabled"] and acl["default_permission"] == "deny"
-    subjects = {s["id"]: s["usernames"] for s in acl["subjects"]}
-    assert subjects == {"service": ["svc"], "operator": ["op"], "viewer": ["v1"]}
-    rules = {r["id"]: r for r in acl["rules"]}
-    policies = {p["id"]: p["rules"] for p in acl["policies"]}
-    sent = {role: {m for r in ids if rules[r]["flows"] == ["ingress"] for m in rules[r]["messages"]}
-            for role, ids in policies.items()}  # fmt: skip
-    assert "put" in sent["service"] and "reply" in sent["service"]
-    assert {"put", "query"} <= sent["operator"] and "reply" not in sent["operator"]
-    assert "liveliness_token" not in sent["operator"] | sent["viewer"]
-    assert not {"put", "delete", "query", "reply", "declare_queryable"} & sent["viewer"]
-    command = rules["operator-command"]["key_exprs"]
-    assert command == ["thrustwalk/*/control/**", "thrustwalk/*/disturbance/**"]
-
-
-def test_a_peer_refuses_identified_non_service_users_both_ways() -> None:
-    acl = peer_acl(generate_credentials())
-    assert acl is not None and acl["default_permission"] == "allow"
-    (rule,) = acl["rules"]
-    assert rule["permission"] == "deny" and rule["key_exprs"] == ["**"]
-    assert rule["flows"] == ["ingress", "egress"]
-    assert {s["id"] for s in acl["subjects"]} == {"operator", "viewer"}
-    assert peer_acl(generate_credentials({"only": "service"})) is None
-
-
-def test_a_role_without_users_gets_no_subject() -> None:
-    acl = router_acl(generate_credentials({"svc": "service"}))
-    assert [s["id"] for s in acl["subjects"]] == ["service"]
 
 
 def test_every_node_logs_in_and_a_peer_checks_its_links(tmp_path: Path) -> None:

@@ -7,7 +7,13 @@ from pathlib import Path
 import pytest
 
 from services.router.credentials import main as credentials_main
-from shared.config.zenoh_auth import User, load_credentials
+from shared.config.zenoh_auth import (
+    DEFAULT_USERS,
+    User,
+    generate_credentials,
+    load_credentials,
+    write_credentials,
+)
 
 
 def test_the_credentials_tool_adds_lists_exports_and_removes(
@@ -30,3 +36,18 @@ def test_the_credentials_tool_adds_lists_exports_and_removes(
     assert credentials_main([*args, "remove", "alice"]) == 0
     assert "alice" not in load_credentials(path).users
     assert credentials_main([*args, "remove", "alice"]) == 2
+
+
+def test_init_gives_an_older_file_the_default_users_it_lacks(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "c.yml"
+    old = generate_credentials({"service": "service", "operator": "operator", "alice": "viewer"})
+    write_credentials(path, old)
+    assert credentials_main(["--file", str(path), "init"]) == 0
+    assert (
+        "added users crd, dashboard, gait, mpc, plant, recorder, viewer" in capsys.readouterr().out
+    )
+    now = load_credentials(path).users
+    assert {n: now[n] for n in old.users} == old.users  # kept as they were
+    assert set(now) == {*DEFAULT_USERS, "alice"} and now["plant"].role == "plant"
