@@ -24,8 +24,16 @@ import msgspec
 import zenoh
 
 from shared.config.zenoh import ZenohConfig
-from shared.messages import Msg, RobotState
-from shared.topics import ROOT, STATE, STATE_MPC, Service, Topic, liveliness_key
+from shared.messages import EStop, Msg, RobotState
+from shared.topics import (
+    ROOT,
+    STATE,
+    STATE_MPC,
+    Service,
+    Topic,
+    estop_topic,
+    liveliness_key,
+)
 
 M = TypeVar("M", bound=Msg)
 R = TypeVar("R", bound=Msg)
@@ -295,6 +303,23 @@ class Bus:
         k = key if key is not None else topic.key(self.robot, **fields)
         handler = self._decoder(topic.msg_type, topic.name, callback, lock)
         self._keep.append(self.session.declare_subscriber(k, handler))
+
+    def subscribe_estop(
+        self, callback: Callable[[EStop], None], *, lock: Any | None = None
+    ) -> None:
+        """Call ``callback`` with each e-stop engagement (``control/estop``) and release
+        (``control/estop/release``); one whose ``engaged`` contradicts its key is dropped
+        (``wrong_key``), so access control on the release key decides who may release."""
+        for engaged in (True, False):
+            topic = estop_topic(engaged)
+
+            def checked(msg: EStop, engaged: bool = engaged, name: str = topic.name) -> None:
+                if msg.engaged != engaged:
+                    self.drops.count(name, "wrong_key", f"engaged={msg.engaged}")
+                    return
+                callback(msg)
+
+            self.subscribe(topic, checked, lock=lock)
 
     def latest(self, topic: Topic[M], **fields: str) -> Latest[M]:
         """Subscribe and keep only the newest message."""

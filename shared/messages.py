@@ -208,8 +208,9 @@ class GaitCommand(Msg, frozen=True, kw_only=True):
 
 
 class EStop(Msg, frozen=True, kw_only=True):
-    """Emergency stop (``control/estop``): engaged, thrust 0 and the plant takes the legs to its
-    e-stop pose and holds them (``shared.inbox``); released, back through the stand pose."""
+    """Emergency stop: engaged (on ``control/estop``), thrust 0 and the plant takes the legs to
+    its e-stop pose and holds them (``shared.inbox``); released (on ``control/estop/release``),
+    back through the stand pose."""
 
     engaged: bool
     reason: Text = ""

@@ -83,7 +83,11 @@ GAIT_PHASE = Topic(f"{_P}/gait/phase", GaitPhase)
 PUSH = Topic(f"{_P}/disturbance/push", Push)
 CONTROL_MODE = Topic(f"{_P}/control/mode", ModeCommand)
 CONTROL_GAIT = Topic(f"{_P}/control/gait", GaitCommand)
+#: The e-stop's engagement (every role of the stack may send it) and its release (operators and
+#: the dashboard only), apart so that access control tells them by key; a message whose
+#: ``engaged`` contradicts its key is dropped (``Bus.subscribe_estop``, ``estop_topic``).
 CONTROL_ESTOP = Topic(f"{_P}/control/estop", EStop)
+CONTROL_ESTOP_RELEASE = Topic(f"{_P}/control/estop/release", EStop)
 HEALTH = Topic(f"{_P}/health/{{service}}", Health, reliable=False)
 
 #: Push with an answer: the plant replies accepted or refused (``thrustwalk push`` uses it).
@@ -104,8 +108,14 @@ ALL_TOPICS: tuple[Topic[Msg], ...] = (
     CONTROL_MODE,
     CONTROL_GAIT,
     CONTROL_ESTOP,
+    CONTROL_ESTOP_RELEASE,
     HEALTH,
 )  # type: ignore[assignment]
+
+
+def estop_topic(engaged: bool) -> Topic[EStop]:
+    """The key an e-stop message with ``engaged`` goes on."""
+    return CONTROL_ESTOP if engaged else CONTROL_ESTOP_RELEASE
 
 
 def liveliness_key(robot: str, service: str) -> str:

@@ -2,7 +2,8 @@
 
 Each widget sends one bus message: Push -> ``disturbance/push_request`` (the plant answers
 accepted or refused, shown under the button), mode -> ``control/mode``, gait and velocity ->
-``control/gait``, Reset -> ``control/reset`` (a query), E-stop -> ``control/estop``. Queries run
+``control/gait``, Reset -> ``control/reset`` (a query), E-stop -> ``control/estop`` (its release
+-> ``control/estop/release``). Queries run
 on a worker thread, so a plant that does not answer never freezes the page.
 """
 
@@ -19,7 +20,14 @@ import msgspec
 from shared.bus import Bus
 from shared.config import StackConfig
 from shared.messages import EStop, GaitCommand, ModeCommand, Push, PushAck, ResetRequest
-from shared.topics import CONTROL_ESTOP, CONTROL_GAIT, CONTROL_MODE, PUSH_REQUEST, RESET
+from shared.topics import (
+    CONTROL_ESTOP,
+    CONTROL_ESTOP_RELEASE,
+    CONTROL_GAIT,
+    CONTROL_MODE,
+    PUSH_REQUEST,
+    RESET,
+)
 
 log = logging.getLogger(__name__)
 DIRECTIONS = ("+y", "-y", "+x", "-x", "angle")
@@ -55,6 +63,7 @@ class Controls:
         self._mode_pub = bus.publisher(CONTROL_MODE)
         self._gait_pub = bus.publisher(CONTROL_GAIT)
         self._estop_pub = bus.publisher(CONTROL_ESTOP)
+        self._release_pub = bus.publisher(CONTROL_ESTOP_RELEASE)
         self.estop_engaged = False
         gaits = cfg.gait.names()
         initial_gait = cfg.scenario.gait if cfg.scenario.gait in gaits else gaits[0]
@@ -135,7 +144,8 @@ class Controls:
     def toggle_estop(self) -> None:
         """Engage or release the emergency stop (zero thrust, hold the pose)."""
         self.estop_engaged = not self.estop_engaged
-        self._estop_pub.put(EStop(engaged=self.estop_engaged, reason="dashboard"))
+        pub = self._estop_pub if self.estop_engaged else self._release_pub
+        pub.put(EStop(engaged=self.estop_engaged, reason="dashboard"))
         self.estop_button.label = "Release E-STOP" if self.estop_engaged else "E-STOP"
         self.control_status.content = (
             "**E-STOP engaged**" if self.estop_engaged else "e-stop released"

@@ -6,13 +6,14 @@ means for it:
 * ticks: each tick is processed at most once. A repeated tick (the plant re-sends a state while
   it waits in lockstep) is answered with the same reply again, without stepping the core; a
   tick lower than the last one is a plant reset, which restarts the schedule from the stand.
-* e-stop (``control/estop`` or ``RobotState.estop``): the joint targets are held at the last
-  pose (:meth:`GaitController.hold_output`) and the schedule is frozen. The plant's inbox
-  ignores them meanwhile and takes the legs to its e-stop pose; it reports ``RobotState.estop``
-  until it is back at the stand pose after the release. So once the plant has reported the
-  e-stop, the gait restarts its cycle from the stand pose on release (its first commands are
-  the stand, and walking resumes after ``start_delay_s``); a gait that saw only
-  ``control/estop`` (the plant did not stop) restarts standing on the held pose.
+* e-stop (``control/estop``, released on ``control/estop/release``, or ``RobotState.estop``):
+  the joint targets are held at the last pose (:meth:`GaitController.hold_output`) and the
+  schedule is frozen. The plant's inbox ignores them meanwhile and takes the legs to its e-stop
+  pose; it reports ``RobotState.estop`` until it is back at the stand pose after the release.
+  So once the plant has reported the e-stop, the gait restarts its cycle from the stand pose
+  on release (its first commands are the stand, and walking resumes after ``start_delay_s``);
+  a gait that saw only ``control/estop`` (the plant did not stop) restarts standing on the
+  held pose.
 * ``control/gait``: a new gait / velocity request, applied at the next cycle boundary.
 
 The replies are built from the controller's tuples (Python floats and bools, what the messages

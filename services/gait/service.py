@@ -20,7 +20,7 @@ from shared.config.stack import StackConfig
 from shared.messages import EStop, GaitCommand, RobotState
 from shared.robot import RobotModel
 from shared.runtime import ServiceBase, ServiceContext
-from shared.topics import CMD_JOINTS, CONTROL_ESTOP, CONTROL_GAIT, GAIT_PHASE, STATE
+from shared.topics import CMD_JOINTS, CONTROL_GAIT, GAIT_PHASE, STATE
 
 
 def build_loop(cfg: StackConfig) -> GaitLoop:
@@ -44,7 +44,7 @@ class GaitService(ServiceBase):
         self._phase = bus.publisher(GAIT_PHASE)
         bus.subscribe(STATE, self._on_state, lock=lock)
         bus.subscribe(CONTROL_GAIT, self._on_gait, lock=lock)
-        bus.subscribe(CONTROL_ESTOP, self._on_estop, lock=lock)
+        bus.subscribe_estop(self._on_estop, lock=lock)
 
     def _on_state(self, state: RobotState) -> None:
         with self.ctx.handling():

@@ -45,7 +45,6 @@ from shared.topics import (
     ARM,
     CMD_JOINTS,
     CMD_THRUST,
-    CONTROL_ESTOP,
     PUSH,
     PUSH_REQUEST,
     RESET,
@@ -96,7 +95,7 @@ class HardwareService(ServiceBase):
         bus, lock = ctx.bus, ctx.lock
         bus.subscribe(CMD_JOINTS, self._on_joints, lock=lock)
         bus.subscribe(CMD_THRUST, self._on_thrust, lock=lock)
-        bus.subscribe(CONTROL_ESTOP, self._on_estop, lock=lock)
+        bus.subscribe_estop(self._on_estop, lock=lock)
         bus.subscribe(PUSH, self._on_push, lock=lock)
         bus.serve(PUSH_REQUEST, self._refuse_push, lock=lock)
         bus.serve(RESET, self._refuse_reset, lock=lock)

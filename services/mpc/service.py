@@ -28,7 +28,6 @@ from shared.robot import RobotModel
 from shared.runtime import ServiceBase, ServiceContext
 from shared.topics import (
     CMD_THRUST,
-    CONTROL_ESTOP,
     CONTROL_MODE,
     CRD_PREDICTION,
     MPC_DIAGNOSTICS,
@@ -120,7 +119,7 @@ class MpcService(ServiceBase):
         bus.subscribe(STATE_MPC, self._on_state, lock=lock)  # the due ticks only
         bus.subscribe(CRD_PREDICTION, self._on_crd, lock=lock)
         bus.subscribe(CONTROL_MODE, self._on_mode, lock=lock)
-        bus.subscribe(CONTROL_ESTOP, self._on_estop, lock=lock)
+        bus.subscribe_estop(self._on_estop, lock=lock)
 
     def _publish(self, replies: list[Reply]) -> None:
         for reply in replies:

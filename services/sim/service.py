@@ -45,7 +45,7 @@ from shared.router_watch import RouterWatch
 from shared.runtime import ServiceBase, ServiceContext
 from shared.stats import MissWindow
 from shared.ticks import LockstepTimeoutError, TickBarrier, schedule
-from shared.topics import CMD_JOINTS, CMD_THRUST, CONTROL_ESTOP, PUSH, PUSH_REQUEST, RESET
+from shared.topics import CMD_JOINTS, CMD_THRUST, PUSH, PUSH_REQUEST, RESET
 
 log = logging.getLogger(__name__)
 _POLL_S = 0.02  # barrier wait slice: how fast a reset or a stop is noticed while waiting
@@ -89,7 +89,7 @@ class SimService(ServiceBase):
         bus.subscribe(CMD_JOINTS, self._on_joints, lock=lock)
         bus.subscribe(CMD_THRUST, self._on_thrust, lock=lock)
         bus.subscribe(PUSH, self._on_push, lock=lock)
-        bus.subscribe(CONTROL_ESTOP, self._on_estop, lock=lock)
+        bus.subscribe_estop(self._on_estop, lock=lock)
         bus.serve(PUSH_REQUEST, self._on_push_request, lock=lock)
         bus.serve(RESET, self._on_reset, lock=lock)
         self.router = RouterWatch(

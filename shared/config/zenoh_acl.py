@@ -5,8 +5,9 @@ gait, crd, mpc, recorder, dashboard), and a role may send exactly what its proce
 (``RIGHTS``): only the plant publishes ``state`` and serves push, reset and arm; only gait
 publishes ``cmd/joints``, only mpc ``cmd/thrust``; each process its own ``health/*`` and
 liveliness token; the operator's commands come from operators and the dashboard, which relays
-its page's controls. Every role of the stack may engage the e-stop (``control/estop``; the key
-carries the release too, so a viewer, who may send nothing, cannot). ``service`` is the role of
+its page's controls. Every role may engage the e-stop (``control/estop``), a viewer too, who
+may send nothing else; its release (``control/estop/release``) is an operator's command.
+``service`` is the role of
 the tools that drive whole runs (``up``, ``run``, replay, the benches and evals): everything
 under ``thrustwalk/**``. Everyone with a role observes everything.
 
@@ -28,6 +29,7 @@ from shared.topics import (
     CMD_JOINTS,
     CMD_THRUST,
     CONTROL_ESTOP,
+    CONTROL_ESTOP_RELEASE,
     CONTROL_GAIT,
     CONTROL_MODE,
     CRD_PREDICTION,
@@ -79,7 +81,7 @@ def _keys(*topics: Topic[Any]) -> tuple[str, ...]:
     return tuple(t.key(ANY_ROBOT) for t in topics)
 
 
-_COMMANDS = _keys(PUSH, CONTROL_MODE, CONTROL_GAIT, CONTROL_ESTOP)
+_COMMANDS = _keys(PUSH, CONTROL_MODE, CONTROL_GAIT, CONTROL_ESTOP, CONTROL_ESTOP_RELEASE)
 _QUERYABLES = tuple(s.key(ANY_ROBOT) for s in (PUSH_REQUEST, RESET, ARM))
 _ESTOP = _keys(CONTROL_ESTOP)
 
@@ -114,6 +116,7 @@ RIGHTS: dict[Role, Rights] = {
     "recorder": Rights(put=_ESTOP),
     "dashboard": Rights(put=_COMMANDS, query=_QUERYABLES),
     "operator": Rights(put=_COMMANDS, query=_QUERYABLES),
+    "viewer": Rights(put=_ESTOP),
 }
 
 
@@ -189,7 +192,6 @@ def router_acl(creds: Credentials) -> dict[str, Any]:
         own = _grouped(f"{role}-send", "allow", rights.messages(role))
         rules += own
         rules_of[role] = [r["id"] for r in own] + ["observe", "deliver"]
-    rules_of["viewer"] = ["observe", "deliver"]
     acl = _acl(creds, "deny", rules, rules_of)
     assert acl is not None  # a valid file has a user
     return acl

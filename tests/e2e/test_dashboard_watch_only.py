@@ -17,7 +17,6 @@ from shared.bus import Bus
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import ProcessGroup, free_port, wait_for_tcp, wait_until
 from shared.messages import EStop
-from shared.topics import CONTROL_ESTOP
 from tests.e2e.conftest import PAGE_TIMEOUT_MS
 from thrustwalk.browser import CHROMIUM, CHROMIUM_ARGS
 
@@ -47,7 +46,7 @@ def _page_text(controls: str) -> tuple[str, bool, list[str], list[EStop]]:
         ):
             assert not bus.wait_alive({"dashboard"}, 120.0, abort=lambda: bool(group.exited()))
             sent: list[EStop] = []
-            bus.subscribe(CONTROL_ESTOP, sent.append)
+            bus.subscribe_estop(sent.append)
             browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
             try:
                 page = browser.new_page()

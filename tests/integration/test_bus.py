@@ -17,8 +17,8 @@ import pytest
 from shared.bus import Bus
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import wait_until
-from shared.messages import JointCommand, ResetRequest
-from shared.topics import ALL_TOPICS, CMD_JOINTS, RESET, STATE
+from shared.messages import EStop, JointCommand, ResetRequest
+from shared.topics import ALL_TOPICS, CMD_JOINTS, RESET, STATE, estop_topic
 from tests.samples import samples
 
 pytestmark = pytest.mark.integration
@@ -137,3 +137,19 @@ def test_sigkilled_process_is_seen_gone_through_liveliness(bus: Bus, peer: Peer)
     peer.proc.wait(5)
     assert wait_until(lambda: alive.get("peer") is False, 10.0)
     assert "peer" not in bus.alive_services(0.5)
+
+
+def test_an_estop_on_the_other_ones_key_is_dropped_and_counted(bus: Bus) -> None:
+    got: list[EStop] = []
+    bus.subscribe_estop(got.append)
+    pubs = {e: bus.publisher(estop_topic(e)) for e in (True, False)}
+    time.sleep(0.5)  # declarations propagate
+    for engaged in (True, False):
+        pubs[engaged].put(EStop(engaged=engaged, reason="right key"))
+        pubs[not engaged].put(EStop(engaged=engaged, reason="wrong key"))
+    assert wait_until(lambda: len(got) >= 2 and bus.drops.total() >= 2, 10.0)
+    time.sleep(0.2)
+    assert sorted(m.engaged for m in got) == [False, True]
+    assert all(m.reason == "right key" for m in got)
+    drops = bus.drops.snapshot()
+    assert drops == {"control/estop:wrong_key": 1, "control/estop/release:wrong_key": 1}

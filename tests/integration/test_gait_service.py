@@ -17,7 +17,7 @@ from shared.bus import Bus
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import Child, ProcessGroup, wait_until
 from shared.messages import EStop, GaitCommand, GaitPhase, Health, JointCommand, Msg
-from shared.topics import CMD_JOINTS, CONTROL_ESTOP, CONTROL_GAIT, GAIT_PHASE, HEALTH, STATE
+from shared.topics import CMD_JOINTS, CONTROL_GAIT, GAIT_PHASE, HEALTH, STATE, estop_topic
 from thrustwalk.benchmarks.sample import sample_state
 
 pytestmark = pytest.mark.integration
@@ -38,7 +38,7 @@ class Plant:
         bus.subscribe(HEALTH, self._add(self.health), service="gait")
         self.state = bus.publisher(STATE)
         self.gait = bus.publisher(CONTROL_GAIT)
-        self.estop = bus.publisher(CONTROL_ESTOP)
+        self.estop = {e: bus.publisher(estop_topic(e)) for e in (True, False)}
 
     def _add(self, into: list[M]) -> Callable[[M], None]:
         def on(msg: M) -> None:
@@ -122,11 +122,11 @@ def test_requests_estop_and_bad_gait_names(plant: tuple[Plant, Child]) -> None:
                 break
     with p.lock:
         assert p.phases[-1].gait == "cat"
-    p.estop.put(EStop(engaged=True))
+    p.estop[True].put(EStop(engaged=True))
     assert wait_until(lambda: any(h.extra.get("estop") == 1.0 for h in p.health[-3:]), 10.0)
     held = [p.step(t).joint_pos_rad for t in range(1000, 1020)]
     assert all(h == held[0] for h in held)
-    p.estop.put(EStop(engaged=False))
+    p.estop[False].put(EStop(engaged=False))
     assert wait_until(lambda: any(h.extra.get("estop") == 0.0 for h in p.health[-2:]), 10.0)
     resumed = p.step(1020).joint_pos_rad  # standing on the held pose: no jump
     assert max(abs(a - b) for a, b in zip(resumed, held[0], strict=True)) < 0.01

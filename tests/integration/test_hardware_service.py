@@ -35,7 +35,7 @@ from shared.messages import (
     RobotState,
     ThrustCommand,
 )
-from shared.topics import ARM, CMD_THRUST, CONTROL_ESTOP, HEALTH, PUSH_REQUEST, RESET, STATE
+from shared.topics import ARM, CMD_THRUST, HEALTH, PUSH_REQUEST, RESET, STATE, estop_topic
 
 pytestmark = pytest.mark.integration
 ROBOT = "hwsvc"
@@ -105,7 +105,7 @@ class Rig:
         self.bus.subscribe(STATE, self._on_state)
         self.bus.subscribe(HEALTH, lambda h: self.health.__setitem__(h.service, h), service="*")
         self._pub = self.bus.publisher(CMD_THRUST)
-        self._estop = self.bus.publisher(CONTROL_ESTOP)
+        self._estop = {e: self.bus.publisher(estop_topic(e)) for e in (True, False)}
 
     def reconnect(self) -> None:
         """A new test session: once in a while two peers never find each other (see report)."""
@@ -158,7 +158,7 @@ class Rig:
 
     def estop(self, engaged: bool) -> float:
         t = time.monotonic()
-        self._estop.put(EStop(engaged=engaged, reason="test"))
+        self._estop[engaged].put(EStop(engaged=engaged, reason="test"))
         return t
 
     def status(self) -> tuple[str, str]:

@@ -43,6 +43,7 @@ from shared.topics import (
     CMD_JOINTS,
     CMD_THRUST,
     CONTROL_ESTOP,
+    CONTROL_ESTOP_RELEASE,
     CONTROL_GAIT,
     CONTROL_MODE,
     CRD_PREDICTION,
@@ -74,6 +75,7 @@ EVERY: dict[Topic[Any], int] = {
     CONTROL_MODE: 1000,
     CONTROL_GAIT: 1000,
     CONTROL_ESTOP: 2500,
+    CONTROL_ESTOP_RELEASE: 2500,
 }
 
 

@@ -4,7 +4,8 @@ A spy process with the service role (tests/integration/acl_spy.py) subscribes to
 of the robot, serves every queryable and watches liveliness. Clients without credentials, with
 a wrong password, with an unknown user or with the viewer role then put every key of the topic
 table (every command and health key), query every queryable and declare a liveliness token,
-through the router and directly on the spy's own port: nothing reaches the spy. The operator
+through the router and directly on the spy's own port: nothing reaches the spy but the
+viewer's e-stop engagement through the router. The operator
 reaches exactly the commands, each role of the stack's processes exactly its own keys, the
 service role everything; ``thrustwalk push`` is answered for the operator and not for the
 viewer.
@@ -36,7 +37,7 @@ from shared.config.zenoh_auth import (
     write_credentials,
 )
 from shared.launcher import ProcessGroup, free_port, wait_for_tcp
-from shared.topics import ALL_TOPICS, ARM, PUSH_REQUEST, RESET, liveliness_key
+from shared.topics import ALL_TOPICS, ARM, CONTROL_ESTOP, PUSH_REQUEST, RESET, liveliness_key
 from tests.samples import samples
 
 pytestmark = pytest.mark.integration
@@ -46,6 +47,7 @@ SERVICES = (PUSH_REQUEST, RESET, ARM)
 KEYS = sorted({t.key(ROBOT, service=s) for t in ALL_TOPICS for s in ("sim", "gait", "crd", "mpc")})
 COMMAND_KEYS = sorted(k for k in KEYS if "/control/" in k or "/disturbance/" in k)
 QUERY_KEYS = sorted(s.key(ROBOT) for s in SERVICES)
+ESTOP_KEY = CONTROL_ESTOP.key(ROBOT)
 
 
 @dataclass
@@ -224,7 +226,10 @@ def test_an_unauthorised_client_reaches_no_service(net: Net, who: str, direct: b
         "viewer": client(net, "viewer", direct=direct),
     }[who]
     got = attempt(net, cfg)
-    assert got.puts == {}, f"{who} published to the service: {got.puts}"
+    if who == "viewer" and not direct:  # anyone may stop the robot, through the router
+        assert got.puts == {ESTOP_KEY: 3}, got.puts
+    else:
+        assert got.puts == {}, f"{who} published to the service: {got.puts}"
     assert got.queries == {} and got.answered == [], f"{who} queried the service: {got.queries}"
     assert got.alive == [], f"{who} declared a liveliness token the service saw"
     if who != "viewer":

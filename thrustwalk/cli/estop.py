@@ -1,7 +1,7 @@
 """``thrustwalk estop [--release] [--reason TEXT] [--robot NAME]``: the e-stop from any shell.
 
-Publishes ``control/estop`` (what the dashboard's E-STOP button sends; the plant, the gait and
-the MPC all take it) and prints what the plant then reports in its health: the e-stop engaged,
+Publishes ``control/estop`` (engage) or ``control/estop/release`` (what the dashboard's E-STOP
+button sends; the plant, the gait and the MPC all take it) and prints what the plant then reports in its health: the e-stop engaged,
 ramping to its pose, holding it; or released, returning to the stand pose, and off once the
 controllers' commands are applied again. The request is repeated until the plant's report
 shows it (a fresh session may miss the first one). Exit 0 once the plant confirms, 1 if it
@@ -21,7 +21,7 @@ from shared.bus import Bus
 from shared.config.zenoh_auth import CredentialsError
 from shared.estop import ESTOP_PHASES, EStopPhase
 from shared.messages import EStop, Health
-from shared.topics import CONTROL_ESTOP, HEALTH
+from shared.topics import HEALTH, estop_topic
 
 #: Where a request ends: engaged and holding the pose, or released and back to the
 #: controllers' commands (or waiting for them in two reports in a row: a stack without
@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         with Bus.open(cfg.zenoh.as_operator(), robot) as bus:
             bus.subscribe(HEALTH, reports.put, service="*")
-            pub = bus.publisher(CONTROL_ESTOP)
+            pub = bus.publisher(estop_topic(engage))
             print(f"e-stop: {what} sent to {robot}", flush=True)
             deadline = time.monotonic() + args.timeout
             sent_at = -_RESEND_S

@@ -23,9 +23,10 @@ SEND = ("put", "query", "declare_queryable", "reply")  # what could be sent on a
 PROCESSES = ("sim", "hardware", "gait", "crd", "mpc", "recorder", "rerun", "dashboard")
 TOPICS = ("state", "state/mpc_rate", "cmd/joints", "cmd/thrust", "crd/prediction",
           "mpc/diagnostics", "gait/phase", "disturbance/push", "control/mode", "control/gait",
-          "control/estop")  # fmt: skip
+          "control/estop", "control/estop/release")  # fmt: skip
 QUERYABLES = ("disturbance/push_request", "control/reset", "control/arm")
-COMMANDS = {"disturbance/push", "control/mode", "control/gait", "control/estop"}
+COMMANDS = {"disturbance/push", "control/mode", "control/gait", "control/estop",
+            "control/estop/release"}  # fmt: skip
 
 
 def _own(*processes: str) -> set[tuple[str, str]]:
@@ -48,7 +49,7 @@ EXPECTED: dict[str, set[tuple[str, str]]] = {
     "recorder": _puts("control/estop") | _own("recorder", "rerun"),
     "dashboard": _puts(*COMMANDS) | ASK | _own("dashboard"),
     "operator": _puts(*COMMANDS) | ASK,
-    "viewer": set(),
+    "viewer": _puts("control/estop"),
 }
 EVERY = {("put", t) for t in TOPICS} | {(m, q) for q in QUERYABLES for m in SEND}
 EVERY |= {("put", f"health/{p}") for p in PROCESSES}
