@@ -42,5 +42,8 @@ def test_live_push_judges_each_push_and_prints_both_rates() -> None:
     live, ref = doc["live"], doc["lockstep_sweep"]
     assert live["n"] == 2 and live["success_rate"] is not None
     assert ref["n"] > 0 and ref["success_rate"] is not None and ref["source"]
+    rt = doc["realtime"]  # the MPC's fallbacks told apart by cause, from its diagnostics
+    assert set(rt["mpc_fallbacks_by_kind"]) <= {"missing", "late", "other"}
+    assert sum(rt["mpc_fallback_reasons"].values()) <= sum(rt["mpc_fallbacks_by_kind"].values())
     leftover = [s.pid for s in all_stats() if "robot=live_push" in " ".join(cmdline(s.pid))]
     assert not leftover, "stack processes left running"

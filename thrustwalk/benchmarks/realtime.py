@@ -133,7 +133,7 @@ class Probe:
             self.modes[d.mode_used] += 1
             if d.fallback_reason:
                 self.fallbacks[fallback_kind(d.fallback_reason)] += 1
-                self.reasons[_reason_key(d.fallback_reason)] += 1
+                self.reasons[reason_key(d.fallback_reason)] += 1
 
     def _on_health(self, h: Health) -> None:
         with self.lock:
@@ -153,7 +153,7 @@ class Probe:
             return dict(self.health)
 
 
-def _reason_key(reason: str) -> str:
+def reason_key(reason: str) -> str:
     """A fallback reason without its numbers (so equal causes count together)."""
     return " ".join("#" if any(c.isdigit() for c in w) else w for w in reason.split())
 

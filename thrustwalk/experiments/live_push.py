@@ -37,6 +37,7 @@ import random
 import threading
 import time
 import uuid
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -51,11 +52,21 @@ from shared.launcher import wait_until
 from shared.messages import (
     CrdPrediction,
     Health,
+    MpcDiagnostics,
     Push,
     ResetRequest,
     RobotState,
 )
-from shared.topics import CRD_PREDICTION, GAIT_PHASE, HEALTH, PUSH_REQUEST, RESET, STATE
+from shared.topics import (
+    CRD_PREDICTION,
+    GAIT_PHASE,
+    HEALTH,
+    MPC_DIAGNOSTICS,
+    PUSH_REQUEST,
+    RESET,
+    STATE,
+)
+from thrustwalk.benchmarks.realtime import fallback_kind, reason_key
 from thrustwalk.experiments.criteria import PushOutcome, judge_push
 from thrustwalk.experiments.grid import DIRECTIONS
 from thrustwalk.experiments.live_stack import LiveStack, health_delta
@@ -206,8 +217,11 @@ class StateFeed:
         bus = stack.bus
         self.phase = bus.latest(GAIT_PHASE)
         self.crd = bus.latest(CRD_PREDICTION)
+        self.fallbacks: Counter[str] = Counter()  # the MPC's, by kind (missing, late, other)
+        self.fallback_reasons: Counter[str] = Counter()
         bus.subscribe(STATE, self._on_state)
         bus.subscribe(HEALTH, self._on_health, service="*")
+        bus.subscribe(MPC_DIAGNOSTICS, self._on_diag)
 
     def _on_state(self, s: RobotState) -> None:
         with self._cond:
@@ -223,6 +237,12 @@ class StateFeed:
     def _on_health(self, h: Health) -> None:
         with self._cond:
             self.health[h.service] = h
+
+    def _on_diag(self, d: MpcDiagnostics) -> None:
+        if d.fallback_reason:
+            with self._cond:
+                self.fallbacks[fallback_kind(d.fallback_reason)] += 1
+                self.fallback_reasons[reason_key(d.fallback_reason)] += 1
 
     def begin(self, stand_height_m: float) -> EpisodeMetrics:
         """A new trial's accumulator, fed from the newest state on."""
@@ -439,6 +459,8 @@ def run_live_push(
         "overrun_fraction": round(overruns / ticks, 4) if ticks and overruns is not None else None,
         "skipped_ticks": health_delta(h0, h1, cfg.plant, "skipped_ticks"),
         "mpc_fallbacks": health_delta(h0, h1, "mpc", "fallbacks"),
+        "mpc_fallbacks_by_kind": dict(feed.fallbacks),  # missing / late prediction, or the gate
+        "mpc_fallback_reasons": dict(feed.fallback_reasons.most_common(5)),
         "mpc_solves": health_delta(h0, h1, "mpc", "solves"),
         "load1": round(os.getloadavg()[0], 2),
     }

@@ -8,7 +8,7 @@ from typing import Any
 import pytest
 
 from thrustwalk.benchmarks import stack
-from thrustwalk.benchmarks.realtime import _reason_key, fallback_kind
+from thrustwalk.benchmarks.realtime import fallback_kind, reason_key
 from thrustwalk.cli.bench import BENCHES
 
 
@@ -62,4 +62,4 @@ def test_fallbacks_are_told_apart_by_cause() -> None:
     assert fallback_kind("no crd prediction for tick 40 in 0.5 s") == "missing"
     assert fallback_kind("crd prediction 12 ticks old > 10") == "late"
     assert fallback_kind("crd residual 900 rad/s² > 500") == "other"
-    assert _reason_key("crd prediction 12 ticks old > 10") == "crd prediction # ticks old > #"
+    assert reason_key("crd prediction 12 ticks old > 10") == "crd prediction # ticks old > #"
