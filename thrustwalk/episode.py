@@ -21,7 +21,7 @@ from shared.bus import Bus
 from shared.config import CONFIGS_DIR, StackConfig, load_stack
 from shared.config.robot import load_robot_params
 from shared.launcher import ProcessGroup, free_port, wait_for_tcp
-from shared.mcap_io import is_complete
+from shared.mcap_read import is_complete
 from shared.messages import RobotState
 from shared.topics import STATE
 from thrustwalk.metrics import EpisodeMetrics, Trace

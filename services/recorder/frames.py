@@ -34,7 +34,8 @@ from shared.foxglove import (
     schema_data,
     tf_key,
 )
-from shared.mcap_io import McapFileWriter, RotatingWriter
+from shared.mcap_io import McapFileWriter
+from shared.mcap_rotation import RotatingWriter
 from shared.messages import RobotState
 from shared.topics import STATE, topic_for_key
 

@@ -31,7 +31,7 @@ import msgspec
 
 from services.recorder.frames import FrameTransformWriter, robot_urdf
 from shared.config import StackConfig
-from shared.mcap_io import is_complete
+from shared.mcap_read import is_complete
 from shared.runtime import ServiceBase, ServiceContext
 from shared.topics import ROOT, STATE_MPC
 

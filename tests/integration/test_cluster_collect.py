@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from shared.mcap_io import is_complete
+from shared.mcap_read import is_complete
 from tests.integration.dask_cluster import loopback_cluster
 from thrustwalk.cli.main import main
 

@@ -21,7 +21,7 @@ import pytest
 from shared.config.recorder import RecorderConfig
 from shared.foxglove import SCHEMA_NAME, schema_data, tf_key
 from shared.layout import FOOT_LINKS, JOINT_NAMES, LEGS
-from shared.mcap_io import iter_records, iter_typed
+from shared.mcap_read import iter_records, iter_typed
 from shared.messages import CrdPrediction, RobotState
 from shared.topics import CRD_PREDICTION, STATE
 from tests.foxglove_frames import in_base

@@ -29,14 +29,8 @@ from mcap.stream_reader import StreamReader
 from shared.bus import Bus
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import ProcessGroup, wait_until
-from shared.mcap_io import (
-    FILE_METADATA,
-    TruncatedRecordingError,
-    is_complete,
-    iter_messages,
-    iter_typed,
-    schema_for,
-)
+from shared.mcap_io import FILE_METADATA, schema_for
+from shared.mcap_read import TruncatedRecordingError, is_complete, iter_messages, iter_typed
 from shared.messages import Health, RobotState
 from shared.topics import (
     ALL_TOPICS,

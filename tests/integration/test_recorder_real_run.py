@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from shared.mcap_io import iter_typed, schema_for
+from shared.mcap_io import schema_for
+from shared.mcap_read import iter_typed
 from shared.topics import CMD_JOINTS, CMD_THRUST, GAIT_PHASE, HEALTH, MPC_DIAGNOSTICS, STATE
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]

@@ -22,7 +22,7 @@ from shared.bus import Bus
 from shared.config.stack import load_stack
 from shared.config.zenoh import ZenohConfig
 from shared.launcher import ProcessGroup, free_port, wait_until
-from shared.mcap_io import iter_messages, iter_typed
+from shared.mcap_read import iter_messages, iter_typed
 from shared.messages import Health
 from shared.topics import HEALTH, STATE
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from shared.mcap_io import iter_messages
+from shared.mcap_read import iter_messages
 from thrustwalk.episode import EpisodeSpec, run_episode
 
 pytestmark = pytest.mark.integration

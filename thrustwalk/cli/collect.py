@@ -38,7 +38,7 @@ from tqdm import tqdm
 from shared.args import add_config_args, load_from_args
 from shared.config import ConfigError
 from shared.config.stack import StackConfig
-from shared.mcap_io import is_complete
+from shared.mcap_read import is_complete
 from thrustwalk.cluster import (
     ClusterError,
     add_scheduler_argument,

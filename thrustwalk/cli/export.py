@@ -23,7 +23,7 @@ import rerun as rr
 
 from shared.args import add_config_args, load_from_args
 from shared.config import StackConfig
-from shared.mcap_io import TruncatedRecordingError, iter_messages
+from shared.mcap_read import TruncatedRecordingError, iter_messages
 from shared.messages import CrdPrediction, MpcDiagnostics, Msg, RobotState
 from shared.robot import load_robot
 from shared.topics import CRD_PREDICTION, MPC_DIAGNOSTICS, ROOT, STATE

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from shared.mcap_io import recover
+from shared.mcap_read import recover
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -22,7 +22,7 @@ import zenoh
 from shared.args import add_config_args, load_from_args
 from shared.bus import Bus
 from shared.launcher import wait_until
-from shared.mcap_io import iter_messages
+from shared.mcap_read import iter_messages
 from shared.topics import ROOT, STATE, STATE_MPC
 
 

@@ -16,7 +16,8 @@ from pathlib import Path
 
 import msgspec
 
-from shared.mcap_io import McapFileWriter, iter_records
+from shared.mcap_io import McapFileWriter
+from shared.mcap_read import iter_records
 from shared.messages import RobotState
 from shared.topics import STATE, topic_for_key
 

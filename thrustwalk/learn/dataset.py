@@ -67,7 +67,7 @@ from shared.features import (
     world_to_body,
 )
 from shared.layout import N_LEGS
-from shared.mcap_io import iter_messages
+from shared.mcap_read import iter_messages
 from shared.messages import RobotState
 from shared.robot import RobotModel
 from shared.thrust_model import ang_acc_per_thrust_about, drag_coefficients_m

@@ -11,7 +11,7 @@ from mcap.reader import make_reader
 from services.recorder.frames import FrameTransformWriter, robot_urdf
 from shared.config import load_stack
 from shared.foxglove import SCHEMA_ENCODING, SCHEMA_NAME, FrameTransforms, schema_data, tf_key
-from shared.mcap_io import iter_messages
+from shared.mcap_read import iter_messages
 from shared.messages import CrdPrediction, RobotState
 from shared.topics import CRD_PREDICTION, STATE
 from tests.samples import samples

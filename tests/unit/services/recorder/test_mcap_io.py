@@ -1,4 +1,5 @@
-"""shared.mcap_io: schemas per channel, exact counts, rotation, truncation and recovery."""
+"""shared.mcap_io, mcap_rotation, mcap_read: schemas per channel, exact counts, rotation,
+truncation and recovery."""
 
 from __future__ import annotations
 
@@ -17,18 +18,15 @@ from mcap.stream_reader import StreamReader
 from services.recorder.service import recording_path
 from shared.config import StackConfig
 from shared.config.recorder import RecorderConfig
-from shared.mcap_io import (
-    FILE_METADATA,
-    McapFileWriter,
-    RotatingWriter,
+from shared.mcap_io import FILE_METADATA, McapFileWriter, schema_for
+from shared.mcap_read import (
     TruncatedRecordingError,
     is_complete,
     iter_messages,
     iter_typed,
     recover,
-    retention_victims,
-    schema_for,
 )
+from shared.mcap_rotation import RotatingWriter, retention_victims
 from shared.messages import Msg, RobotState
 from shared.topics import ALL_TOPICS, HEALTH, STATE, topic_for_key
 from tests.samples import samples

@@ -8,7 +8,8 @@ from pathlib import Path
 import msgspec
 import pytest
 
-from shared.mcap_io import McapFileWriter, iter_messages
+from shared.mcap_io import McapFileWriter
+from shared.mcap_read import iter_messages
 from shared.messages import JointCommand, RobotState
 from shared.topics import CMD_JOINTS, STATE
 from thrustwalk.benchmarks.sample import sample_state
