@@ -49,6 +49,15 @@ def _status(sets: list[str]) -> dict[str, Any]:
     return services
 
 
+def _stop(up: subprocess.Popen[bytes]) -> None:
+    """SIGINT ``up`` as a user's Ctrl-C; its process group killed if it is not gone in 30 s."""
+    up.send_signal(signal.SIGINT)
+    try:
+        up.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(up.pid, signal.SIGKILL)
+
+
 def test_killed_service_and_router_are_restarted_and_counted() -> None:
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     sets = ["--set", f"zenoh.router_endpoint={endpoint}", "--set", "services=[gait]"]
@@ -87,11 +96,7 @@ def test_killed_service_and_router_are_restarted_and_counted() -> None:
 
         assert wait_until(released_after_router_stop, 30.0, period_s=1.0), _status(sets)["sim"]
     finally:
-        up.send_signal(signal.SIGINT)
-        try:
-            up.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(up.pid, signal.SIGKILL)
+        _stop(up)
     assert wait_until(
         lambda: not any(_pids(m, endpoint) for m in ("services.router", "services.sim")), 30.0
     )
@@ -116,10 +121,6 @@ def test_a_frozen_service_is_killed_once_silent_and_restarted(tmp_path: Path) ->
         assert f"gait (pid {gait}) hung: no Health for" in text, text[-3000:]
         assert _status(sets)["up"]["extra"]["restarts.gait"] == 1.0
     finally:
-        up.send_signal(signal.SIGINT)
-        try:
-            up.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(up.pid, signal.SIGKILL)
+        _stop(up)
     modules = ("services.router", "services.sim", "services.gait")
     assert wait_until(lambda: not any(_pids(m, endpoint) for m in modules), 30.0)
