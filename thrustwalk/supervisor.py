@@ -13,6 +13,7 @@ none for ``silent_timeout_s`` after its last) is hung: deadlocked, frozen, starv
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -85,43 +86,51 @@ class RestartPolicy:
 
 class Watchdog:
     """Which running processes have stopped reporting Health (by PID, so a replacement starts
-    with a clean slate and an old process's last reports do not count for it)."""
+    with a clean slate and an old process's last reports do not count for it).
+
+    Thread-safe: reports arrive on the bus's threads while the supervisor's loop asks."""
 
     def __init__(self, cfg: SupervisorConfig) -> None:
         self.cfg = cfg
+        self._lock = threading.Lock()
         self._started: dict[int, tuple[str, float]] = {}  # pid -> (name, start time)
         self._last: dict[int, float] = {}  # pid -> time of its last report
         self._named: set[int] = set()
 
     def started(self, name: str, pid: int, now_s: float) -> None:
         """``name`` runs as ``pid`` since ``now_s``."""
-        self._started[pid] = (name, now_s)
+        with self._lock:
+            self._started[pid] = (name, now_s)
 
     def reported(self, pid: int, now_s: float) -> None:
         """A Health report from ``pid`` (ignored for a PID not started here)."""
-        if pid in self._started:
-            self._last[pid] = now_s
+        with self._lock:
+            if pid in self._started:
+                self._last[pid] = now_s
 
     def exited(self, pid: int) -> None:
         """``pid`` is gone: forget it."""
-        self._started.pop(pid, None)
-        self._last.pop(pid, None)
+        with self._lock:
+            self._started.pop(pid, None)
+            self._last.pop(pid, None)
 
     def reporting(self) -> set[str]:
         """The processes whose current PID has reported at least once."""
-        return {self._started[pid][0] for pid in self._last}
+        with self._lock:
+            return {self._started[pid][0] for pid in self._last}
 
     def hung(self, now_s: float) -> list[tuple[str, int, str]]:
         """(name, pid, why) for each process newly found silent; each PID is named once."""
         out = []
-        for pid, (name, since) in self._started.items():
-            if pid in self._named:
-                continue
-            last = self._last.get(pid)
-            limit = self.cfg.start_timeout_s if last is None else self.cfg.silent_timeout_s
-            quiet = now_s - (since if last is None else last)
-            if limit > 0 and quiet > limit:
-                self._named.add(pid)
-                what = "no Health since its start" if last is None else "no Health"
-                out.append((name, pid, f"{what} for {quiet:.0f} s"))
+        with self._lock:
+            for pid, (name, since) in self._started.items():
+                if pid in self._named:
+                    continue
+                last = self._last.get(pid)
+                limit = self.cfg.start_timeout_s if last is None else self.cfg.silent_timeout_s
+                quiet = now_s - (since if last is None else last)
+                if limit > 0 and quiet > limit:
+                    self._named.add(pid)
+                    what = "no Health since its start" if last is None else "no Health"
+                    out.append((name, pid, f"{what} for {quiet:.0f} s"))
         return out
