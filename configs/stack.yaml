@@ -13,9 +13,10 @@ lockstep:
 zenoh:
   router_endpoint: tcp/127.0.0.1:7447
   lowlatency: false              # docs/architecture.md "Transport": joins deadlock with it on
-  peer_autoconnect: greater-zid  # one dialer per pair of peers (lowlatency peers need it)
+  peer_autoconnect: greater-zid  # one dialer per pair of peers (auth and lowlatency peers need it)
   auth: true                     # docs/security.md: every process logs in, each role has its rights
   user: ""  # "": each process its role's user (sim: plant, gait: gait, ...), a tool "service"
+  zid: ""   # "": each of the stack's peers its own of the smallest Zenoh ids (docs/security.md)
 gait: gaits/service.yaml
 mpc: mpc/default.yaml
 crd: crd/default.yaml

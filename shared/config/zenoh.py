@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import re
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -15,7 +16,7 @@ import msgspec
 import zenoh
 
 from shared.config.base import Config
-from shared.config.zenoh_acl import PROCESS_ROLES, peer_acl
+from shared.config.zenoh_acl import PROCESS_ROLES, peer_acl, stack_zid
 from shared.config.zenoh_auth import (
     Credentials,
     credentials_path,
@@ -25,6 +26,7 @@ from shared.config.zenoh_auth import (
 
 log = logging.getLogger(__name__)
 _WARNED: set[Path] = set()
+_ZID = re.compile(r"[1-9a-f][0-9a-f]{0,31}")
 
 
 @contextmanager
@@ -44,7 +46,8 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
     """Transport settings shared by every service (and by the router it connects to).
 
     Services are peers that connect to the router's endpoint and listen on an ephemeral
-    loopback port, so after discovery through the router they talk to each other directly.
+    loopback port, so after discovery through the router they talk to each other directly;
+    their Zenoh ids decide which of two dials the other (``zid``, docs/security.md).
     Multicast scouting is off: every endpoint is explicit. With ``auth`` every node logs in
     (usrpwd) and every node that accepts links enforces access rules (docs/security.md).
     """
@@ -79,12 +82,29 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
     # The credentials file (outside the repository); "" = $THRUSTWALK_ZENOH_CREDENTIALS, else
     # ~/.config/thrustwalk/zenoh_credentials.yml (shared.config.zenoh_auth).
     credentials: str = ""
+    # This process's Zenoh id, in hex as Zenoh writes it; "" = a peer of the stack's processes
+    # takes its own among the smallest ids (shared.config.zenoh_acl.stack_zid), which keeps
+    # it from dialing nodes outside the stack; any other node a random one.
+    zid: str = ""
 
     def __post_init__(self) -> None:
-        if self.lowlatency and self.mode == "peer" and self.peer_autoconnect != "greater-zid":
+        if self.mode == "peer" and self.peer_autoconnect != "greater-zid":
+            if self.lowlatency:
+                raise ValueError(
+                    "zenoh.lowlatency with zenoh.mode=peer needs "
+                    "zenoh.peer_autoconnect=greater-zid: peers that dial each other at once "
+                    "lose their route (zenoh 1.10.2)"
+                )
+            if self.auth:
+                raise ValueError(
+                    "zenoh.auth with zenoh.mode=peer needs zenoh.peer_autoconnect=greater-zid: "
+                    "a peer would dial any node the router introduces, and cannot tell who "
+                    "is at the far end of a link it dialed (docs/security.md)"
+                )
+        if self.zid and not _ZID.fullmatch(self.zid):
             raise ValueError(
-                "zenoh.lowlatency with zenoh.mode=peer needs zenoh.peer_autoconnect=greater-zid: "
-                "peers that dial each other at once lose their route (zenoh 1.10.2)"
+                f"zenoh.zid {self.zid!r}: a Zenoh id is 1 to 32 lowercase hex digits, "
+                "not 0 and without leading zeros"
             )
 
     def apply_transport(self, conf: Any) -> None:
@@ -103,11 +123,12 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
         return self.user or "service"
 
     def for_process(self, name: str) -> ZenohConfig:
-        """This config for the stack's process ``name``: its role's user unless ``user`` says
-        otherwise."""
-        if self.user or name not in PROCESS_ROLES:
+        """This config for the stack's process ``name``: its role's user and, as a peer, its
+        own Zenoh id, unless ``user`` or ``zid`` says otherwise."""
+        if name not in PROCESS_ROLES:
             return self
-        return msgspec.structs.replace(self, user=PROCESS_ROLES[name])
+        zid = self.zid or (stack_zid(name) if self.mode == "peer" else "")
+        return msgspec.structs.replace(self, user=self.user or PROCESS_ROLES[name], zid=zid)
 
     def as_operator(self) -> ZenohConfig:
         """This config for a command-line tool that commands the robot: a client of the
@@ -151,6 +172,8 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
         writes one)."""
         conf = zenoh.Config()
         conf.insert_json5("mode", json.dumps(self.mode))
+        if self.zid:
+            conf.insert_json5("id", json.dumps(self.zid))
         conf.insert_json5("connect/endpoints", json.dumps([self.router_endpoint]))
         if self.mode == "peer":
             conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
@@ -160,7 +183,7 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
             if self.mode == "peer":
                 if dictionary_file is None:
                     raise ValueError("a peer with zenoh.auth needs its usrpwd dictionary file")
-                self.apply_auth(conf, creds, dictionary_file, peer_acl(creds))
+                self.apply_auth(conf, creds, dictionary_file, peer_acl(creds, self.zid))
             else:
                 self.apply_auth(conf, creds, None, None)
         return conf

@@ -12,10 +12,11 @@ the tools that drive whole runs (``up``, ``run``, replay, the benches and evals)
 under ``thrustwalk/**``. Everyone with a role observes everything.
 
 The router denies by default and allows each role its rights (:func:`router_acl`). A peer
-allows by default, since it cannot name the far end of a link it dialed itself, and on every
-link it accepted denies each role what it may not send (:func:`peer_acl`): the complement of
-its rights within the keys the stack uses, and everything to and from operators and viewers,
-who go through the router. docs/security.md has the threat model.
+allows by default, since it cannot name the far end of the link it dialed to the router, and
+denies each role what it may not send (:func:`peer_acl`): the complement of its rights within
+the keys the stack uses, by user on the links it accepted and by Zenoh id (:data:`STACK_SLOTS`)
+on the links it dialed, and everything to and from operators and viewers, who go through the
+router. docs/security.md has the threat model.
 """
 
 from __future__ import annotations
@@ -75,6 +76,50 @@ PROCESS_ROLES: dict[str, Role] = {
 }
 #: The roles of the stack's own processes.
 PROCESS_ROLE_NAMES: tuple[Role, ...] = tuple(dict.fromkeys(PROCESS_ROLES.values()))
+
+#: Each of the stack's processes' place among the smallest Zenoh ids (:func:`stack_zid`). Of
+#: two peers the router's gossip introduces, the one with the greater id dials the other
+#: (``zenoh.peer_autoconnect: greater-zid``), and a peer cannot name the far end of a link it
+#: dialed. Holding the smallest ids, a process of the stack dials only processes of the stack
+#: with a smaller place; every other node has a greater id and must dial it, and so log in.
+#: The processes that act on the robot come first: the plant dials no one, mpc the plant only.
+STACK_SLOTS: dict[str, int] = {
+    "sim": 1,
+    "hardware": 1,  # a plant: the sim or the hardware, never both
+    "mpc": 2,
+    "gait": 3,
+    "crd": 4,
+    "recorder": 5,
+    "dashboard": 6,
+    "rerun": 7,
+}
+
+
+def stack_zid(process: str) -> str:
+    """The Zenoh id (hex) of the stack's ``process`` as a peer: ``slot`` * 2**120.
+
+    Zenoh orders ids by their 16 little-endian bytes, least significant first, so the ids
+    whose only non-zero byte is the last are the smallest there are: no node can take one
+    below the plant's, and no node a free one while the stack's processes hold them.
+    """
+    return f"{STACK_SLOTS[process]:x}" + "0" * 30
+
+
+def zid_order(zid: str) -> bytes:
+    """``zid`` (hex) as Zenoh orders ids: its 16 little-endian bytes."""
+    return int(zid, 16).to_bytes(16, "little")
+
+
+def dialed_stack_zids(zid: str) -> dict[Role, list[str]]:
+    """Per role, the stack's ids smaller than ``zid`` (any: "" = a random id, greater than
+    them all): the stack's processes a peer with id ``zid`` dials itself."""
+    own = zid_order(zid) if zid else b"\xff" * 16
+    out: dict[Role, list[str]] = {}
+    for process, role in PROCESS_ROLES.items():
+        z = stack_zid(process)
+        if zid_order(z) < own and z not in out.get(role, []):
+            out.setdefault(role, []).append(z)
+    return out
 
 
 def _keys(*topics: Topic[Any]) -> tuple[str, ...]:
@@ -153,15 +198,28 @@ def _grouped(rid: str, permission: str, by_message: dict[str, tuple[str, ...]]) 
 
 
 def _acl(
-    creds: Credentials, default: str, rules: list[Any], rules_of: dict[Role, list[str]]
+    creds: Credentials,
+    default: str,
+    rules: list[Any],
+    rules_of: dict[Role, list[str]],
+    *,
+    zids: dict[Role, list[str]] | None = None,
 ) -> dict[str, Any] | None:
-    """The ``access_control`` section: a subject per role that has users and rules."""
-    subjects, policies = [], []
+    """The ``access_control`` section: a subject per role that has users and rules, and one
+    more per role in ``zids``, its processes' Zenoh ids (the links a peer dialed name no
+    user)."""
+    subjects: list[dict[str, Any]] = []
+    policies = []
     for role, ids in rules_of.items():
         names = creds.names(role)
-        if names and ids:
-            subjects.append({"id": role, "usernames": names})
-            policies.append({"id": role, "rules": ids, "subjects": [role]})
+        if not (names and ids):
+            continue
+        subjects.append({"id": role, "usernames": names})
+        own: list[str] = [role]
+        if zids and zids.get(role):
+            subjects.append({"id": f"{role}-zid", "zids": zids[role]})
+            own.append(f"{role}-zid")
+        policies.append({"id": role, "rules": ids, "subjects": own})
     if not subjects:
         return None
     used = {i for p in policies for i in p["rules"]}
@@ -197,13 +255,19 @@ def router_acl(creds: Credentials) -> dict[str, Any]:
     return acl
 
 
-def peer_acl(creds: Credentials) -> dict[str, Any] | None:
-    """A service peer's ``access_control``: on the links it accepted, each role of the stack
-    denied what it may not send, operators and viewers everything both ways.
+def peer_acl(creds: Credentials, zid: str = "") -> dict[str, Any] | None:
+    """The ``access_control`` of a peer with Zenoh id ``zid``: each role of the stack denied
+    what it may not send, by its user on the links the peer accepted and by its processes'
+    Zenoh ids on the links it dialed; operators and viewers everything both ways.
 
-    Zenoh's ``usrpwd`` names the user on the side that accepts a link only, so a peer cannot
-    name the far end of a link it dialed itself (the router, a service the router's gossip
-    told it of): those stay allowed, the default. Deny lists cover the keys the stack uses
+    Zenoh's ``usrpwd`` names the user on the side that accepts a link only. A peer dials the
+    router and, holding one of the smallest Zenoh ids (:data:`STACK_SLOTS`), only the stack's
+    processes with a smaller one, so only their ids get rules: a node that takes such an id
+    while its process is down gets that role's rights, at the processes above it, and no
+    more (Zenoh lets a message that any of a link's subjects allows). The plant, the
+    smallest, dials no one and has no rules by id: what commands the robot reaches it only
+    from a user with the role. The router's link stays allowed, the default: the router
+    enforces the roles of everything it forwards. Deny lists cover the keys the stack uses
     (``_universe``): a role's message on a key outside them, e.g. the Health of a process
     name the stack does not have, is not refused here (the router refuses it).
     """
@@ -218,4 +282,4 @@ def peer_acl(creds: Credentials) -> dict[str, Any] | None:
         own = _grouped(f"{role}-not-its-own", "deny", {**denied, "delete": universe["put"]})
         rules += own
         rules_of[role] = [r["id"] for r in own]
-    return _acl(creds, "allow", rules, rules_of)
+    return _acl(creds, "allow", rules, rules_of, zids=dialed_stack_zids(zid))

@@ -1,7 +1,8 @@
 """A process with the service role that counts everything other nodes send it.
 
-``python -m tests.integration.acl_spy ROUTER_ENDPOINT LISTEN_ENDPOINT ROBOT``: a peer (as the
-services are) listening on LISTEN_ENDPOINT, subscribed to every key under ``thrustwalk/ROBOT``,
+``python -m tests.integration.acl_spy ROUTER_ENDPOINT LISTEN_ENDPOINT ROBOT [PROCESS]``: a peer
+(as the services are) listening on LISTEN_ENDPOINT, with the Zenoh id of the stack's PROCESS
+(``shared.config.zenoh_acl.stack_zid``; none: a random one), subscribed to every key under ``thrustwalk/ROBOT``,
 serving every queryable of shared.topics (answering each with a valid reply) and watching
 liveliness. Prints ``READY`` once declared; on each ``report`` line on stdin prints
 ``COUNTS {"put": {key: n}, "query": {key: n}, "alive": {name: tokens declared}}``, on each
@@ -22,6 +23,7 @@ import zenoh
 
 from shared.bus import Bus
 from shared.config.zenoh import ZenohConfig
+from shared.config.zenoh_acl import stack_zid
 from shared.messages import ArmReply, Msg, PushAck, ResetReply
 from shared.topics import ARM, PUSH_REQUEST, RESET, STATE, liveliness_key
 
@@ -32,9 +34,10 @@ _REPLIES: dict[str, Msg] = {
 }
 
 
-def main(router: str, listen: str, robot: str) -> None:
+def main(router: str, listen: str, robot: str, process: str = "") -> None:
     """Declare everything, then answer ``report`` lines until stdin closes."""
-    cfg = ZenohConfig(router_endpoint=router, listen=(listen,))
+    zid = stack_zid(process) if process else ""
+    cfg = ZenohConfig(router_endpoint=router, listen=(listen,), zid=zid)
     lock = threading.Lock()
     puts: Counter[str] = Counter()
     queries: Counter[str] = Counter()
@@ -82,4 +85,4 @@ def main(router: str, listen: str, robot: str) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2], sys.argv[3])
+    main(*sys.argv[1:5])

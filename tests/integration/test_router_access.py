@@ -29,6 +29,7 @@ import pytest
 import zenoh
 
 from shared.config.zenoh import ZenohConfig
+from shared.config.zenoh_acl import stack_zid
 from shared.config.zenoh_auth import (
     CREDENTIALS_ENV,
     Credentials,
@@ -65,10 +66,10 @@ class Attempt:
 class Spy:
     """The spy process and its stdout lines."""
 
-    def __init__(self, router: str, listen: str, env: dict[str, str]) -> None:
+    def __init__(self, router: str, listen: str, env: dict[str, str], process: str) -> None:
         self.listen = listen
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "tests.integration.acl_spy", router, listen, ROBOT],
+            [sys.executable, "-m", "tests.integration.acl_spy", router, listen, ROBOT, process],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             text=True,
@@ -136,7 +137,7 @@ def net(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Net]:
     group.start_service("router", ["--set", f"zenoh.router_endpoint={router}"])
     try:
         wait_for_tcp(router, 30.0)
-        spy = Spy(router, f"tcp/127.0.0.1:{free_port()}", env)
+        spy = Spy(router, f"tcp/127.0.0.1:{free_port()}", env, "sim")  # the plant's Zenoh id
         try:
             yield Net(router, spy, creds, wrong, env)
         finally:
@@ -154,9 +155,11 @@ def _payloads() -> dict[str, bytes]:
     return out
 
 
-def attempt(net: Net, cfg: ZenohConfig) -> Attempt:
-    """Open a session as ``cfg`` and try every key, queryable and a liveliness token."""
-    before = net.spy.counts()
+def attempt(net: Net, cfg: ZenohConfig, spy: Spy | None = None) -> Attempt:
+    """Open a session as ``cfg`` and try every key, queryable and a liveliness token on
+    ``spy`` (the module's, by default)."""
+    spy = spy or net.spy
+    before = spy.counts()
     try:
         session = cfg.open_session()
     except zenoh.ZError:
@@ -179,15 +182,15 @@ def attempt(net: Net, cfg: ZenohConfig) -> Attempt:
             for reply in session.get(key, payload=b"{}", timeout=1.5):
                 if reply.ok is not None:
                     result.answered.append(key)
-        net.spy.send("publish")
-        net.spy.expect("PUBLISHED")
+        spy.send("publish")
+        spy.expect("PUBLISHED")
         time.sleep(1.0)
         result.received = len(received)
         token.undeclare()
         sub.undeclare()
     finally:
         session.close()
-    after = net.spy.counts()
+    after = spy.counts()
     result.puts = {
         k: n - before["put"].get(k, 0)
         for k, n in after["put"].items()
@@ -256,6 +259,54 @@ def test_the_service_role_reaches_everything(net: Net) -> None:
         assert sorted(got.puts) == KEYS
         assert sorted(got.answered) == QUERY_KEYS
         assert got.alive == ["intruder"] and got.received == 5
+
+
+def peer(net: Net, user: str, zid: str) -> ZenohConfig:
+    """A node that joins as a peer, as the stack's processes do, with Zenoh id ``zid``."""
+    return ZenohConfig(
+        router_endpoint=net.router,
+        listen=(f"tcp/127.0.0.1:{free_port()}",),
+        user=user,
+        zid=zid,
+        credentials=str(net.creds),
+    )
+
+
+#: Ids a node joining as a peer may choose: random; one with a zero lowest byte (below every
+#: random id); the smallest the stack does not hold here (mpc's, its process not running); the
+#: plant's, which the service holds.
+PEER_IDS = {
+    "random": "",
+    "low": "100",
+    "free-stack-id": stack_zid("mpc"),
+    "taken": stack_zid("sim"),
+}
+
+
+@pytest.mark.parametrize("zid", sorted(PEER_IDS))
+def test_a_credential_holder_joining_as_a_peer_is_never_dialed_by_the_service(
+    net: Net, zid: str
+) -> None:
+    # The service holds the plant's id, the smallest: it dials no one, and the node's links
+    # to it are the node's own, which name the viewer, who may send nothing there.
+    got = attempt(net, peer(net, "viewer", PEER_IDS[zid]))
+    assert got.puts in ({}, {ESTOP_KEY: 3}), got.puts  # a viewer may engage, via the router
+    assert got.queries == {} and got.answered == [] and got.alive == []
+    if zid == "taken":  # the router refuses a second node with the same id
+        assert got.puts == {} and got.received == 0
+
+
+def test_a_node_in_a_free_stack_id_gets_that_process_roles_rights_only(net: Net) -> None:
+    # A service with a greater id (the recorder's) dials a node that took mpc's while mpc is
+    # not running; on that link, which names no user, the id's role is all the node has.
+    spy = Spy(net.router, f"tcp/127.0.0.1:{free_port()}", net.env, "recorder")
+    try:
+        got = attempt(net, peer(net, "viewer", stack_zid("mpc")), spy)
+    finally:
+        spy.close()
+    mpc = ("cmd/thrust", "mpc/diagnostics", "control/estop", "health/mpc")
+    assert sorted(got.puts) == sorted(f"thrustwalk/{ROBOT}/{k}" for k in mpc), got.puts
+    assert got.queries == {} and got.answered == []
 
 
 #: What each role of the stack's processes may put, of the topic table's keys.

@@ -10,12 +10,21 @@ are checked in tests/integration/test_router_access.py.
 
 from __future__ import annotations
 
+import random
 from typing import Any
 
 import pytest
 
 from shared.config.zenoh import ZenohConfig
-from shared.config.zenoh_acl import PROCESS_ROLES, peer_acl, router_acl
+from shared.config.zenoh_acl import (
+    PROCESS_ROLES,
+    STACK_SLOTS,
+    dialed_stack_zids,
+    peer_acl,
+    router_acl,
+    stack_zid,
+    zid_order,
+)
 from shared.config.zenoh_auth import ROLES, Role, generate_credentials
 
 R = "thrustwalk/bot"
@@ -69,12 +78,8 @@ def _matches(pattern: str, key: str) -> bool:
     )
 
 
-def passes(acl: dict[str, Any] | None, user: str, flow: str, message: str, key: str) -> bool:
-    """Whether ``acl`` lets ``message`` on ``key`` from (ingress) or to (egress) ``user``."""
-    if acl is None:
-        return True
-    subjects = {s["id"] for s in acl["subjects"] if user in s["usernames"]}
-    ids = {r for p in acl["policies"] if set(p["subjects"]) & subjects for r in p["rules"]}
+def _subject_passes(acl: dict[str, Any], subject: str, flow: str, message: str, key: str) -> bool:
+    ids = {r for p in acl["policies"] if subject in p["subjects"] for r in p["rules"]}
     hits = [
         r["permission"]
         for r in acl["rules"]
@@ -86,6 +91,27 @@ def passes(acl: dict[str, Any] | None, user: str, flow: str, message: str, key: 
     if acl["default_permission"] == "deny":
         return "allow" in hits
     return "deny" not in hits
+
+
+def passes(  # noqa: PLR0917 (the link, then the message)
+    acl: dict[str, Any] | None, user: str, flow: str, message: str, key: str, zid: str = ""
+) -> bool:
+    """Whether ``acl`` lets ``message`` on ``key`` from (ingress) or to (egress) the far end
+    of a link that names ``user`` ("": a link this node dialed) and has Zenoh id ``zid``.
+
+    A link matches each subject whose user or id it has, and a message passes when any of
+    them lets it (as a real peer does: tests/integration/test_router_access.py).
+    """
+    if acl is None:
+        return True
+    subjects = [
+        s["id"]
+        for s in acl["subjects"]
+        if user in (s.get("usernames") or ()) or zid in (s.get("zids") or ())
+    ]
+    if not subjects:
+        return bool(acl["default_permission"] == "allow")
+    return any(_subject_passes(acl, s, flow, message, key) for s in subjects)
 
 
 CREDS = generate_credentials()
@@ -142,3 +168,39 @@ def test_each_process_of_the_stack_logs_in_as_its_role(process: str) -> None:
     assert role in ROLES and ZenohConfig().for_process(process).login == role
     assert ZenohConfig(user="alice").for_process(process).login == "alice"
     assert ZenohConfig().for_process("up").login == "service"
+
+
+def test_the_stacks_ids_are_the_smallest_zenoh_has_in_its_own_order() -> None:
+    rng = random.Random(7)
+    others = ["1", "100", "1" + "0" * 29, "f" * 32, "8" + "0" * 30]
+    others += [f"{rng.getrandbits(128) | 1:x}" for _ in range(1000)]
+    ours = sorted({stack_zid(p) for p in STACK_SLOTS}, key=zid_order)
+    assert [int(z, 16) >> 120 for z in ours] == list(range(1, len(ours) + 1))
+    assert max(map(zid_order, ours)) < min(map(zid_order, others))
+
+
+def test_a_peer_has_rules_by_id_for_the_stacks_processes_it_dials_only() -> None:
+    assert dialed_stack_zids(stack_zid("sim")) == {}  # the plant dials no one
+    assert dialed_stack_zids(stack_zid("mpc")) == {"plant": [stack_zid("sim")]}
+    assert set(dialed_stack_zids(stack_zid("dashboard"))) == {"plant", "mpc", "gait", "crd",
+                                                             "recorder"}  # fmt: skip
+    assert set(dialed_stack_zids("")) == set(PROCESS_ROLES.values())  # a random id: all
+
+
+@pytest.mark.parametrize("role", sorted(set(PROCESS_ROLES.values())))
+def test_on_a_link_it_dialed_a_peer_lets_the_ids_role_send_exactly_its_own(role: str) -> None:
+    acl = peer_acl(CREDS)  # a random id, above the stack's: it dials every process
+    zid = stack_zid(next(p for p, r in PROCESS_ROLES.items() if r == role))
+    sent = {(m, k) for m, k in EVERY if passes(acl, "", "ingress", m, f"{R}/{k}", zid)}
+    assert sent == EXPECTED[role]
+    # the same id on a link a viewer dialed: the id's role, as Zenoh allows any subject's
+    viewer = {(m, k) for m, k in EVERY if passes(acl, "viewer", "ingress", m, f"{R}/{k}", zid)}
+    assert viewer == EXPECTED[role]
+
+
+def test_the_plant_takes_commands_by_user_only() -> None:
+    acl = peer_acl(CREDS, stack_zid("sim"))
+    assert acl is not None and not any("zids" in s for s in acl["subjects"])
+    for process in STACK_SLOTS:  # whatever id a viewer's node claims, it may send nothing
+        zid = stack_zid(process)
+        assert not any(passes(acl, "viewer", "ingress", m, f"{R}/{k}", zid) for m, k in EVERY)
