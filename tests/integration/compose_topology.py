@@ -50,7 +50,6 @@ from typing import IO, Any
 
 import yaml
 
-from shared.launcher import signal_group
 from shared.parent import PARENT_ENV
 from tests.integration.compose_file import (
     Service,
@@ -60,122 +59,11 @@ from tests.integration.compose_file import (
     overrides,
     start_order,
 )
+from tests.integration.netns import ROOT, Host, Network, kill_group, run_in
 
-ROOT = Path(__file__).resolve().parents[2]
-SUBNET = "10.77.0"  # the compose network, inside the run's own namespaces only
 PUSH_FORCE_N = (0.0, 15.0, 0.0)  # the paper's test push
 PUSH_DURATION_S = 1.0
 REMOTE = "remote"  # the second machine's host name
-
-
-def _run(argv: list[str], stdin: str | None = None) -> None:
-    out = subprocess.run(argv, input=stdin, capture_output=True, text=True, check=False)
-    if out.returncode != 0:
-        raise TopologyError(f"{shlex.join(argv)} failed ({out.returncode}): {out.stderr.strip()}")
-
-
-@dataclass
-class Host:
-    """A process that holds a network namespace (and a mount namespace) for one container."""
-
-    name: str
-    address: str
-    proc: subprocess.Popen[str]
-
-    def enter(self, argv: list[str] | tuple[str, ...], *, mount: bool = True) -> list[str]:
-        """``argv`` run inside this host's namespaces, in the image's working directory."""
-        if not mount:
-            return ["nsenter", "-t", str(self.proc.pid), "--net", "--", *argv]
-        # env --chdir, not nsenter --wd: nsenter opens that directory before it enters the mount
-        # namespace, so the working directory would be the checkout under the container's overlay
-        ns = ["nsenter", "-t", str(self.proc.pid), "--net", "--mount", "--"]
-        return [*ns, "env", f"--chdir={ROOT}", *argv]
-
-
-def _release(holder: subprocess.Popen[str]) -> None:
-    """Let a holder go: its namespaces end with the last process in them."""
-    if holder.stdin is not None and not holder.stdin.closed:
-        holder.stdin.close()  # its `read` ends
-    try:
-        holder.wait(5.0)
-    except subprocess.TimeoutExpired:
-        holder.kill()
-        holder.wait(5.0)
-
-
-def _hold(name: str, script: str, *, mount: bool = True) -> subprocess.Popen[str]:
-    """Start a namespace holder running ``script``; returns once it printed ``ready``.
-
-    The holder then waits on its stdin, so it also goes when the test process dies.
-    """
-    unshare = ["unshare", "--net", *(["--mount", "--propagation", "private"] if mount else [])]
-    proc = subprocess.Popen(
-        [*unshare, "sh", "-ec", script],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    assert proc.stdout is not None
-    line = proc.stdout.readline()
-    if line.strip() != "ready":
-        proc.kill()
-        _, err = proc.communicate(timeout=5.0)
-        raise TopologyError(f"namespace for {name} failed: {line}{err}")
-    return proc
-
-
-_HOLD = "ip link set lo up\n{setup}echo ready\nread _ || true\n"
-
-
-class Network:
-    """The compose network: a bridge in a namespace of its own, and the hosts on it."""
-
-    def __init__(self, workdir: Path, names: list[str]) -> None:
-        self.workdir = workdir
-        self.addresses = {n: f"{SUBNET}.{i + 2}" for i, n in enumerate(names)}
-        self.hosts_file = workdir / "hosts"
-        self.hosts_file.write_text(
-            "127.0.0.1\tlocalhost\n::1\tlocalhost\n"
-            + "".join(f"{a}\t{n}\n" for n, a in self.addresses.items())
-        )
-        self.bridge = _hold(
-            "network", _HOLD.format(setup="ip link add br0 type bridge\n"), mount=False
-        )
-        self.hosts: dict[str, Host] = {}
-        try:
-            _run(self._in_bridge(["ip", "link", "set", "br0", "up"]))
-        except BaseException:
-            self.close()
-            raise
-
-    def _in_bridge(self, argv: list[str]) -> list[str]:
-        return ["nsenter", "-t", str(self.bridge.pid), "--net", "--", *argv]
-
-    def add(self, name: str, setup: list[str]) -> Host:
-        """A host ``name`` on the bridge, with the hosts file, after the shell lines ``setup``."""
-        lines = [*setup, f"mount --bind {shlex.quote(str(self.hosts_file))} /etc/hosts"]
-        host = Host(
-            name, self.addresses[name], _hold(name, _HOLD.format(setup="\n".join(lines) + "\n"))
-        )
-        self.hosts[name] = host
-        link = f"v{len(self.hosts)}"
-        _run(self._in_bridge(["ip", "link", "add", link, "type", "veth", "peer", "name", "eth0",
-                              "netns", str(host.proc.pid)]))  # fmt: skip
-        _run(self._in_bridge(["ip", "link", "set", link, "master", "br0", "up"]))
-        _run(
-            host.enter(["ip", "-batch", "-"], mount=False),
-            stdin=f"addr add {host.address}/24 dev eth0\nlink set eth0 up\n",
-        )
-        return host
-
-    def close(self) -> None:
-        """Let every holder go."""
-        for host in self.hosts.values():
-            _release(host.proc)
-        self.hosts.clear()
-        _release(self.bridge)
 
 
 # -- processes -------------------------------------------------------------------------------
@@ -198,10 +86,6 @@ class Running:
         return "\n".join(f"  {self.service.name} | {t}" for t in text[-lines:])
 
 
-def _kill_group(proc: subprocess.Popen[Any], sig: int) -> None:
-    signal_group(proc.pid, sig)
-
-
 def _outside_image_env() -> dict[str, str]:
     """What running outside the image needs: the console scripts, this checkout, the launcher."""
     bin_dir = str(Path(sys.executable).parent)
@@ -210,28 +94,6 @@ def _outside_image_env() -> dict[str, str]:
         "PYTHONPATH": str(ROOT),
         PARENT_ENV: str(os.getpid()),
     }
-
-
-def _run_in(
-    host: Host, argv: tuple[str, ...] | list[str], env: dict[str, str], timeout_s: float
-) -> tuple[int | None, str]:
-    """Run ``argv`` on ``host`` to completion; (exit code or None on timeout, output)."""
-    with subprocess.Popen(
-        host.enter(argv),
-        env=env,
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        start_new_session=True,
-    ) as proc:
-        try:
-            out, _ = proc.communicate(timeout=timeout_s)
-            return proc.returncode, out
-        except subprocess.TimeoutExpired:
-            _kill_group(proc, signal.SIGKILL)
-            out, _ = proc.communicate()
-            return None, out
 
 
 @dataclass
@@ -357,7 +219,7 @@ class Topology:
         deadline = run.started + svc.health_deadline_s
         while True:  # every second, not every interval: the interval is a cadence, not a rule
             self.check_alive()
-            code, out = _run_in(run.host, svc.health_argv, self.env(svc), svc.health_timeout_s)
+            code, out = run_in(run.host, svc.health_argv, self.env(svc), svc.health_timeout_s)
             if code == 0:
                 run.healthy = True
                 self.healthy.append(svc.name)
@@ -376,12 +238,12 @@ class Topology:
         """SIGTERM in reverse start order, SIGKILL after the grace period; the exit codes."""
         codes: dict[str, int | None] = {}
         for run in reversed(self.running.values()):
-            _kill_group(run.proc, signal.SIGTERM)
+            kill_group(run.proc, signal.SIGTERM)
             try:
                 codes[run.service.name] = run.proc.wait(run.service.stop_grace_s)
             except subprocess.TimeoutExpired:
                 codes[run.service.name] = None
-            _kill_group(run.proc, signal.SIGKILL)
+            kill_group(run.proc, signal.SIGKILL)
             if run.proc.poll() is None:
                 run.proc.wait(5.0)
         return codes
@@ -389,7 +251,7 @@ class Topology:
     def close(self) -> None:
         """Stop whatever still runs and let the namespaces go."""
         for run in self.running.values():
-            _kill_group(run.proc, signal.SIGKILL)
+            kill_group(run.proc, signal.SIGKILL)
             if run.proc.poll() is None:
                 run.proc.wait(5.0)
         self.network.close()
@@ -419,7 +281,7 @@ class Topology:
     def remote_status(self) -> dict[str, dict[str, Any]]:
         """``thrustwalk status --json`` on the second machine: every service's Health."""
         argv = ["thrustwalk", "status", "--json", "--window", "2.5", *self.remote_args()]
-        code, out = _run_in(self.remote(), argv, {**self.image.env, **_outside_image_env()}, 30.0)
+        code, out = run_in(self.remote(), argv, {**self.image.env, **_outside_image_env()}, 30.0)
         try:
             table: dict[str, dict[str, Any]] = json.loads(out[out.index("{") :])["services"]
         except (ValueError, KeyError) as err:
@@ -488,7 +350,7 @@ class Topology:
             fx, fy, fz = PUSH_FORCE_N
             push_argv = ["thrustwalk", "push", "--force", f"{fx:g},{fy:g},{fz:g}",
                          "--duration", f"{PUSH_DURATION_S:g}", *zenoh_args]  # fmt: skip
-            code, answer = _run_in(remote, push_argv, env, 20.0)
+            code, answer = run_in(remote, push_argv, env, 20.0)
             if code != 0 or "accepted" not in answer:
                 raise TopologyError(f"{shlex.join(push_argv)} -> exit {code}:\n{answer}")
             _poll(lambda: self._states(states)[1] > 0, 10.0)
@@ -500,11 +362,11 @@ class Topology:
                 )
             return answer.strip(), total, pushed
         finally:
-            _kill_group(echo, signal.SIGTERM)
+            kill_group(echo, signal.SIGTERM)
             try:
                 echo.wait(5.0)
             except subprocess.TimeoutExpired:
-                _kill_group(echo, signal.SIGKILL)
+                kill_group(echo, signal.SIGKILL)
                 echo.wait(5.0)
 
     @staticmethod

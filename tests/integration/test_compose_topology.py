@@ -17,7 +17,8 @@ import pytest
 import yaml
 
 from tests.integration.compose_file import TopologyError, load_services
-from tests.integration.compose_topology import PUSH_FORCE_N, ROOT, require_tools, run_compose
+from tests.integration.compose_topology import PUSH_FORCE_N, require_tools, run_compose
+from tests.integration.netns import ROOT
 
 pytestmark = pytest.mark.integration
 COMPOSE = ROOT / "docker-compose.yml"
