@@ -9,16 +9,20 @@ router, so the controllers may well go on commanding; that is not enough.
 ``RouterWatch`` polls the session's connected routers (``session.info.routers_zid()``, about a
 microsecond; a link's loss shows within ~50 ms) on its own thread and calls ``on_change(False)``
 once none has been connected for ``lost_s`` of wall time, ``on_change(True)`` once one is back.
+``warn_without_router`` says once, for any service, that it has not reached a router since it
+started: a peer opens its session without one and would otherwise wait in silence.
 """
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections.abc import Callable
 from typing import Any
 
 POLL_S = 0.05
+log = logging.getLogger(__name__)
 
 
 class RouterWatch:
@@ -58,3 +62,22 @@ class RouterWatch:
             elif self.connected and now - last_seen >= self._lost_s:
                 self.connected = False
                 self._on_change(False)
+
+
+def warn_without_router(session: Any, within_s: float, why: str, stop: threading.Event) -> None:
+    """Log ``why`` once, as a warning, if ``session`` reaches no router within ``within_s`` of
+    now (on its own thread; nothing when ``stop`` is set first)."""
+
+    def check() -> None:
+        deadline = time.monotonic() + within_s
+        while not stop.wait(POLL_S):
+            try:
+                if session.info.routers_zid():
+                    return
+            except Exception:  # the session is closing
+                return
+            if time.monotonic() >= deadline:
+                log.warning("%s", why)
+                return
+
+    threading.Thread(target=check, name="router-join", daemon=True).start()

@@ -24,15 +24,18 @@ from typing import Any, Literal
 from shared.args import add_config_args, load_from_args, setup_logging
 from shared.bus import Bus
 from shared.config import ConfigError, StackConfig
+from shared.config.zenoh import ZenohConfig
 from shared.config.zenoh_auth import CredentialsError
 from shared.messages import Health
 from shared.parent import watch_parent
+from shared.router_watch import warn_without_router
 from shared.scheduling import schedule_service
 from shared.stats import HandlerStats
 from shared.topics import HEALTH
 
 log = logging.getLogger(__name__)
 HEALTH_PERIOD_S = 0.5
+JOIN_WARN_S = 5.0  # a service that has reached no router this long after its start says so
 
 
 @dataclass
@@ -155,6 +158,17 @@ def service_main(
     return run_service(name, cfg, build)
 
 
+def _no_router(name: str, cfg: ZenohConfig) -> str:
+    """Why a service may have reached no router, for the log."""
+    why = f"no Zenoh router at {cfg.router_endpoint} accepted this process yet: is it running?"
+    if cfg.zid:
+        why += (
+            f" If it is, another process may hold this one's Zenoh id ({cfg.zid}, the stack's "
+            f"{name}): a second {name} on one stack runs with --set zenoh.mode=client"
+        )
+    return why
+
+
 def run_service(name: str, cfg: StackConfig, build: Callable[[ServiceContext], ServiceBase]) -> int:
     """Run one service with a loaded config until SIGINT/SIGTERM or until ``run`` returns."""
     stop = threading.Event()
@@ -171,7 +185,9 @@ def run_service(name: str, cfg: StackConfig, build: Callable[[ServiceContext], S
     except CredentialsError as err:  # before the session, so it is one line, not a trace
         log.error("%s", err)
         return 2
-    with Bus.open(cfg.zenoh.for_process(name), cfg.robot) as bus:
+    zenoh_cfg = cfg.zenoh.for_process(name)
+    with Bus.open(zenoh_cfg, cfg.robot) as bus:
+        warn_without_router(bus.session, JOIN_WARN_S, _no_router(name, zenoh_cfg), stop)
         ctx = ServiceContext(name=name, cfg=cfg, bus=bus, stop=stop)
         try:
             service = build(ctx)
