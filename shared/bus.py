@@ -264,11 +264,19 @@ class Bus:
     # -- subscribe -------------------------------------------------------------------------
 
     def _decoder(
-        self, msg_type: type[M], name: str, callback: Callable[[M], None], lock: Any | None
+        self,
+        msg_type: type[M],
+        name: str,
+        callback: Callable[[M], None],
+        lock: Any | None,
+        admit: Callable[[], str] | None = None,
     ) -> Callable[[Any], None]:
         decode = msgspec.json.Decoder(msg_type).decode
 
         def on_sample(sample: Any) -> None:
+            if admit is not None and (refusal := admit()):
+                self.drops.count(name, "refused", refusal)
+                return
             payload = sample.payload.to_bytes()
             if len(payload) > MAX_PAYLOAD_BYTES:
                 self.drops.count(name, "too_large", f"{len(payload)} bytes")
@@ -297,11 +305,16 @@ class Bus:
         *,
         lock: Any | None = None,
         key: str | None = None,
+        admit: Callable[[], str] | None = None,
         **fields: str,
     ) -> None:
-        """Call ``callback`` with each valid message on ``topic`` (or on the explicit ``key``)."""
+        """Call ``callback`` with each valid message on ``topic`` (or on the explicit ``key``).
+
+        ``admit``, called first on Zenoh's thread without ``lock``, returns why every message
+        is refused for now ("" to read it): refused unread, counted as ``refused``.
+        """
         k = key if key is not None else topic.key(self.robot, **fields)
-        handler = self._decoder(topic.msg_type, topic.name, callback, lock)
+        handler = self._decoder(topic.msg_type, topic.name, callback, lock, admit)
         self._keep.append(self.session.declare_subscriber(k, handler))
 
     def subscribe_estop(
@@ -324,7 +337,7 @@ class Bus:
     def latest(self, topic: Topic[M], **fields: str) -> Latest[M]:
         """Subscribe and keep only the newest message."""
         holder: Latest[M] = Latest()
-        self.subscribe(topic, holder.set, **fields)
+        self.subscribe(topic, holder.set, key=None, admit=None, **fields)
         return holder
 
     def channel(self, topic: Topic[M], capacity: int, **fields: str) -> Channel[M]:

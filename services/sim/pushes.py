@@ -8,7 +8,8 @@ the caller asked for a specific disturbance and must know it did not happen. So 
 the flood bounds (``sim.push.max_pending`` accepted pushes not over yet, ``max_per_s`` accepted
 in any second of sim time; they bound what comes over the bus, not the scenario's own pushes
 from the config): the schedule stays short, so a flood of requests costs the plant
-only their validation, never a longer lookup per physics step.
+only their validation, never a longer lookup per physics step; and while the bounds refuse
+every request (``flood_clear_step``), the plant refuses them before reading them.
 """
 
 from __future__ import annotations
@@ -105,6 +106,20 @@ class PushSchedule:
         if len(window) >= lim.max_per_s:
             return f"{len(window)} pushes accepted in the last second, the limit is {lim.max_per_s}"
         return ""
+
+    def flood_clear_step(self, now_step: int) -> int:
+        """The first physics step from ``now_step`` on at which the flood bounds may admit a
+        push again (``now_step`` when they admit one now): until then every request over the
+        bus is refused whatever it holds, so it need not be read."""
+        lim = self.limits
+        clear = now_step
+        ends = sorted(p.end_step for p in self.pushes if p.end_step > now_step)
+        if len(ends) >= lim.max_pending:  # the soonest end that brings them below the limit
+            clear = max(clear, ends[len(ends) - lim.max_pending])
+        window = [s for s in self._accepted_at if s > now_step - self.physics_hz]
+        if len(window) >= lim.max_per_s:  # the acceptance that must leave the last second
+            clear = max(clear, window[len(window) - lim.max_per_s] + self.physics_hz)
+        return clear
 
     def _refusal(self, push: Push, start_s: float, now_s: float) -> str:
         force = math.sqrt(sum(f * f for f in push.force_world_n))

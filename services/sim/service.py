@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 import time
 from typing import Literal
 
@@ -88,7 +89,10 @@ class SimService(ServiceBase):
         bus, lock = ctx.bus, ctx.lock
         bus.subscribe(CMD_JOINTS, self._on_joints, lock=lock)
         bus.subscribe(CMD_THRUST, self._on_thrust, lock=lock)
-        bus.subscribe(PUSH, self._on_push, lock=lock)
+        self._push_gate_step = 0  # before this physics step the flood bounds refuse every push
+        self._gated_lock = threading.Lock()
+        self._pushes_gated = 0  # refused by the gate, unread
+        bus.subscribe(PUSH, self._on_push, lock=lock, admit=self._admit_push)
         bus.subscribe_estop(self._on_estop, lock=lock)
         bus.serve(PUSH_REQUEST, self._on_push_request, lock=lock)
         bus.serve(RESET, self._on_reset, lock=lock)
@@ -129,6 +133,22 @@ class SimService(ServiceBase):
         ack = self._on_push_request(push)
         if ack.accepted:
             log.info("push %s accepted from t=%.3f s", ack.push_id, ack.start_s)
+        self._push_gate_step = self.plant.pushes.flood_clear_step(self.plant.step_index)
+
+    def _admit_push(self) -> str:
+        """On Zenoh's thread, unlocked (two ints read): a push's refusal while the flood
+        bounds refuse every one, before it is decoded or waits for the step's lock."""
+        if self.plant.step_index < self._push_gate_step:
+            with self._gated_lock:
+                self._pushes_gated += 1
+            return "the flood bounds refuse every push for now (sim.push max_pending, max_per_s)"
+        return ""
+
+    @property
+    def pushes_refused(self) -> int:
+        """Pushes refused since the start: by the schedule, and unread by the gate."""
+        with self._gated_lock:
+            return self.plant.pushes.refused + self._pushes_gated
 
     def _on_reset(self, req: ResetRequest) -> ResetReply:
         try:
@@ -137,6 +157,7 @@ class SimService(ServiceBase):
             return ResetReply(ok=False, reason=str(err))
         self.inbox.reset()
         self.barrier.reset()
+        self._push_gate_step = 0  # the schedule is empty: the next push is read
         self._generation += 1
         log.info("reset: seed %d, xy offset %s", req.seed, req.base_xy_offset_m)
         return ResetReply(ok=True, tick=0)
@@ -274,7 +295,7 @@ class SimService(ServiceBase):
             "thrust_cmd_age_max_ticks": float(thrust_age),
             "body_ground_contacts": float(self.plant.other_contacts),
             "pushes_pending": float(len(self.plant.pushes.pushes)),
-            "pushes_refused": float(self.plant.pushes.refused),
+            "pushes_refused": float(self.pushes_refused),
             **self.inbox.estop_gauges(),
             **self.inbox.fault_gauges(),
             **self.plant.domain.as_gauges(),

@@ -36,6 +36,26 @@ def test_schedule_bounds_pending_and_rate() -> None:
     assert ack.accepted  # the window has moved on
 
 
+def test_the_flood_bounds_clear_at_the_step_they_say() -> None:
+    """Before ``flood_clear_step`` every push is refused by the bounds; at it, one is not."""
+    lim = PushLimits(max_pending=3, max_per_s=5)
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        sched = PushSchedule(lim, physics_hz=100)
+        now = 0
+        for _ in range(int(rng.integers(1, 12))):
+            now += int(rng.integers(0, 40))
+            lead = float(rng.uniform(0.0, 2.0))
+            dur = float(rng.uniform(0.01, 1.0))
+            sched.request(
+                Push(force_world_n=(1.0, 0, 0), duration_s=dur, start_s=now / 100 + lead), now
+            )
+        clear = sched.flood_clear_step(now)
+        for step in range(now, clear):
+            assert sched._flood(step), (now, clear, step)
+        assert not sched._flood(clear)
+
+
 def test_20000_pushes_are_refused_beyond_the_bound_and_counted() -> None:
     cfg = load_stack(["sim.settle_s=0", "lockstep.enabled=false"])
     sim, session, ctx = build("sim", cfg, SimService)
@@ -64,7 +84,8 @@ def test_20000_pushes_are_refused_beyond_the_bound_and_counted() -> None:
         health = HealthReporter(ctx, sim).snapshot()
     finally:
         sim.close()
-    refused = sim.plant.pushes.refused
+    refused = sim.pushes_refused
+    assert 0 < sim.plant.pushes.refused < refused  # most refused unread, while the bounds hold
     assert health.drops["disturbance/push:refused"] == refused
     assert health.extra["pushes_refused"] == refused
     assert refused >= FLOOD - lim.max_pending - lim.max_per_s * (FLOOD / 100 * 0.002 + 1) - 1
