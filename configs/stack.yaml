@@ -16,7 +16,7 @@ zenoh:
   peer_autoconnect: greater-zid  # one dialer per pair of peers (auth and lowlatency peers need it)
   auth: true                     # docs/security.md: every process logs in, each role has its rights
   user: ""  # "": each process its role's user (sim: plant, gait: gait, ...), a tool "service"
-  zid: ""   # "": each of the stack's peers its own of the smallest Zenoh ids (docs/security.md)
+  zid: ""   # "": each of the stack's peers its own of the smallest Zenoh ids (docs/security.md); one process alone only
 gait: gaits/service.yaml
 mpc: mpc/default.yaml
 crd: crd/default.yaml

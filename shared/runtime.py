@@ -160,7 +160,11 @@ def service_main(
 
 def _no_router(name: str, cfg: ZenohConfig) -> str:
     """Why a service may have reached no router, for the log."""
-    why = f"no Zenoh router at {cfg.router_endpoint} accepted this process yet: is it running?"
+    why = (
+        f"no Zenoh router at {cfg.router_endpoint} accepted this process yet: is it running, "
+        "and does it know this process's user (a router started before the credentials file "
+        "changed refuses the new ones)?"
+    )
     if cfg.zid:
         why += (
             f" If it is, another process may hold this one's Zenoh id ({cfg.zid}, the stack's "

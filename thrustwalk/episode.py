@@ -20,6 +20,7 @@ import msgspec
 from shared.bus import Bus
 from shared.config import CONFIGS_DIR, StackConfig, load_stack
 from shared.config.robot import load_robot_params
+from shared.config.zenoh import ONE_PROCESS_ZID
 from shared.launcher import ProcessGroup, free_port, wait_for_tcp
 from shared.mcap_read import is_complete
 from shared.messages import RobotState
@@ -113,6 +114,8 @@ def run_episode(
     if missing:
         raise EpisodeError(f"controller {spec.controller!r} needs {missing}, not built yet")
     cfg = spec.load()
+    if cfg.zenoh.zid:
+        raise EpisodeError(ONE_PROCESS_ZID)
     stand_m = load_robot_params(cfg.path(cfg.robot_model)).stand.base_height_m
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     argv = spec.config_argv(endpoint)

@@ -9,7 +9,8 @@ the flood bounds (``sim.push.max_pending`` accepted pushes not over yet, ``max_p
 in any second of sim time; they bound what comes over the bus, not the scenario's own pushes
 from the config): the schedule stays short, so a flood of requests costs the plant
 only their validation, never a longer lookup per physics step; and while the bounds refuse
-every request (``flood_clear_step``), the plant refuses them before reading them.
+every request (``flood_clear_step``), the plant refuses those on the ``disturbance/push`` topic
+before reading them (a ``push_request`` query is still read and answered).
 """
 
 from __future__ import annotations

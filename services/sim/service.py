@@ -90,6 +90,7 @@ class SimService(ServiceBase):
         bus.subscribe(CMD_JOINTS, self._on_joints, lock=lock)
         bus.subscribe(CMD_THRUST, self._on_thrust, lock=lock)
         self._push_gate_step = 0  # before this physics step the flood bounds refuse every push
+        self._physics_per_tick = cfg.rates.physics_per_control
         self._gated_lock = threading.Lock()
         self._pushes_gated = 0  # refused by the gate, unread
         bus.subscribe(PUSH, self._on_push, lock=lock, admit=self._admit_push)
@@ -137,8 +138,9 @@ class SimService(ServiceBase):
 
     def _admit_push(self) -> str:
         """On Zenoh's thread, unlocked (two ints read): a push's refusal while the flood
-        bounds refuse every one, before it is decoded or waits for the step's lock."""
-        if self.plant.step_index < self._push_gate_step:
+        bounds refuse every one, before it is decoded or waits for the step's lock. A tick
+        that is being stepped may end past the gate, so the gate holds only a tick before."""
+        if self.plant.step_index + self._physics_per_tick < self._push_gate_step:
             with self._gated_lock:
                 self._pushes_gated += 1
             return "the flood bounds refuse every push for now (sim.push max_pending, max_per_s)"
@@ -151,13 +153,13 @@ class SimService(ServiceBase):
             return self.plant.pushes.refused + self._pushes_gated
 
     def _on_reset(self, req: ResetRequest) -> ResetReply:
+        self._push_gate_step = 0  # the schedule empties: a push that waits for the reset is read
         try:
             self.plant.reset(req.seed, req.base_xy_offset_m)
         except ValueError as err:
             return ResetReply(ok=False, reason=str(err))
         self.inbox.reset()
         self.barrier.reset()
-        self._push_gate_step = 0  # the schedule is empty: the next push is read
         self._generation += 1
         log.info("reset: seed %d, xy offset %s", req.seed, req.base_xy_offset_m)
         return ResetReply(ok=True, tick=0)

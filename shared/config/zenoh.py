@@ -27,6 +27,10 @@ from shared.config.zenoh_auth import (
 log = logging.getLogger(__name__)
 _WARNED: set[Path] = set()
 _ZID = re.compile(r"[1-9a-f][0-9a-f]{0,31}")
+ONE_PROCESS_ZID = (
+    "zenoh.zid names one process's Zenoh id, and this starts several, which would all take it "
+    "(leave it empty: each of the stack's processes takes its own)"
+)
 
 
 @contextmanager
@@ -82,9 +86,10 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
     # The credentials file (outside the repository); "" = $THRUSTWALK_ZENOH_CREDENTIALS, else
     # ~/.config/thrustwalk/zenoh_credentials.yml (shared.config.zenoh_auth).
     credentials: str = ""
-    # This process's Zenoh id, in hex as Zenoh writes it; "" = a peer of the stack's processes
-    # takes its own among the smallest ids (shared.config.zenoh_acl.stack_zid), which keeps
-    # it from dialing nodes outside the stack; any other node a random one.
+    # This process's Zenoh id, in hex as Zenoh writes it, for a process started on its own
+    # (`up` and `run` refuse it); "" = a peer of the stack's processes takes its own among the
+    # smallest ids (shared.config.zenoh_acl.stack_zid), which keeps it from dialing nodes
+    # outside the stack; any other node a random one.
     zid: str = ""
 
     def __post_init__(self) -> None:

@@ -207,19 +207,19 @@ def _acl(
 ) -> dict[str, Any] | None:
     """The ``access_control`` section: a subject per role that has users and rules, and one
     more per role in ``zids``, its processes' Zenoh ids (the links a peer dialed name no
-    user)."""
+    user), users or not."""
     subjects: list[dict[str, Any]] = []
     policies = []
     for role, ids in rules_of.items():
-        names = creds.names(role)
-        if not (names and ids):
-            continue
-        subjects.append({"id": role, "usernames": names})
-        own: list[str] = [role]
-        if zids and zids.get(role):
+        own: list[str] = []
+        if names := creds.names(role):
+            subjects.append({"id": role, "usernames": names})
+            own.append(role)
+        if zids and zids.get(role):  # whether or not the role has users: the id has rights
             subjects.append({"id": f"{role}-zid", "zids": zids[role]})
             own.append(f"{role}-zid")
-        policies.append({"id": role, "rules": ids, "subjects": own})
+        if own and ids:
+            policies.append({"id": role, "rules": ids, "subjects": own})
     if not subjects:
         return None
     used = {i for p in policies for i in p["rules"]}

@@ -28,7 +28,7 @@ import msgspec
 import pytest
 import zenoh
 
-from shared.config.zenoh import ZenohConfig
+from shared.config.zenoh import ZenohConfig, private_dictionary
 from shared.config.zenoh_acl import stack_zid
 from shared.config.zenoh_auth import (
     CREDENTIALS_ENV,
@@ -155,13 +155,15 @@ def _payloads() -> dict[str, bytes]:
     return out
 
 
-def attempt(net: Net, cfg: ZenohConfig, spy: Spy | None = None) -> Attempt:
-    """Open a session as ``cfg`` and try every key, queryable and a liveliness token on
-    ``spy`` (the module's, by default)."""
+def attempt(
+    net: Net, cfg: ZenohConfig, spy: Spy | None = None, *, as_router: bool = False
+) -> Attempt:
+    """Open a session as ``cfg`` (``as_router``: the same node in Zenoh's router mode) and try
+    every key, queryable and a liveliness token on ``spy`` (the module's, by default)."""
     spy = spy or net.spy
     before = spy.counts()
     try:
-        session = cfg.open_session()
+        session = _open_router(cfg) if as_router else cfg.open_session()
     except zenoh.ZError:
         return Attempt(refused=True)
     result = Attempt()
@@ -261,6 +263,14 @@ def test_the_service_role_reaches_everything(net: Net) -> None:
         assert got.alive == ["intruder"] and got.received == 5
 
 
+def _open_router(cfg: ZenohConfig) -> Any:
+    """``cfg``'s peer, but in router mode: a router that joins the stack's router."""
+    with private_dictionary(cfg.load_credentials()) as dictionary:
+        conf = cfg.to_zenoh(dictionary)
+        conf.insert_json5("mode", '"router"')
+        return zenoh.open(conf)
+
+
 def peer(net: Net, user: str, zid: str) -> ZenohConfig:
     """A node that joins as a peer, as the stack's processes do, with Zenoh id ``zid``."""
     return ZenohConfig(
@@ -296,17 +306,29 @@ def test_a_credential_holder_joining_as_a_peer_is_never_dialed_by_the_service(
         assert got.puts == {} and got.received == 0
 
 
+def test_a_credential_holder_joining_as_a_router_is_never_dialed_by_the_service(net: Net) -> None:
+    got = attempt(net, peer(net, "viewer", ""), as_router=True)
+    assert got.puts in ({}, {ESTOP_KEY: 3}), got.puts  # a viewer may engage, via the router
+    assert got.queries == {} and got.answered == [] and got.alive == []
+
+
 def test_a_node_in_a_free_stack_id_gets_that_process_roles_rights_only(net: Net) -> None:
     # A service with a greater id (the recorder's) dials a node that took mpc's while mpc is
     # not running; on that link, which names no user, the id's role is all the node has.
+    # The same on the link the node dials to that service itself: Zenoh lets what any of the
+    # link's subjects allows, its viewer user's (nothing) or its id's (mpc's keys).
     spy = Spy(net.router, f"tcp/127.0.0.1:{free_port()}", net.env, "recorder")
+    squatter = peer(net, "viewer", stack_zid("mpc"))
     try:
-        got = attempt(net, peer(net, "viewer", stack_zid("mpc")), spy)
+        dialed = attempt(net, squatter, spy)
+        dialing = attempt(net, msgspec.structs.replace(squatter, router_endpoint=spy.listen), spy)
     finally:
         spy.close()
-    mpc = ("cmd/thrust", "mpc/diagnostics", "control/estop", "health/mpc")
-    assert sorted(got.puts) == sorted(f"thrustwalk/{ROBOT}/{k}" for k in mpc), got.puts
-    assert got.queries == {} and got.answered == []
+    mpc = sorted(f"thrustwalk/{ROBOT}/{k}" for k in ("cmd/thrust", "mpc/diagnostics",
+                                                     "control/estop", "health/mpc"))  # fmt: skip
+    for got in (dialed, dialing):
+        assert sorted(got.puts) == mpc, got.puts
+        assert got.queries == {} and got.answered == []
 
 
 #: What each role of the stack's processes may put, of the topic table's keys.

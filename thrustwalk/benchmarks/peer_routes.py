@@ -122,8 +122,9 @@ def trial(n: int, secs: float, window: float, variant: str) -> list[tuple[int, i
 
 
 def rtt_p50_p99(variant: str, pings: int) -> dict[str, float]:
-    """Bus round trip (µs) under ``variant`` (``default`` or ``lowlatency_greater_zid``)."""
-    return percentiles_us(bus_rtt(pings, VARIANTS[variant][0]))
+    """Bus round trip (µs) under ``variant`` (``default`` or ``lowlatency_greater_zid``),
+    without authentication in both: peers that may each dial the other cannot have it."""
+    return percentiles_us(bus_rtt(pings, {**VARIANTS[variant][0], "auth": False}))
 
 
 def main(argv: list[str] | None = None) -> int:

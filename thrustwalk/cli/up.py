@@ -14,6 +14,7 @@ from typing import Any
 from shared.args import add_config_args, config_args, load_from_args, setup_logging
 from shared.bus import Bus
 from shared.config import ConfigError, StackConfig
+from shared.config.zenoh import ONE_PROCESS_ZID
 from shared.config.zenoh_auth import CredentialsError
 from shared.launcher import ProcessGroup, wait_for_tcp
 from shared.messages import Health
@@ -155,6 +156,9 @@ def run(args: argparse.Namespace) -> int:
             cfg = load_from_args(args)
     except ConfigError as err:
         log.error("%s", err)
+        return 2
+    if cfg.zenoh.zid:
+        log.error("%s", ONE_PROCESS_ZID)
         return 2
     try:
         for zenoh_cfg in {cfg.zenoh, *(cfg.zenoh.for_process(p) for p in cfg.processes)}:

@@ -156,10 +156,16 @@ def test_a_peer_refuses_operators_and_viewers_both_ways_and_allows_unnamed_links
     assert all(passes(acl, "service", "ingress", m, f"{R}/{k}") for m, k in EVERY)
 
 
-def test_roles_without_users_get_no_subject() -> None:
+def test_roles_without_users_get_no_subject_but_their_ids_keep_their_rules() -> None:
     acl = router_acl(generate_credentials({"svc": "service"}))
     assert [s["id"] for s in acl["subjects"]] == ["service"]
-    assert peer_acl(generate_credentials({"only": "service"})) is None
+    assert peer_acl(generate_credentials({"only": "service"}), stack_zid("sim")) is None
+    # a stack without an mpc user: the id mpc would hold still has mpc's rights only
+    users: dict[str, Role] = {r: r for r in ROLES if r != "mpc"}
+    gait = peer_acl(generate_credentials(users), stack_zid("gait"))
+    mpc = stack_zid("mpc")
+    sent = {(m, k) for m, k in EVERY if passes(gait, "", "ingress", m, f"{R}/{k}", mpc)}
+    assert sent == EXPECTED["mpc"]
 
 
 @pytest.mark.parametrize("process", PROCESSES)
