@@ -11,6 +11,8 @@ import threading
 import time
 from typing import Any
 
+import msgspec
+
 from shared.args import add_config_args, config_args, load_from_args, setup_logging
 from shared.bus import Bus
 from shared.config import ConfigError, StackConfig
@@ -178,7 +180,9 @@ def run(args: argparse.Namespace) -> int:
     code = 0
     try:
         start_stack(group, cfg, config_args(args), router=not args.no_router)
-        with Bus.open(cfg.zenoh, cfg.robot) as bus:
+        # A client of the router: the Health that supervision acts on comes from nodes
+        # the router has checked the role of, never over a link this process dialed.
+        with Bus.open(msgspec.structs.replace(cfg.zenoh, mode="client"), cfg.robot) as bus:
             if not supervise(
                 group, cfg, config_args(args), bus, stop, alive_timeout_s=args.alive_timeout
             ):
