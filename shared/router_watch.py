@@ -44,17 +44,11 @@ class RouterWatch:
         if self._lost_s > 0:
             self._thread.start()
 
-    def _present(self) -> bool:
-        try:
-            return bool(self._session.info.routers_zid())
-        except Exception:  # the session is closing
-            return True
-
     def _loop(self) -> None:
         last_seen = time.monotonic()
         while not self._stop.wait(POLL_S):
             now = time.monotonic()
-            if self._present():
+            if has_router(self._session):
                 last_seen = now
                 if not self.connected:
                     self.connected = True
@@ -64,6 +58,34 @@ class RouterWatch:
                 self._on_change(False)
 
 
+def has_router(session: Any) -> bool:
+    """Whether ``session`` is connected to a router (True while it closes: nothing to tell)."""
+    try:
+        return bool(session.info.routers_zid())
+    except Exception:  # the session is closing
+        return True
+
+
+def plant_router_watch(
+    session: Any,
+    lost_s: float,
+    on_router: Callable[[bool], None],
+    lock: Any,
+    stop: threading.Event,
+) -> RouterWatch:
+    """The plant's watch: ``on_router`` (its inbox's) called under ``lock`` on each change,
+    which is logged."""
+
+    def on_change(connected: bool) -> None:
+        with lock:
+            on_router(connected)
+        log.warning(
+            "router %s", "back" if connected else "lost: the controlled stop until it is back"
+        )
+
+    return RouterWatch(session, lost_s, on_change, stop)
+
+
 def warn_without_router(session: Any, within_s: float, why: str, stop: threading.Event) -> None:
     """Log ``why`` once, as a warning, if ``session`` reaches no router within ``within_s`` of
     now (on its own thread; nothing when ``stop`` is set first)."""
@@ -71,10 +93,7 @@ def warn_without_router(session: Any, within_s: float, why: str, stop: threading
     def check() -> None:
         deadline = time.monotonic() + within_s
         while not stop.wait(POLL_S):
-            try:
-                if session.info.routers_zid():
-                    return
-            except Exception:  # the session is closing
+            if has_router(session):
                 return
             if time.monotonic() >= deadline:
                 log.warning("%s", why)

@@ -184,12 +184,12 @@ def run_service(name: str, cfg: StackConfig, build: Callable[[ServiceContext], S
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     watch_parent(stop)
+    zenoh_cfg = cfg.zenoh.for_process(name)
     try:
-        cfg.zenoh.for_process(name).check_credentials()
+        zenoh_cfg.check_credentials()
     except CredentialsError as err:  # before the session, so it is one line, not a trace
         log.error("%s", err)
         return 2
-    zenoh_cfg = cfg.zenoh.for_process(name)
     with Bus.open(zenoh_cfg, cfg.robot) as bus:
         warn_without_router(bus.session, JOIN_WARN_S, _no_router(name, zenoh_cfg), stop)
         ctx = ServiceContext(name=name, cfg=cfg, bus=bus, stop=stop)

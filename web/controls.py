@@ -22,11 +22,11 @@ from shared.config import StackConfig
 from shared.messages import EStop, GaitCommand, ModeCommand, Push, PushAck, ResetRequest
 from shared.topics import (
     CONTROL_ESTOP,
-    CONTROL_ESTOP_RELEASE,
     CONTROL_GAIT,
     CONTROL_MODE,
     PUSH_REQUEST,
     RESET,
+    estop_topic,
 )
 
 log = logging.getLogger(__name__)
@@ -62,8 +62,7 @@ class Controls:
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="dashboard-query")
         self._mode_pub = bus.publisher(CONTROL_MODE)
         self._gait_pub = bus.publisher(CONTROL_GAIT)
-        self._estop_pub = bus.publisher(CONTROL_ESTOP)
-        self._release_pub = bus.publisher(CONTROL_ESTOP_RELEASE)
+        self._estop_pubs = {e: bus.publisher(estop_topic(e)) for e in (True, False)}
         self.estop_engaged = False
         gaits = cfg.gait.names()
         initial_gait = cfg.scenario.gait if cfg.scenario.gait in gaits else gaits[0]
@@ -144,8 +143,8 @@ class Controls:
     def toggle_estop(self) -> None:
         """Engage or release the emergency stop (zero thrust, hold the pose)."""
         self.estop_engaged = not self.estop_engaged
-        pub = self._estop_pub if self.estop_engaged else self._release_pub
-        pub.put(EStop(engaged=self.estop_engaged, reason="dashboard"))
+        msg = EStop(engaged=self.estop_engaged, reason="dashboard")
+        self._estop_pubs[self.estop_engaged].put(msg)
         self.estop_button.label = "Release E-STOP" if self.estop_engaged else "E-STOP"
         self.control_status.content = (
             "**E-STOP engaged**" if self.estop_engaged else "e-stop released"

@@ -39,7 +39,7 @@ from shared.messages import (
     ThrustCommand,
 )
 from shared.robot import RobotModel
-from shared.router_watch import RouterWatch
+from shared.router_watch import plant_router_watch
 from shared.runtime import ServiceBase, ServiceContext
 from shared.topics import (
     ARM,
@@ -100,7 +100,8 @@ class HardwareService(ServiceBase):
         bus.serve(PUSH_REQUEST, self._refuse_push, lock=lock)
         bus.serve(RESET, self._refuse_reset, lock=lock)
         lost_s = cfg.hardware.safety.commands.router_lost_s
-        self.router = RouterWatch(bus.session, lost_s, self._on_router, ctx.stop)
+        on_router = self.plant.inbox.on_router
+        self.router = plant_router_watch(bus.session, lost_s, on_router, lock, ctx.stop)
         bus.serve(ARM, self._on_arm)  # not under ctx.lock: it waits for the FC
 
     # -- handlers -------------------------------------------------------------------------
@@ -117,13 +118,6 @@ class HardwareService(ServiceBase):
             self.plant.supervisor.disarm(f"e-stop: {msg.reason or 'engaged'}")
             self.devices.fc.disarm()
         log.warning("e-stop %s (%s)", "ENGAGED" if msg.engaged else "released", msg.reason)
-
-    def _on_router(self, connected: bool) -> None:
-        with self.ctx.lock:
-            self.plant.inbox.on_router(connected)
-        log.warning(
-            "router %s", "back" if connected else "lost: the controlled stop until it is back"
-        )
 
     def _refuse_push(self, push: Push) -> PushAck:
         self.ctx.bus.drops.count(PUSH.name, "refused", NO_PUSH)

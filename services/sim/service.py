@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import logging
 import math
-import threading
 import time
 from typing import Literal
 
@@ -42,7 +41,7 @@ from shared.messages import (
     ThrustCommand,
 )
 from shared.robot import RobotModel
-from shared.router_watch import RouterWatch
+from shared.router_watch import plant_router_watch
 from shared.runtime import ServiceBase, ServiceContext
 from shared.stats import MissWindow
 from shared.ticks import LockstepTimeoutError, TickBarrier, schedule
@@ -91,14 +90,12 @@ class SimService(ServiceBase):
         bus.subscribe(CMD_THRUST, self._on_thrust, lock=lock)
         self._push_gate_step = 0  # before this physics step the flood bounds refuse every push
         self._physics_per_tick = cfg.rates.physics_per_control
-        self._gated_lock = threading.Lock()
-        self._pushes_gated = 0  # refused by the gate, unread
         bus.subscribe(PUSH, self._on_push, lock=lock, admit=self._admit_push)
         bus.subscribe_estop(self._on_estop, lock=lock)
         bus.serve(PUSH_REQUEST, self._on_push_request, lock=lock)
         bus.serve(RESET, self._on_reset, lock=lock)
-        self.router = RouterWatch(
-            bus.session, cfg.sim.safety.router_lost_s, self._on_router, ctx.stop
+        self.router = plant_router_watch(
+            bus.session, cfg.sim.safety.router_lost_s, self.inbox.on_router, lock, ctx.stop
         )
 
     # ------------------------------------------------------------------------------ handlers
@@ -117,13 +114,6 @@ class SimService(ServiceBase):
         if self.inbox.estop != was:  # repeats change nothing: not logged (a flood stays quiet)
             log.warning("e-stop %s (%s)", "ENGAGED" if msg.engaged else "released", msg.reason)
 
-    def _on_router(self, connected: bool) -> None:
-        with self.ctx.lock:
-            self.inbox.on_router(connected)
-        log.warning(
-            "router %s", "back" if connected else "lost: the controlled stop until it is back"
-        )
-
     def _on_push_request(self, push: Push) -> PushAck:
         ack = self.plant.request_push(push)
         if not ack.accepted:
@@ -141,16 +131,13 @@ class SimService(ServiceBase):
         bounds refuse every one, before it is decoded or waits for the step's lock. A tick
         that is being stepped may end past the gate, so the gate holds only a tick before."""
         if self.plant.step_index + self._physics_per_tick < self._push_gate_step:
-            with self._gated_lock:
-                self._pushes_gated += 1
             return "the flood bounds refuse every push for now (sim.push max_pending, max_per_s)"
         return ""
 
     @property
     def pushes_refused(self) -> int:
-        """Pushes refused since the start: by the schedule, and unread by the gate."""
-        with self._gated_lock:
-            return self.plant.pushes.refused + self._pushes_gated
+        """Pushes refused since the start, read or not: every refusal is counted as a drop."""
+        return self.ctx.bus.drops.snapshot().get(f"{PUSH.name}:refused", 0)
 
     def _on_reset(self, req: ResetRequest) -> ResetReply:
         self._push_gate_step = 0  # the schedule empties: a push that waits for the reset is read

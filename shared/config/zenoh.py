@@ -135,10 +135,15 @@ class ZenohConfig(Config, frozen=True, kw_only=True):
         zid = self.zid or (stack_zid(name) if self.mode == "peer" else "")
         return msgspec.structs.replace(self, user=self.user or PROCESS_ROLES[name], zid=zid)
 
+    def as_client(self) -> ZenohConfig:
+        """This config as a client of the router: every link it has is one the router
+        checked, and it dials no peer."""
+        return msgspec.structs.replace(self, mode="client")
+
     def as_operator(self) -> ZenohConfig:
         """This config for a command-line tool that commands the robot: a client of the
         router, logged in as ``operator_user``."""
-        return msgspec.structs.replace(self, mode="client", user=self.operator_user)
+        return msgspec.structs.replace(self.as_client(), user=self.operator_user)
 
     def load_credentials(self) -> Credentials:
         """The credentials file's users (CredentialsError when missing or invalid)."""

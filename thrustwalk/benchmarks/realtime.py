@@ -54,7 +54,7 @@ from thrustwalk.benchmarks.procstat import (
     group_members,
     tree_members,
 )
-from thrustwalk.experiments.live_stack import LiveStack, health_delta
+from thrustwalk.experiments.live_stack import LiveStack, fallback_kind, health_delta, reason_key
 
 #: The stack the users run: ``thrustwalk up --set scenario=scenarios/trot.yaml --set
 #: mpc.mode=crd``, with a scenario long enough never to matter.
@@ -62,15 +62,6 @@ TROT_CRD = ("scenario=scenarios/trot.yaml", "mpc.mode=crd", "scenario.duration_s
 PAGE_SETTLE_S = 5.0
 PAGE_TIMEOUT_MS = 180_000
 BROWSER_NICE = 10
-
-
-def fallback_kind(reason: str) -> str:
-    """``missing`` / ``late`` / ``other`` for an ``MpcDiagnostics.fallback_reason``."""
-    if "no crd prediction" in reason:
-        return "missing"
-    if "ticks old" in reason:
-        return "late"
-    return "other"
 
 
 def _ages(values: list[int]) -> dict[str, float | int]:
@@ -151,11 +142,6 @@ class Probe:
         """The newest Health of every service."""
         with self.lock:
             return dict(self.health)
-
-
-def reason_key(reason: str) -> str:
-    """A fallback reason without its numbers (so equal causes count together)."""
-    return " ".join("#" if any(c.isdigit() for c in w) else w for w in reason.split())
 
 
 def _merged(counts: Iterable[dict[str, int]]) -> dict[str, int]:

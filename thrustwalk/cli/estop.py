@@ -1,9 +1,10 @@
 """``thrustwalk estop [--release] [--reason TEXT] [--robot NAME]``: the e-stop from any shell.
 
-Publishes ``control/estop`` (engage) or ``control/estop/release`` (what the dashboard's E-STOP
-button sends; the plant, the gait and the MPC all take it) and prints what the plant then reports in its health: the e-stop engaged,
-ramping to its pose, holding it; or released, returning to the stand pose, and off once the
-controllers' commands are applied again. The request is repeated until the plant's report
+Publishes ``control/estop`` to engage or ``control/estop/release`` to release (as the
+dashboard's E-STOP button does; the plant, the gait and the MPC all take both) and prints what
+the plant then reports in its health: the e-stop engaged, ramping to its pose, holding it; or
+released, returning to the stand pose, and off once the controllers' commands are applied
+again. The request is repeated until the plant's report
 shows it (a fresh session may miss the first one). Exit 0 once the plant confirms, 1 if it
 does not within ``--timeout``.
 """

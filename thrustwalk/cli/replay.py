@@ -130,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_from_args(args)
     robot = args.robot or cfg.robot
     try:
-        with Bus.open(msgspec.structs.replace(cfg.zenoh, mode="client"), robot) as bus:
+        with Bus.open(cfg.zenoh.as_client(), robot) as bus:
             wanted = set(args.wait_for)
             if wanted and not wait_until(
                 lambda: wanted <= bus.alive_services(timeout_s=0.5), args.wait_timeout

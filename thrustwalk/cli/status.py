@@ -9,8 +9,6 @@ import json
 import threading
 import time
 
-import msgspec
-
 from shared.args import add_config_args, load_from_args
 from shared.bus import Bus
 from shared.messages import Health
@@ -59,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     """Print the table (or JSON); exit 1 when an expected service is not alive."""
     cfg = load_from_args(args)
     expected = (args.only,) if args.only else ("router", *cfg.processes)
-    with Bus.open(msgspec.structs.replace(cfg.zenoh, mode="client"), cfg.robot) as bus:
+    with Bus.open(cfg.zenoh.as_client(), cfg.robot) as bus:
         table = collect(bus, expected, args.window)
     if args.only:
         table = {args.only: table[args.only]}

@@ -11,8 +11,6 @@ import threading
 import time
 from typing import Any
 
-import msgspec
-
 from shared.args import add_config_args, config_args, load_from_args, setup_logging
 from shared.bus import Bus
 from shared.config import ConfigError, StackConfig
@@ -182,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
         start_stack(group, cfg, config_args(args), router=not args.no_router)
         # A client of the router: the Health that supervision acts on comes from nodes
         # the router has checked the role of, never over a link this process dialed.
-        with Bus.open(msgspec.structs.replace(cfg.zenoh, mode="client"), cfg.robot) as bus:
+        with Bus.open(cfg.zenoh.as_client(), cfg.robot) as bus:
             if not supervise(
                 group, cfg, config_args(args), bus, stop, alive_timeout_s=args.alive_timeout
             ):

@@ -66,10 +66,9 @@ from shared.topics import (
     RESET,
     STATE,
 )
-from thrustwalk.benchmarks.realtime import fallback_kind, reason_key
 from thrustwalk.experiments.criteria import PushOutcome, judge_push
 from thrustwalk.experiments.grid import DIRECTIONS
-from thrustwalk.experiments.live_stack import LiveStack, health_delta
+from thrustwalk.experiments.live_stack import LiveStack, fallback_kind, health_delta, reason_key
 from thrustwalk.experiments.protocol import Direction, PushProtocol
 from thrustwalk.metrics import EpisodeMetrics
 

@@ -244,3 +244,17 @@ def health_delta(
     if key not in a.extra or key not in b.extra:
         return None
     return b.extra[key] - a.extra[key]
+
+
+def fallback_kind(reason: str) -> str:
+    """``missing`` / ``late`` / ``other`` for an ``MpcDiagnostics.fallback_reason``."""
+    if "no crd prediction" in reason:
+        return "missing"
+    if "ticks old" in reason:
+        return "late"
+    return "other"
+
+
+def reason_key(reason: str) -> str:
+    """A fallback reason without its numbers (so equal causes count together)."""
+    return " ".join("#" if any(c.isdigit() for c in w) else w for w in reason.split())

@@ -8,8 +8,8 @@ from typing import Any
 import pytest
 
 from thrustwalk.benchmarks import stack
-from thrustwalk.benchmarks.realtime import fallback_kind, reason_key
 from thrustwalk.cli.bench import BENCHES
+from thrustwalk.experiments.live_stack import fallback_kind, reason_key
 
 
 def test_last_json_takes_the_whole_output_or_its_last_object_line() -> None:
