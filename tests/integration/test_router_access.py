@@ -8,7 +8,7 @@ through the router and directly on the spy's own port: nothing reaches the spy b
 viewer's e-stop engagement through the router. The operator
 reaches exactly the commands, each role of the stack's processes exactly its own keys, the
 service role everything; ``thrustwalk push`` is answered for the operator and not for the
-viewer.
+viewer; ``thrustwalk echo`` as the viewer prints what the spy publishes.
 """
 
 from __future__ import annotations
@@ -369,3 +369,26 @@ def test_thrustwalk_push_needs_the_operator(net: Net) -> None:
     assert viewer.returncode == 1 and "no answer" in viewer.stdout, viewer.stdout
     operator = _push(net, "operator")
     assert operator.returncode == 0 and "accepted spy" in operator.stdout, operator.stdout
+
+
+def test_echo_shows_a_viewer_what_the_stack_publishes(net: Net) -> None:
+    # A viewer observes: what the peers publish reaches it through the router, which delivers
+    # to every user with a role, and never over a link to a peer, which refuses viewers.
+    echo = subprocess.Popen(
+        [sys.executable, "-m", "thrustwalk.cli.main", "echo", "state", "--count", "1",
+         "--set", f"robot={ROBOT}", "--set", f"zenoh.router_endpoint={net.router}",
+         "--set", "zenoh.user=viewer", "--log-level", "WARNING"],
+        env=net.env, stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 30.0
+        while echo.poll() is None and time.monotonic() < deadline:
+            net.spy.send("publish")
+            net.spy.expect("PUBLISHED")
+            time.sleep(0.2)
+    finally:
+        if echo.poll() is None:
+            echo.kill()
+        out, _ = echo.communicate(timeout=30)
+    assert echo.returncode == 0, "echo printed no state within 30 s"
+    assert out.startswith(f"thrustwalk/{ROBOT}/state "), out

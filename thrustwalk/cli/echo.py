@@ -5,6 +5,8 @@ absolute one (``thrustwalk/husky/state``). Each message is decoded with its key'
 key table (shared/topics.py) and printed as JSON; a key without a type, or a payload its type
 refuses, is printed raw (UTF-8 where it is text, else hex), truncated to ``--max-bytes``.
 ``--rate`` keeps at most that many lines per second per key, so a 500 Hz state stays readable.
+It listens as a client of the router, so a viewer (``--set zenoh.user=viewer``) sees what a
+stack publishes.
 """
 
 from __future__ import annotations
@@ -37,9 +39,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def absolute_key(key_expr: str, robot: str) -> str:
-    """``state`` -> ``thrustwalk/ROBOT/state``; an absolute expression is kept."""
-    if key_expr.startswith(f"{ROOT}/") or key_expr.startswith("**"):
+    """``state`` -> ``thrustwalk/ROBOT/state``; ``**`` and ``**/state`` -> every robot's
+    (``thrustwalk/**``, ``thrustwalk/**/state``: the router admits nothing outside
+    ``thrustwalk/``); an absolute expression is kept."""
+    if key_expr.startswith(f"{ROOT}/"):
         return key_expr
+    if key_expr.startswith("**"):
+        return f"{ROOT}/{key_expr}"
     return f"{ROOT}/{robot}/{key_expr.lstrip('/')}"
 
 
@@ -102,7 +108,9 @@ def run(args: argparse.Namespace, out: TextIO = sys.stdout) -> int:
         return 2
     done = threading.Event()
     printer: Callable[[str, bytes], None] = Printer(args, out, done)
-    with Bus.open(cfg.zenoh, cfg.robot) as bus:
+    # a client of the router: a viewer receives through it (peers refuse viewers' links),
+    # and echo dials no process of the stack
+    with Bus.open(cfg.zenoh.as_client(), cfg.robot) as bus:
         bus.subscribe_raw(absolute_key(args.key_expr, cfg.robot), printer)
         deadline = time.monotonic() + args.duration if args.duration > 0 else None
         try:
