@@ -57,7 +57,7 @@ def test_up_status_and_ctrl_c_leave_no_process() -> None:
         )
         assert status.returncode == 0, status.stdout + status.stderr
         table = json.loads(status.stdout)["services"]
-        assert table["router"]["alive"] and table["sim"]["alive"]
+        assert table["router"]["alive"] and table["sim"]["alive"] and table["up"]["alive"]
         sim = table["sim"]
         # a machine too loaded to keep 500 Hz says so (deadline misses), nothing else
         assert sim["status"] == "ok" or sim["detail"].startswith("deadline misses"), sim

@@ -181,6 +181,7 @@ def run(args: argparse.Namespace) -> int:
         # A client of the router: the Health that supervision acts on comes from nodes
         # the router has checked the role of, never over a link this process dialed.
         with Bus.open(cfg.zenoh.as_client(), cfg.robot) as bus:
+            bus.declare_alive("up")  # status lists it alive beside the Health it publishes
             if not supervise(
                 group, cfg, config_args(args), bus, stop, alive_timeout_s=args.alive_timeout
             ):
