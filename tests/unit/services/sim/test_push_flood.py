@@ -66,6 +66,7 @@ def test_20000_pushes_are_refused_beyond_the_bound_and_counted() -> None:
     encode = msgspec.json.encode
     rng = np.random.default_rng(0)
     accepted = 0
+    admitted: set[str] = set()  # ids of the pushes the plant scheduled, seen while pending
     try:
         for i in range(FLOOD):
             force = tuple(rng.uniform(-80.0, 80.0, 3).tolist())
@@ -80,12 +81,16 @@ def test_20000_pushes_are_refused_beyond_the_bound_and_counted() -> None:
             if i % 100 == 0:
                 with ctx.lock:
                     sim._step()
-            assert len(sim.plant.pushes.pushes) <= lim.max_pending
+            pending = sim.plant.pushes.pushes
+            assert len(pending) <= lim.max_pending
+            admitted.update(p.push_id for p in pending)  # steps come after: none ended unseen
         health = HealthReporter(ctx, sim).snapshot()
     finally:
         sim.close()
-    refused = sim.pushes_refused
+    refused = FLOOD - len(admitted)  # every push not scheduled, read or not, is a refusal
+    assert 0 < accepted <= len(admitted)
     assert 0 < sim.plant.pushes.refused < refused  # most refused unread, while the bounds hold
+    assert sim.pushes_refused == refused
     assert health.drops["disturbance/push:refused"] == refused
     assert health.extra["pushes_refused"] == refused
     assert refused >= FLOOD - lim.max_pending - lim.max_per_s * (FLOOD / 100 * 0.002 + 1) - 1
