@@ -42,6 +42,7 @@ BENCHES: dict[str, str] = {
     "stack_realtime_page": "thrustwalk.benchmarks.stack:bench_realtime_page",
     "stack": "thrustwalk.benchmarks.stack:bench_stack",
     "push_flood": "thrustwalk.benchmarks.push_flood:bench_push_flood",
+    "stack_profile": "thrustwalk.benchmarks.profile:bench_profile",
 }
 #: Run only when named in ``--only``: they take minutes, need a browser, or repeat a figure of
 #: a default entry on its own.
@@ -58,6 +59,7 @@ OPT_IN = frozenset(
         "stack_realtime_page",
         "stack",
         "push_flood",
+        "stack_profile",
     }
 )
 
@@ -80,10 +82,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--pairs", type=int, default=5, help="dashboard_rtf: closed/open trial pairs"
     )
     parser.add_argument(
-        "--window", type=float, default=60.0, help="stack_realtime: seconds measured"
+        "--window",
+        type=float,
+        default=60.0,
+        help="stack_realtime: seconds measured; stack_profile: seconds per process",
     )
     parser.add_argument(
-        "--warmup", type=float, default=10.0, help="stack_realtime: seconds before the window"
+        "--warmup",
+        type=float,
+        default=10.0,
+        help="stack_realtime, stack_profile: seconds before the window",
     )
     parser.add_argument(
         "--page",
