@@ -29,12 +29,13 @@ def test_the_sampler_finds_the_line_a_process_spends_its_time_on() -> None:
     )
     try:
         assert proc.stdout is not None and proc.stdout.readline() == "ready\n"  # interpreter up
-        got = profile_process(proc.pid, 2.0, 100, py_spy)
+        got = profile_process(proc.pid, 2, 100, py_spy)
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait(10)
     assert got["samples"] > 100, got
     top = next(iter(got["lines"]))
     assert top.startswith("spin (<string>:"), got["lines"]
-    assert got["lines"][top] > 0.9, got["lines"]
+    in_spin = sum(share for line, share in got["lines"].items() if line.startswith("spin ("))
+    assert in_spin > 0.9, got["lines"]  # the loop's two lines
     assert got["thread_cpu_percent"]["python"] > 50.0, got  # it spun a core

@@ -26,6 +26,7 @@ class ProcStat:
     pgid: int
     ticks: int  # utime + stime + cutime + cstime, in clock ticks
     state: str = ""  # R, S, D, Z (a zombie: exited, not yet reaped), ...
+    own_ticks: int = 0  # utime + stime: a thread's own (cutime and cstime are its process's)
 
     @property
     def cpu_s(self) -> float:
@@ -41,7 +42,8 @@ def parse_stat(text: str) -> ProcStat:
     # fields[0] is field 3 (state): ppid = 4, pgrp = 5, utime = 14 .. cstime = 17
     ppid, pgid = int(fields[1]), int(fields[2])
     ticks = sum(int(f) for f in fields[11:15])
-    return ProcStat(int(pid_text), comm, ppid, pgid, ticks, fields[0])
+    own = int(fields[11]) + int(fields[12])
+    return ProcStat(int(pid_text), comm, ppid, pgid, ticks, fields[0], own)
 
 
 def read_stat(pid: int) -> ProcStat | None:

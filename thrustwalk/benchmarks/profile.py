@@ -7,9 +7,9 @@ one process at a time for ``window_s`` (``--window``):
   thread name: ``python`` for every Python thread (Zenoh's callback threads among them), the
   others by their own names (Zenoh's runtime: ``tx``, ``rx``, ``net``, ``acc``, ``app``),
   which no Python profiler sees;
-* py-spy attached at ``rate_hz`` samples per second. Each sample stops the process for the
-  few tens of microseconds py-spy takes to read its stacks (``--nonblocking`` missed most busy
-  samples of the real-time threads here). Samples whose leaf is a wait (``WAITS``) are counted
+* py-spy attached at ``rate_hz`` samples per second. Each sample stops the process while
+  py-spy reads its stacks (``--nonblocking`` missed most busy samples of the real-time threads
+  here). Samples whose leaf is a wait (``WAITS``) are counted
   as ``waiting`` and left out of the shares; the others give ``lines``, the leaf frames with the
   largest shares (``"function (file:line)"``: native code a line calls, a Zenoh ``put``, a
   numpy matmul, a PyBullet step, counts to that line), and ``files``, the same summed by file.
@@ -25,7 +25,6 @@ py-spy needs the right to read the process's memory (root, CAP_SYS_PTRACE or a p
 from __future__ import annotations
 
 import argparse
-import os
 import re
 import shutil
 import subprocess
@@ -36,35 +35,33 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from thrustwalk.benchmarks.procstat import CLK_TCK, PROC, parse_stat
 from thrustwalk.benchmarks.realtime import TROT_CRD
 from thrustwalk.experiments.live_stack import LiveStack
 
 RATE_HZ = 100
 TOP = 8
+ROOT = Path(__file__).resolve().parents[2]  # the checkout: frames are shown relative to it
 #: ``"function (path:line)"``; py-spy's raw format prints each frame so.
 _FRAME = re.compile(r"^(?P<func>.*) \((?P<file>[^():]+):(?P<line>\d+)\)$")
-
 
 #: Leaf frames that wait (a lock, an event, a selector, a sleep): not CPU, whatever the sampler
 #: thought of the thread.
 WAITS = frozenset({"Condition.wait", "Event.wait", "EpollSelector.select", "sleep", "Thread.join"})
-_TICK_S = 1.0 / os.sysconf("SC_CLK_TCK")
 
 
 def thread_ticks(pid: int) -> dict[str, int]:
     """utime + stime [clock ticks] of the process's live threads, summed by thread name
     (``python`` for the interpreter's, trailing ``-N`` dropped: ``rx-0``, ``rx-1`` -> ``rx``)."""
     out: dict[str, int] = {}
-    for task in Path(f"/proc/{pid}/task").glob("*"):
+    for task in (PROC / str(pid) / "task").glob("*"):
         try:
-            text = (task / "stat").read_text()
+            stat = parse_stat((task / "stat").read_text())
         except OSError:  # the thread ended
             continue
-        head, _, rest = text.rpartition(")")
-        comm = head.partition(" (")[2]
-        fields = rest.split()
+        comm = stat.comm
         name = "python" if comm.startswith("python") else re.sub(r"-\d+$", "", comm)
-        out[name] = out.get(name, 0) + int(fields[11]) + int(fields[12])
+        out[name] = out.get(name, 0) + stat.own_ticks
     return out
 
 
@@ -116,33 +113,28 @@ def summarise(leaves: Counter[str], root: Path) -> dict[str, Any]:
     }
 
 
-def profile_process(pid: int, window_s: float, rate_hz: int, py_spy: str) -> dict[str, Any]:
-    """One process's entry: its threads' CPU over the window py-spy samples it."""
+def profile_process(pid: int, window_s: int, rate_hz: int, py_spy: str) -> dict[str, Any]:
+    """One process's entry: its threads' CPU over the ``window_s`` py-spy samples it."""
     t0, ticks0 = time.monotonic(), thread_ticks(pid)
     leaves = sample(pid, window_s, rate_hz, py_spy)
     wall_s, ticks1 = time.monotonic() - t0, thread_ticks(pid)
     used = {name: n - ticks0.get(name, 0) for name, n in ticks1.items()}
     cpu = {
-        name: round(n * _TICK_S / wall_s * 100.0, 1)
+        name: round(n / CLK_TCK / wall_s * 100.0, 1)
         for name, n in sorted(used.items(), key=lambda kv: -kv[1])
     }
-    return {"thread_cpu_percent": cpu, **summarise(leaves, Path(__file__).resolve().parents[2])}
+    return {"thread_cpu_percent": cpu, **summarise(leaves, ROOT)}
 
 
-def sample(pid: int, window_s: float, rate_hz: int, py_spy: str) -> Counter[str]:
-    """py-spy on ``pid`` for ``window_s`` (whole seconds); its leaf counts (RuntimeError with py-spy's words
-    when it could not attach)."""
+def sample(pid: int, window_s: int, rate_hz: int, py_spy: str) -> Counter[str]:
+    """py-spy on ``pid`` for ``window_s`` seconds (it takes whole ones); its leaf counts
+    (RuntimeError with py-spy's words when it could not attach)."""
     with tempfile.TemporaryDirectory(prefix="thrustwalk-profile-") as tmp:
         out = Path(tmp) / "stacks.txt"
         argv = [py_spy, "record", "--pid", str(pid), "--rate", str(rate_hz)]
-        seconds = max(1, round(window_s))  # py-spy takes whole seconds
-        argv += ["--duration", str(seconds), "--format", "raw"]
+        argv += ["--duration", str(window_s), "--format", "raw", "--output", str(out)]
         done = subprocess.run(
-            [*argv, "--output", str(out)],
-            capture_output=True,
-            text=True,
-            timeout=window_s + 60.0,
-            check=False,
+            argv, capture_output=True, text=True, timeout=window_s + 60.0, check=False
         )
         if done.returncode != 0 or not out.exists():
             raise RuntimeError(f"py-spy exited {done.returncode}: {done.stderr.strip()[-300:]}")
@@ -155,12 +147,12 @@ def py_spy_path() -> str | None:
     return str(beside) if beside.exists() else shutil.which("py-spy")
 
 
-def run_profile(window_s: float, warmup_s: float, rate_hz: int = RATE_HZ) -> dict[str, Any]:
+def run_profile(window_s: int, warmup_s: float, rate_hz: int = RATE_HZ) -> dict[str, Any]:
     """``stack_profile``: every process of ``up`` sampled in turn (see the module docstring)."""
     py_spy = py_spy_path()
     if py_spy is None:
         return {"stack_profile": {"error": "py-spy is not installed (./dev setup installs it)"}}
-    out: dict[str, Any] = {"window_s": max(1, round(window_s)), "rate_hz": rate_hz}
+    out: dict[str, Any] = {"window_s": window_s, "rate_hz": rate_hz}
     with LiveStack(TROT_CRD) as stack:
         time.sleep(warmup_s)
         for name, pid in sorted(stack.pids().items()):
@@ -173,5 +165,6 @@ def run_profile(window_s: float, warmup_s: float, rate_hz: int = RATE_HZ) -> dic
 
 
 def bench_profile(args: argparse.Namespace) -> dict[str, Any]:
-    """``stack_profile`` with ``--window`` seconds per process after ``--warmup``."""
-    return run_profile(window_s=args.window, warmup_s=args.warmup)
+    """``stack_profile`` with ``--window`` seconds per process (whole ones, at least 1) after
+    ``--warmup``."""
+    return run_profile(window_s=max(1, round(args.window)), warmup_s=args.warmup)
