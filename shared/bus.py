@@ -337,6 +337,7 @@ class Bus:
     def latest(self, topic: Topic[M], **fields: str) -> Latest[M]:
         """Subscribe and keep only the newest message."""
         holder: Latest[M] = Latest()
+        # named, so that mypy knows ``fields`` (key fields) are neither of them
         self.subscribe(topic, holder.set, key=None, admit=None, **fields)
         return holder
 
